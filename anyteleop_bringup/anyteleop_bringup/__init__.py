@@ -1,0 +1,1 @@
+"""Graph launcher, demo recorder, robot registry and the shared runtime helpers of the AnyTeleop graph."""

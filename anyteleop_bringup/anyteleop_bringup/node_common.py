@@ -1,0 +1,226 @@
+"""Shared rclpy helpers for every AnyTeleop node: QoS, diagnostics, conversions, main().
+
+The conventions here are the ones ``docs/interfaces.md`` documents; change them
+there and here together.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+import traceback
+from typing import Callable, Sequence
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Pose
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+
+from anyteleop_bringup.stats import RateMeter, RejectionCounter, RollingStats
+
+# ----------------------------------------------------------------------------- QoS
+#: Hand detections, operator hands, targets, commands, joint states: reliable,
+#: a short queue (a late sample is better than none, a long queue adds latency).
+QOS_STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+#: Latest-value state a late subscriber must see (task state, calibration).
+QOS_LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Previews for humans (annotated JPEGs): losing one is fine.
+QOS_PREVIEW = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.BEST_EFFORT,
+                         durability=DurabilityPolicy.VOLATILE)
+#: Diagnostics (``/diagnostics``), as diagnostic_updater publishes them.
+QOS_DIAGNOSTICS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.VOLATILE)
+
+
+# ----------------------------------------------------------------------------- conversions
+
+def stamp_to_sec(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def stamp_to_ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def pose_to_matrix(pose: Pose) -> np.ndarray:
+    """geometry_msgs/Pose -> 4x4 homogeneous matrix."""
+    from anyteleop_bringup.transforms import quat_to_matrix
+    T = np.eye(4)
+    q = pose.orientation
+    T[:3, :3] = quat_to_matrix(np.array([q.x, q.y, q.z, q.w]))
+    T[:3, 3] = (pose.position.x, pose.position.y, pose.position.z)
+    return T
+
+
+def matrix_to_pose(T: np.ndarray, pose: Pose | None = None) -> Pose:
+    """4x4 homogeneous matrix -> geometry_msgs/Pose (quaternion normalised, w >= 0)."""
+    from anyteleop_bringup.transforms import matrix_to_quat
+    pose = pose or Pose()
+    x, y, z, w = matrix_to_quat(np.asarray(T)[:3, :3])
+    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = \
+        float(x), float(y), float(z), float(w)
+    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in np.asarray(T)[:3, 3])
+    return pose
+
+
+def all_finite(*arrays) -> bool:
+    return all(np.all(np.isfinite(np.asarray(a, dtype=float))) for a in arrays)
+
+
+# ----------------------------------------------------------------------------- diagnostics
+
+class DiagnosticsReporter:
+    """Per-node timing and health on ``/diagnostics`` (DiagnosticArray, 1 Hz by default).
+
+    Keys (documented in docs/interfaces.md): ``rate_hz``, ``proc_ms_mean``,
+    ``proc_ms_std``, ``proc_ms_median``, ``proc_ms_p99``, ``input_age_ms_median``,
+    ``input_age_ms_p99``, ``rejected_total``, ``rejected.<reason>``, plus any
+    ``extra`` values the node sets with :meth:`set`.
+    """
+
+    def __init__(self, node: Node, module: str, period_s: float = 1.0,
+                 topic: str = '/diagnostics') -> None:
+        self.node = node
+        self.module = module
+        self.proc = RollingStats()
+        self.input_age = RollingStats()
+        self.rate = RateMeter()
+        self.rejections = RejectionCounter()
+        self.extra: dict[str, str] = {}
+        self._level = DiagnosticStatus.OK
+        self._message = 'ok'
+        self._pub = node.create_publisher(DiagnosticArray, topic, QOS_DIAGNOSTICS)
+        self._timer = node.create_timer(period_s, self.publish)
+        self._throttle: dict[str, float] = {}
+
+    # ---- recording
+    def tick(self, proc_ms: float | None = None, input_stamp=None) -> None:
+        """One unit of work done (one frame, one cycle): its time and its input's age."""
+        self.rate.tick()
+        if proc_ms is not None:
+            self.proc.add(proc_ms)
+        if input_stamp is not None:
+            now = self.node.get_clock().now().nanoseconds
+            self.input_age.add((now - stamp_to_ns(input_stamp)) * 1e-6)
+
+    def reject(self, reason: str, detail: str = '', throttle_s: float = 2.0) -> None:
+        """Count a rejected input and log it (throttled per reason)."""
+        self.rejections.reject(reason)
+        now = time.monotonic()
+        if now - self._throttle.get(reason, -1e9) >= throttle_s:
+            self._throttle[reason] = now
+            self.node.get_logger().warning(
+                f'rejected input ({reason}): {detail} [{self.rejections[reason]} so far]')
+
+    def set(self, key: str, value) -> None:
+        self.extra[key] = value if isinstance(value, str) else repr(value) \
+            if not isinstance(value, float) else f'{value:.6g}'
+
+    def set_level(self, level: int, message: str) -> None:
+        self._level, self._message = level, message
+
+    # ---- publishing
+    def status(self) -> DiagnosticStatus:
+        st = DiagnosticStatus()
+        st.level = bytes([self._level]) if isinstance(DiagnosticStatus().level, bytes) else self._level
+        st.name = self.node.get_fully_qualified_name()
+        st.hardware_id = self.module
+        st.message = self._message
+        values = {'rate_hz': f'{self.rate.rate():.3f}', 'count': str(self.rate.count)}
+        p = self.proc.summary()
+        if p['n']:
+            values.update({'proc_ms_mean': f"{p['mean']:.4f}", 'proc_ms_std': f"{p['std']:.4f}",
+                           'proc_ms_median': f"{p['median']:.4f}", 'proc_ms_p99': f"{p['p99']:.4f}"})
+        a = self.input_age.summary()
+        if a['n']:
+            values.update({'input_age_ms_median': f"{a['median']:.3f}",
+                           'input_age_ms_p99': f"{a['p99']:.3f}"})
+        values['rejected_total'] = str(self.rejections.total)
+        for reason, n in sorted(self.rejections.by_reason.items()):
+            values[f'rejected.{reason}'] = str(n)
+        values.update(self.extra)
+        st.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        return st
+
+    def publish(self) -> None:
+        msg = DiagnosticArray()
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        msg.status = [self.status()]
+        self._pub.publish(msg)
+
+
+def parse_diagnostic_values(status: DiagnosticStatus) -> dict[str, float | str]:
+    """KeyValue list -> dict, numbers converted to float."""
+    out: dict[str, float | str] = {}
+    for kv in status.values:
+        try:
+            out[kv.key] = float(kv.value)
+        except ValueError:
+            out[kv.key] = kv.value
+    return out
+
+
+class Timer:
+    """``with Timer() as t: ...`` then ``t.ms``."""
+
+    def __enter__(self) -> 'Timer':
+        self._t0 = time.perf_counter()
+        self.ms = math.nan
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.ms = (time.perf_counter() - self._t0) * 1e3
+
+
+# ----------------------------------------------------------------------------- main()
+
+def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
+             executor_factory: Callable | None = None) -> int:
+    """The standard node main: init, build, spin, clean shutdown on Ctrl-C/SIGTERM.
+
+    A constructor error (bad parameter, missing file) is printed as one clear
+    line and the process exits with code 2, without a traceback flood.
+    """
+    rclpy.init(args=list(args) if args is not None else sys.argv)
+    node = None
+    code = 0
+    try:
+        try:
+            node = factory()
+        except (ValueError, FileNotFoundError, KeyError, RuntimeError) as e:
+            print(f'[FATAL] {type(e).__name__}: {e}', file=sys.stderr, flush=True)
+            code = 2
+            return code
+        if executor_factory is not None:
+            executor = executor_factory()
+            executor.add_node(node)
+            executor.spin()
+        else:
+            rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:  # noqa: BLE001 - report, then exit non-zero
+        traceback.print_exc()
+        code = 1
+    finally:
+        if node is not None:
+            shutdown = getattr(node, 'on_shutdown', None)
+            if callable(shutdown):
+                try:
+                    shutdown()
+                except Exception:  # noqa: BLE001
+                    traceback.print_exc()
+                    code = code or 1
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.try_shutdown()
+    return code

@@ -1,0 +1,1 @@
+"""Multi-camera hand detection fusion with self-calibration (no extrinsics needed)."""

@@ -1,0 +1,1 @@
+"""Optimisation-based retargeting of the human hand onto any robot hand."""

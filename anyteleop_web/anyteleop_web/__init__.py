@@ -1,0 +1,1 @@
+"""meshcat web viewer and status page for remote and collaborative teleoperation."""

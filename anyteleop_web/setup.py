@@ -1,0 +1,24 @@
+from setuptools import find_packages, setup
+
+PACKAGE = 'anyteleop_web'
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
+        ('share/' + PACKAGE, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='AnyTeleop developers',
+    maintainer_email='anyteleop@example.com',
+    description='meshcat web viewer and status page for remote and collaborative teleoperation.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+
+        ],
+    },
+)
