@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import collections
 import os
+import signal as _signal
 import threading
 import time
 from pathlib import Path
@@ -71,7 +72,7 @@ class NodeProcess:
     def signal(self, sig: int) -> None:
         process.signal_group(self.proc, sig)
 
-    def stop(self, timeout: float = 10.0, sig: int = signal.SIGINT) -> int:
+    def stop(self, timeout: float = 10.0, sig: int = _signal.SIGINT) -> int:
         code = process.stop(self.proc, timeout=timeout, first=sig)
         self._reader.join(timeout=2)
         return code
