@@ -19,7 +19,8 @@ setup(
     entry_points={
         'console_scripts': [
             'anyteleop = anyteleop_bringup.cli:main',
-            'recorder = anyteleop_bringup.recorder_node:main'
+            'recorder = anyteleop_bringup.recorder_node:main',
+            'sequence_publisher = anyteleop_bringup.sequence_publisher:main',
         ],
     },
 )

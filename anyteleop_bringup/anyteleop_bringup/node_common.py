@@ -125,13 +125,14 @@ class DiagnosticsReporter:
         self.extra[key] = value if isinstance(value, str) else repr(value) \
             if not isinstance(value, float) else f'{value:.6g}'
 
-    def set_level(self, level: int, message: str) -> None:
+    def set_level(self, level, message: str) -> None:
+        """``level``: DiagnosticStatus.OK/WARN/ERROR/STALE (bytes in rclpy) or 0-3."""
         self._level, self._message = level, message
 
     # ---- publishing
     def status(self) -> DiagnosticStatus:
         st = DiagnosticStatus()
-        st.level = bytes([self._level]) if isinstance(DiagnosticStatus().level, bytes) else self._level
+        st.level = self._level if isinstance(self._level, bytes) else bytes([int(self._level)])
         st.name = self.node.get_fully_qualified_name()
         st.hardware_id = self.module
         st.message = self._message

@@ -1,0 +1,84 @@
+"""The ``anyteleop`` command.
+
+    anyteleop launch GRAPH.yaml [name:=value ...] [--duration S] [--shutdown-timeout S]
+    anyteleop check  GRAPH.yaml [name:=value ...]    validate, print the node commands, start nothing
+    anyteleop list                                   graph files, robots, hands
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from anyteleop_bringup import executables
+from anyteleop_bringup.graph import GraphError, load_graph
+from anyteleop_bringup.robots import RobotConfigError, list_robots, load_registry, project_root
+
+
+def _parse_overrides(items: list[str]) -> dict[str, str]:
+    out = {}
+    for item in items:
+        name, sep, value = item.partition(':=')
+        if not sep or not name:
+            raise GraphError(f'argument {item!r}: expected name:=value')
+        out[name] = value
+    return out
+
+
+def _resolve_graph_path(arg: str) -> Path:
+    p = Path(arg)
+    if p.exists() or p.suffix in ('.yaml', '.yml'):
+        return p
+    return project_root() / 'config' / 'graphs' / f'{arg}.yaml'
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog='anyteleop', description='AnyTeleop graph tools')
+    sub = parser.add_subparsers(dest='cmd', required=True)
+    p_launch = sub.add_parser('launch', help='start a node graph')
+    p_check = sub.add_parser('check', help='validate a node graph without starting it')
+    for p in (p_launch, p_check):
+        p.add_argument('graph', help='graph file, or the name of one in config/graphs/')
+        p.add_argument('overrides', nargs='*', help='name:=value for the graph args')
+    p_launch.add_argument('--duration', type=float, default=None, help='stop cleanly after S seconds')
+    p_launch.add_argument('--shutdown-timeout', type=float, default=5.0,
+                          help='seconds to wait after SIGINT (then SIGTERM, then SIGKILL)')
+    sub.add_parser('list', help='list graph files, robots and hands')
+    ns = parser.parse_args(argv)
+
+    if ns.cmd == 'list':
+        graphs = sorted((project_root() / 'config' / 'graphs').glob('*.yaml'))
+        print('graphs:', ', '.join(g.stem for g in graphs) or 'none')
+        print('robots:', ', '.join(list_robots()) or 'none')
+        try:
+            reg = load_registry()
+            print('arms:  ', ', '.join(sorted(reg.arms)))
+            print('hands: ', ', '.join(sorted(reg.hands)))
+        except RobotConfigError as e:
+            print(f'registry: {e}', file=sys.stderr)
+            return 2
+        return 0
+
+    try:
+        graph = load_graph(_resolve_graph_path(ns.graph), _parse_overrides(ns.overrides),
+                           executable_check=executables.resolve)
+    except GraphError as e:
+        print(f'anyteleop: error: {e}', file=sys.stderr)
+        print('anyteleop: nothing was started', file=sys.stderr)
+        return 2
+    if ns.cmd == 'check':
+        from anyteleop_bringup.launcher import ManagedNode  # noqa: F401 (import check)
+        for spec in graph.nodes:
+            argv = executables.resolve(spec.package, spec.executable) + spec.arguments + spec.ros_args(None)
+            print(f'{spec.fqn}: {" ".join(argv)}')
+            if spec.parameters:
+                print('    parameters: ' + ', '.join(f'{k}={v!r}' for k, v in spec.parameters.items()))
+        print(f'{graph.path}: {len(graph.nodes)} node(s), ok')
+        return 0
+
+    from anyteleop_bringup.launcher import Launcher
+    return Launcher(graph, shutdown_timeout=ns.shutdown_timeout).run(duration=ns.duration)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,303 @@
+"""Node graph files: schema, substitutions, validation (pure Python, no rclpy).
+
+A graph file (``config/graphs/<name>.yaml``) describes the node processes of
+one teleoperation setup::
+
+    args:                          # optional; overridable as name:=value
+      video: ${shared_data}/human_hand_video.mp4
+    nodes:
+      - name: cam0_driver          # ROS node name
+        package: anyteleop_detection
+        executable: camera_driver
+        namespace: /operator0      # optional
+        parameters: {source: video, video_path: "${arg:video}"}   # optional
+        params_files: [config/nodes/camera_driver.yaml]            # optional
+        remappings: {image: /camera/image}                         # optional
+        arguments: []              # optional extra argv before --ros-args
+        env: {FOO: bar}            # optional extra environment
+        respawn: false             # optional: restart when it dies
+        respawn_delay: 1.0         # optional, seconds
+        shutdown_on_exit: false    # optional: a clean exit (code 0) ends the graph
+        enabled: true              # optional: a bool or "${arg:...}" that is true/false
+
+Substitutions in any string: ``${repo}`` (the repository root),
+``${shared_data}`` (``../shared/data`` beside it), ``${arg:NAME}``,
+``${env:NAME}`` (``${env:NAME:-default}``). A string that is exactly one
+substitution takes the type of a YAML scalar when it looks like one
+("30" -> 30, "true" -> True).
+
+:func:`load_graph` returns a :class:`Graph` of :class:`NodeSpec`; every
+problem is a :class:`GraphError` naming the file, the key and what was
+expected, raised before anything is started.
+"""
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import yaml
+
+from anyteleop_bringup.robots import project_root
+
+_SUBST = re.compile(r'\$\{([^}]*)\}')
+_NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
+_NAMESPACE = re.compile(r'^(/[A-Za-z][A-Za-z0-9_]*)*/?$')
+NODE_KEYS = {'name', 'package', 'executable', 'namespace', 'parameters', 'params_files', 'remappings',
+             'arguments', 'env', 'respawn', 'respawn_delay', 'shutdown_on_exit', 'enabled'}
+TOP_KEYS = {'args', 'nodes', 'description'}
+
+
+class GraphError(ValueError):
+    """A graph file is wrong. The message names the file, the key and what was expected."""
+
+
+@dataclass
+class NodeSpec:
+    name: str
+    package: str
+    executable: str
+    namespace: str = '/'
+    parameters: dict[str, Any] = field(default_factory=dict)
+    params_files: list[Path] = field(default_factory=list)
+    remappings: dict[str, str] = field(default_factory=dict)
+    arguments: list[str] = field(default_factory=list)
+    env: dict[str, str] = field(default_factory=dict)
+    respawn: bool = False
+    respawn_delay: float = 1.0
+    shutdown_on_exit: bool = False
+
+    @property
+    def fqn(self) -> str:
+        ns = self.namespace.rstrip('/')
+        return f'{ns}/{self.name}'
+
+    def ros_params_yaml(self) -> str:
+        """The inline parameters as a standard ROS 2 params file (for --params-file)."""
+        return yaml.safe_dump({self.fqn: {'ros__parameters': self.parameters}}, sort_keys=False)
+
+    def ros_args(self, inline_params_file: Path | None) -> list[str]:
+        """``--ros-args`` part of the argv."""
+        args = ['--ros-args', '-r', f'__node:={self.name}']
+        if self.namespace not in ('', '/'):
+            args += ['-r', f'__ns:={self.namespace}']
+        for f in self.params_files:
+            args += ['--params-file', str(f)]
+        if inline_params_file is not None:
+            args += ['--params-file', str(inline_params_file)]
+        for src, dst in self.remappings.items():
+            args += ['-r', f'{src}:={dst}']
+        return args
+
+
+@dataclass
+class Graph:
+    path: Path
+    nodes: list[NodeSpec]
+    args: dict[str, Any]
+    description: str = ''
+
+
+# --------------------------------------------------------------------------- substitutions
+
+def _yaml_scalar(text: str) -> Any:
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+    return value if isinstance(value, (bool, int, float)) else text
+
+
+def substitute(value: Any, args: Mapping[str, Any], where: str, path: Path) -> Any:
+    """Apply ${...} substitutions recursively."""
+    if isinstance(value, dict):
+        return {k: substitute(v, args, f'{where}.{k}', path) for k, v in value.items()}
+    if isinstance(value, list):
+        return [substitute(v, args, f'{where}[{i}]', path) for i, v in enumerate(value)]
+    if not isinstance(value, str) or '${' not in value:
+        return value
+
+    def lookup(expr: str) -> str:
+        if expr == 'repo':
+            return str(project_root())
+        if expr == 'shared_data':
+            return str(Path(os.environ.get('ANYTELEOP_SHARED_DATA', project_root().parent / 'shared' / 'data')))
+        kind, _, rest = expr.partition(':')
+        if kind == 'arg':
+            if rest not in args:
+                raise GraphError(f'{path}: {where}: unknown argument ${{arg:{rest}}}; '
+                                 f'declared args: {sorted(args) or "none"}')
+            return str(args[rest])
+        if kind == 'env':
+            name, sep, default = rest.partition(':-')
+            if name in os.environ:
+                return os.environ[name]
+            if sep:
+                return default
+            raise GraphError(f'{path}: {where}: environment variable {name!r} is not set '
+                             f'(use ${{env:{name}:-default}} for a default)')
+        raise GraphError(f'{path}: {where}: unknown substitution ${{{expr}}}; expected ${{repo}}, '
+                         f'${{shared_data}}, ${{arg:NAME}} or ${{env:NAME}}')
+
+    whole = _SUBST.fullmatch(value)
+    if whole:
+        return _yaml_scalar(lookup(whole.group(1)))
+    return _SUBST.sub(lambda m: lookup(m.group(1)), value)
+
+
+# --------------------------------------------------------------------------- parameter checks
+
+def _check_param_value(value: Any, where: str, path: Path) -> None:
+    """ROS parameters: bool, int, float, str, or a non-empty list of one of those; nested
+    mappings are parameter namespaces (dotted names)."""
+    if isinstance(value, dict):
+        for k, v in value.items():
+            if not isinstance(k, str):
+                raise GraphError(f'{path}: {where}: parameter names must be strings, got {k!r}')
+            _check_param_value(v, f'{where}.{k}', path)
+        return
+    if isinstance(value, (bool, int, float, str)):
+        return
+    if isinstance(value, list):
+        if not value:
+            raise GraphError(f'{path}: {where}: an empty list has no ROS parameter type; '
+                             f'omit the parameter or give at least one element')
+        kinds = {bool if isinstance(v, bool) else type(v) for v in value}
+        if kinds <= {int, float} and bool not in kinds:
+            return
+        if len(kinds) != 1 or not kinds <= {bool, int, float, str}:
+            raise GraphError(f'{path}: {where}: a ROS parameter list must hold one scalar type '
+                             f'(all bool, all numbers or all strings), got {value!r}')
+        return
+    raise GraphError(f'{path}: {where}: a ROS parameter must be a bool, number, string, list or mapping, '
+                     f'got {type(value).__name__} {value!r}')
+
+
+def check_params_file(file: Path, where: str, path: Path) -> None:
+    """A standard ROS 2 params file: {node_name: {ros__parameters: {...}}}."""
+    if not file.exists():
+        raise GraphError(f'{path}: {where}: params file {file} does not exist')
+    try:
+        data = yaml.safe_load(file.read_text())
+    except yaml.YAMLError as e:
+        raise GraphError(f'{path}: {where}: params file {file} is malformed YAML: {e}') from e
+    if not isinstance(data, dict) or not data:
+        raise GraphError(f'{path}: {where}: params file {file} must map node names to '
+                         f'{{ros__parameters: {{...}}}}')
+    for node, body in data.items():
+        if not isinstance(body, dict) or 'ros__parameters' not in body:
+            raise GraphError(f'{path}: {where}: params file {file}: entry {node!r} needs a '
+                             f'"ros__parameters" mapping')
+        _check_param_value(body['ros__parameters'] or {}, f'{where} ({file.name}: {node})', path)
+
+
+# --------------------------------------------------------------------------- loading
+
+def _typed(d: dict, key: str, types: tuple, where: str, path: Path, default: Any = None) -> Any:
+    value = d.get(key, default)
+    if value is not None and not isinstance(value, types):
+        names = ' or '.join(t.__name__ for t in types)
+        raise GraphError(f'{path}: {where}.{key}: expected {names}, got {type(value).__name__} {value!r}')
+    return value
+
+
+def _truthy(value: Any, where: str, path: Path) -> bool:
+    if isinstance(value, bool):
+        return value
+    raise GraphError(f'{path}: {where}: expected true or false, got {value!r}')
+
+
+def load_graph(path: str | Path, overrides: Mapping[str, str] | None = None,
+               executable_check: Callable[[str, str], None] | None = None) -> Graph:
+    """Parse and validate a graph file.
+
+    ``overrides`` are ``name:=value`` arguments from the command line (they must
+    name declared args). ``executable_check(package, executable)`` raises when
+    an executable does not exist (the launcher passes the real resolver).
+    """
+    path = Path(path)
+    if not path.exists():
+        raise GraphError(f'graph file {path} does not exist')
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as e:
+        raise GraphError(f'{path}: malformed YAML: {e}') from e
+    if not isinstance(data, dict):
+        raise GraphError(f'{path}: expected a mapping with a "nodes" list at the top level')
+    unknown = set(data) - TOP_KEYS
+    if unknown:
+        raise GraphError(f'{path}: unknown top-level key(s) {sorted(unknown)}; expected {sorted(TOP_KEYS)}')
+    declared = data.get('args') or {}
+    if not isinstance(declared, dict):
+        raise GraphError(f'{path}: args: expected a mapping name -> default value')
+    args: dict[str, Any] = {}
+    for k, v in declared.items():
+        args[k] = substitute(v, args, f'args.{k}', path)
+    for k, v in (overrides or {}).items():
+        if k not in args:
+            raise GraphError(f'{path}: command-line argument {k}:={v} is not declared; '
+                             f'declared args: {sorted(args) or "none"}')
+        args[k] = _yaml_scalar(v)
+    nodes_raw = data.get('nodes')
+    if not isinstance(nodes_raw, list) or not nodes_raw:
+        raise GraphError(f'{path}: nodes: expected a non-empty list of node entries')
+
+    root = project_root()
+    nodes: list[NodeSpec] = []
+    seen: set[str] = set()
+    for i, raw in enumerate(nodes_raw):
+        where = f'nodes[{i}]'
+        if not isinstance(raw, dict):
+            raise GraphError(f'{path}: {where}: expected a mapping, got {raw!r}')
+        raw = substitute(raw, args, where, path)
+        unknown = set(raw) - NODE_KEYS
+        if unknown:
+            raise GraphError(f'{path}: {where}: unknown key(s) {sorted(unknown)}; expected {sorted(NODE_KEYS)}')
+        if not _truthy(raw.get('enabled', True), f'{where}.enabled', path):
+            continue
+        for key in ('name', 'package', 'executable'):
+            if not isinstance(raw.get(key), str) or not raw[key]:
+                raise GraphError(f'{path}: {where}.{key}: required, a non-empty string')
+        name = raw['name']
+        where = f'nodes[{i}] ({name})'
+        if not _NAME.match(name):
+            raise GraphError(f'{path}: {where}.name: {name!r} is not a valid ROS node name')
+        ns = _typed(raw, 'namespace', (str,), where, path, '/')
+        if not _NAMESPACE.match(ns):
+            raise GraphError(f'{path}: {where}.namespace: {ns!r} is not an absolute ROS namespace like /operator0')
+        params = _typed(raw, 'parameters', (dict,), where, path, {}) or {}
+        _check_param_value(params, f'{where}.parameters', path)
+        files = []
+        for j, f in enumerate(_typed(raw, 'params_files', (list,), where, path, []) or []):
+            fp = Path(f)
+            fp = fp if fp.is_absolute() else root / fp
+            check_params_file(fp, f'{where}.params_files[{j}]', path)
+            files.append(fp)
+        remaps = _typed(raw, 'remappings', (dict,), where, path, {}) or {}
+        for src, dst in remaps.items():
+            if not isinstance(src, str) or not isinstance(dst, str) or not src or not dst:
+                raise GraphError(f'{path}: {where}.remappings: expected topic -> topic strings, '
+                                 f'got {src!r}: {dst!r}')
+        arguments = [str(a) for a in (_typed(raw, 'arguments', (list,), where, path, []) or [])]
+        env = {str(k): str(v) for k, v in (_typed(raw, 'env', (dict,), where, path, {}) or {}).items()}
+        spec = NodeSpec(
+            name=name, package=raw['package'], executable=raw['executable'], namespace=ns,
+            parameters=params, params_files=files, remappings=remaps, arguments=arguments, env=env,
+            respawn=_truthy(raw.get('respawn', False), f'{where}.respawn', path),
+            respawn_delay=float(_typed(raw, 'respawn_delay', (int, float), where, path, 1.0)),
+            shutdown_on_exit=_truthy(raw.get('shutdown_on_exit', False), f'{where}.shutdown_on_exit', path),
+        )
+        if spec.fqn in seen:
+            raise GraphError(f'{path}: {where}: duplicate node {spec.fqn}')
+        seen.add(spec.fqn)
+        if executable_check is not None:
+            try:
+                executable_check(spec.package, spec.executable)
+            except LookupError as e:
+                raise GraphError(f'{path}: {where}: {e}') from e
+        nodes.append(spec)
+    if not nodes:
+        raise GraphError(f'{path}: every node is disabled')
+    return Graph(path=path, nodes=nodes, args=args, description=str(data.get('description', '')))

@@ -1,0 +1,194 @@
+"""Start a node graph, one process per node, and supervise it (pure Python, no rclpy).
+
+* every node's output is printed line by line, prefixed with ``[<node>]``;
+* Ctrl-C / SIGTERM of the launcher -> SIGINT to every node, then SIGTERM,
+  then SIGKILL after ``shutdown_timeout`` each; the launcher exits 0;
+* a node that dies (non-zero exit or killed by a signal) is reported with its
+  name, exit code and last output lines, the graph is shut down and the
+  launcher exits 1 - unless the node is marked ``respawn``, then it restarts;
+* a node that exits cleanly (code 0) is reported; the graph keeps running
+  unless the node is marked ``shutdown_on_exit``;
+* node processes die with the launcher even when it is SIGKILLed
+  (``PR_SET_PDEATHSIG``, see :mod:`anyteleop_bringup.process`).
+"""
+from __future__ import annotations
+
+import collections
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import TextIO
+
+from anyteleop_bringup import executables, process
+from anyteleop_bringup.graph import Graph, NodeSpec
+
+LAST_LINES = 20
+
+
+def _describe_exit(code: int) -> str:
+    if code < 0:
+        try:
+            return f'killed by {signal.Signals(-code).name}'
+        except ValueError:
+            return f'killed by signal {-code}'
+    return f'exit code {code}'
+
+
+class ManagedNode:
+    """One node process of the graph, with its output reader."""
+
+    def __init__(self, spec: NodeSpec, params_dir: Path, out: TextIO, lock: threading.Lock) -> None:
+        self.spec = spec
+        self.out = out
+        self.lock = lock
+        self.last = collections.deque(maxlen=LAST_LINES)
+        self.proc: subprocess.Popen | None = None
+        self.reader: threading.Thread | None = None
+        self.restarts = 0
+        self.respawn_at: float | None = None
+        self.inline_params: Path | None = None
+        if spec.parameters:
+            self.inline_params = params_dir / f'{spec.fqn.strip("/").replace("/", "__")}.yaml'
+            self.inline_params.write_text(spec.ros_params_yaml())
+        self.argv = (executables.resolve(spec.package, spec.executable) + spec.arguments
+                     + spec.ros_args(self.inline_params))
+
+    @property
+    def label(self) -> str:
+        return self.spec.fqn.lstrip('/')
+
+    def start(self) -> None:
+        env = dict(os.environ)
+        env.setdefault('PYTHONUNBUFFERED', '1')
+        env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+        env.update(self.spec.env)
+        self.proc = process.spawn(self.argv, env=env)
+        self.reader = threading.Thread(target=self._read, args=(self.proc,), daemon=True)
+        self.reader.start()
+
+    def _read(self, proc: subprocess.Popen) -> None:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            line = line.rstrip('\n')
+            self.last.append(line)
+            with self.lock:
+                self.out.write(f'[{self.label}] {line}\n')
+                self.out.flush()
+
+    def poll(self) -> int | None:
+        return None if self.proc is None else self.proc.poll()
+
+    def alive(self) -> bool:
+        return self.proc is not None and self.proc.poll() is None
+
+    def join_output(self) -> None:
+        if self.reader is not None:
+            self.reader.join(timeout=2)
+
+
+class Launcher:
+    def __init__(self, graph: Graph, shutdown_timeout: float = 5.0, out: TextIO | None = None) -> None:
+        self.graph = graph
+        self.shutdown_timeout = shutdown_timeout
+        self.out = out or sys.stdout
+        self.lock = threading.Lock()
+        self._tmp = tempfile.TemporaryDirectory(prefix='anyteleop-launch-')
+        # resolve every executable before starting anything
+        self.nodes = [ManagedNode(s, Path(self._tmp.name), self.out, self.lock) for s in graph.nodes]
+        self._stop_requested: str | None = None
+        self.result = 0
+
+    def say(self, text: str) -> None:
+        with self.lock:
+            self.out.write(f'[anyteleop] {text}\n')
+            self.out.flush()
+
+    def _on_signal(self, signum, _frame) -> None:
+        self._stop_requested = signal.Signals(signum).name
+
+    def request_stop(self, reason: str = 'requested') -> None:
+        self._stop_requested = reason
+
+    def run(self, duration: float | None = None, install_signal_handlers: bool = True) -> int:
+        old = {}
+        if install_signal_handlers:
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                old[sig] = signal.signal(sig, self._on_signal)
+        try:
+            self.say(f'starting {len(self.nodes)} node(s) of {self.graph.path}')
+            for n in self.nodes:
+                n.start()
+                self.say(f'started {n.label} (pid {n.proc.pid}): {" ".join(n.argv)}')
+            deadline = None if duration is None else time.monotonic() + duration
+            while self._stop_requested is None:
+                if deadline is not None and time.monotonic() >= deadline:
+                    self._stop_requested = f'duration of {duration:g} s elapsed'
+                    break
+                self._check_nodes()
+                time.sleep(0.05)
+            self.say(f'shutting down ({self._stop_requested})')
+            self._shutdown()
+            return self.result
+        finally:
+            for sig, handler in old.items():
+                signal.signal(sig, handler)
+            self._tmp.cleanup()
+
+    def _check_nodes(self) -> None:
+        now = time.monotonic()
+        for n in self.nodes:
+            if n.respawn_at is not None:
+                if now >= n.respawn_at:
+                    n.respawn_at = None
+                    n.restarts += 1
+                    n.start()
+                    self.say(f'respawned {n.label} (pid {n.proc.pid}, restart {n.restarts})')
+                continue
+            code = n.poll()
+            if code is None:
+                continue
+            n.join_output()
+            spec = n.spec
+            if spec.respawn:
+                self.say(f'node {n.label} exited ({_describe_exit(code)}); respawning in {spec.respawn_delay:g} s')
+                n.respawn_at = now + spec.respawn_delay
+                n.proc = None
+            elif code == 0:
+                self.say(f'node {n.label} finished (exit code 0)')
+                n.proc = None
+                if spec.shutdown_on_exit:
+                    self._stop_requested = f'{n.label} finished'
+            else:
+                tail = '\n'.join(f'    {line}' for line in n.last) or '    (no output)'
+                self.say(f'ERROR: node {n.label} died ({_describe_exit(code)}); last output:\n{tail}')
+                n.proc = None
+                self.result = 1
+                self._stop_requested = f'{n.label} died'
+
+    def _shutdown(self) -> None:
+        alive = [n for n in self.nodes if n.alive()]
+        for sig, wait in ((signal.SIGINT, self.shutdown_timeout), (signal.SIGTERM, self.shutdown_timeout),
+                          (signal.SIGKILL, 5.0)):
+            if not alive:
+                break
+            if sig != signal.SIGINT:
+                self.say(f'{", ".join(n.label for n in alive)} still running: sending {sig.name}')
+            for n in alive:
+                process.signal_group(n.proc, sig)
+            end = time.monotonic() + wait
+            while time.monotonic() < end and any(n.alive() for n in alive):
+                time.sleep(0.02)
+            alive = [n for n in alive if n.alive()]
+        for n in self.nodes:
+            if n.proc is not None:
+                code = n.proc.wait()
+                process.signal_group(n.proc, signal.SIGKILL)   # stragglers of the group
+                n.join_output()
+                if code not in (0, -signal.SIGINT, -signal.SIGTERM):
+                    self.say(f'node {n.label} ended with {_describe_exit(code)} during shutdown')
+        self.say('all nodes stopped')

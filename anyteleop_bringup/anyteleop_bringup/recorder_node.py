@@ -1,0 +1,158 @@
+"""Recorder node: writes chosen topics to a rosbag2 (mcap or sqlite3) with their exact wire bytes.
+
+Parameters
+    output (str)            bag directory; default ``bags/anyteleop_<date>_<time>`` (relative to cwd)
+    storage (str)           ``mcap`` (default) or ``sqlite3``
+    topics (str[])          topics to record (relative names resolve in the node's namespace)
+    all_topics (bool)       record every topic seen (default false); ``exclude_regex`` filters
+    exclude_regex (str)     topics matching it are not recorded when all_topics is set
+    discovery_period (s)    how often the graph is scanned for the topics (default 0.5)
+    drain_timeout (s)       on Ctrl-C/SIGTERM, keep receiving until the topics are quiet for
+                            0.1 s or this long (default 1.0), then finalise the bag
+
+Subscriptions are raw (``raw=True``), so the bag stores the bytes DDS
+delivered, as ``ros2 bag record`` does. The subscription QoS follows the
+publishers (reliable only if every publisher is reliable, transient local only
+if every publisher is), and the publishers' QoS goes into the metadata.
+"""
+from __future__ import annotations
+
+import datetime
+import importlib
+import re
+import signal
+import sys
+import threading
+import time
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from anyteleop_bringup.bag import BagError, BagWriter, qos_to_rosbags
+from anyteleop_bringup.node_common import DiagnosticsReporter
+
+
+def message_class(typename: str):
+    """``pkg/msg/Name`` -> the rclpy message class."""
+    pkg, kind, name = typename.split('/')
+    return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
+
+
+class RecorderNode(Node):
+    def __init__(self) -> None:
+        super().__init__('recorder')
+        stamp = datetime.datetime.now().strftime('%Y%m%d_%H%M%S')
+        self.output = self.declare_parameter('output', f'bags/anyteleop_{stamp}').value
+        storage = self.declare_parameter('storage', 'mcap').value
+        self.all_topics = self.declare_parameter('all_topics', False).value
+        self.exclude = self.declare_parameter('exclude_regex', '').value
+        topics = self.declare_parameter('topics', rclpy.Parameter.Type.STRING_ARRAY).value \
+            if not self.has_parameter('topics') else self.get_parameter('topics').value
+        period = self.declare_parameter('discovery_period', 0.5).value
+        self.drain_timeout = self.declare_parameter('drain_timeout', 1.0).value
+        if not topics and not self.all_topics:
+            raise ValueError('recorder: set parameter "topics" (a list of topic names) or all_topics:=true')
+        self.wanted = {self.resolve_topic_name(t) for t in (topics or []) if t}
+        self._exclude_re = re.compile(self.exclude) if self.exclude else None
+        try:
+            self.writer = BagWriter(self.output, storage)
+        except BagError as e:
+            raise ValueError(str(e)) from e
+        self.lock = threading.Lock()
+        self.subs = {}
+        self.last_rx = time.monotonic()
+        self.diag = DiagnosticsReporter(self, 'recorder')
+        self.diag.set('output', str(self.output))
+        self.create_timer(period, self.discover)
+        self.discover()
+        self.get_logger().info(f'recording {sorted(self.wanted) if not self.all_topics else "all topics"} '
+                               f'to {self.output} ({storage})')
+
+    def _want(self, topic: str) -> bool:
+        if topic in self.wanted:
+            return True
+        if not self.all_topics or topic.startswith('/rosout') or topic == '/parameter_events':
+            return False
+        return not (self._exclude_re and self._exclude_re.search(topic))
+
+    def discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.subs or not self._want(topic):
+                continue
+            if len(types) != 1:
+                self.diag.reject('ambiguous_type', f'{topic} has types {types}; not recorded')
+                continue
+            infos = self.get_publishers_info_by_topic(topic)
+            if not infos:
+                continue
+            reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+            latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+            qos = QoSProfile(depth=1000,
+                             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+            typename = types[0]
+            try:
+                cls = message_class(typename)
+                with self.lock:
+                    self.writer.add_topic(topic, typename, qos_to_rosbags(reliable, latched))
+                ours = self.writer.type_hash(typename)
+                wire = str(infos[0].topic_type_hash)
+                if wire and 'RIHS01_' in wire and wire != ours:
+                    self.get_logger().warning(f'{topic}: type hash in the bag {ours} differs from the '
+                                              f'publisher\'s {wire}')
+            except (BagError, ImportError, AttributeError, ValueError) as e:
+                self.diag.reject('unknown_type', f'{topic} ({typename}): {e}')
+                self.subs[topic] = None
+                continue
+            self.subs[topic] = self.create_subscription(
+                cls, topic, lambda data, t=topic: self.on_message(t, data), qos, raw=True)
+            self.get_logger().info(f'recording {topic} [{typename}]')
+
+    def on_message(self, topic: str, data: bytes) -> None:
+        now = self.get_clock().now().nanoseconds
+        with self.lock:
+            self.writer.write(topic, data, now)
+        self.last_rx = time.monotonic()
+        self.diag.tick()
+
+    def finish(self) -> None:
+        with self.lock:
+            self.writer.close()
+        counts = ', '.join(f'{s.topic}: {s.count}' for s in self.writer.stats.values()) or 'no messages'
+        self.get_logger().info(f'bag {self.output} finalised ({counts})')
+
+
+def main(args=None) -> int:
+    # Own signal handling: on SIGINT/SIGTERM the node keeps receiving what is
+    # already in flight (drain), then finalises the bag, then shuts down.
+    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    try:
+        node = RecorderNode()
+    except (ValueError, RuntimeError) as e:
+        print(f'[FATAL] recorder: {e}', file=sys.stderr, flush=True)
+        rclpy.try_shutdown()
+        return 2
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while not stop.is_set():
+            executor.spin_once(timeout_sec=0.05)
+        end = time.monotonic() + node.drain_timeout
+        while time.monotonic() < end and time.monotonic() - node.last_rx < 0.1:
+            executor.spin_once(timeout_sec=0.02)
+    finally:
+        node.finish()
+        executor.remove_node(node)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
