@@ -1,0 +1,92 @@
+"""Graph file parsing and validation: every bad input is one clear error naming file and key."""
+from pathlib import Path
+
+import pytest
+import yaml
+
+from anyteleop_bringup import executables
+from anyteleop_bringup.graph import GraphError, load_graph
+
+
+def write(tmp_path: Path, data, name='g.yaml') -> Path:
+    p = tmp_path / name
+    p.write_text(data if isinstance(data, str) else yaml.safe_dump(data))
+    return p
+
+
+NODE = {'name': 'pub', 'package': 'anyteleop_bringup', 'executable': 'sequence_publisher'}
+
+
+def test_minimal_graph_and_ros_args(tmp_path):
+    g = load_graph(write(tmp_path, {'nodes': [dict(NODE, namespace='/operator0', parameters={'a': 1},
+                                                     remappings={'x': '/y'})]}),
+                   executable_check=executables.resolve)
+    (spec,) = g.nodes
+    assert spec.fqn == '/operator0/pub'
+    args = spec.ros_args(Path('/tmp/p.yaml'))
+    assert args[:3] == ['--ros-args', '-r', '__node:=pub']
+    assert '__ns:=/operator0' in args and 'x:=/y' in args
+    assert args[args.index('--params-file') + 1] == '/tmp/p.yaml'
+    params = yaml.safe_load(spec.ros_params_yaml())
+    assert params == {'/operator0/pub': {'ros__parameters': {'a': 1}}}
+
+
+def test_substitutions_and_overrides(tmp_path, monkeypatch):
+    monkeypatch.setenv('ANYTELEOP_TEST_VALUE', 'from-env')
+    g = load_graph(write(tmp_path, {
+        'args': {'rate': 30, 'flag': False},
+        'nodes': [dict(NODE, parameters={'rate': '${arg:rate}', 'path': '${repo}/x', 'e': '${env:ANYTELEOP_TEST_VALUE}',
+                                         'd': '${env:ANYTELEOP_UNSET_VAR:-dflt}'}),
+                  dict(NODE, name='off', enabled='${arg:flag}')]}),
+        overrides={'rate': '60'})
+    (spec,) = g.nodes        # the disabled node is dropped
+    assert spec.parameters['rate'] == 60           # typed, from the override
+    assert spec.parameters['path'].endswith('/x') and Path(spec.parameters['path']).parent.is_dir()
+    assert spec.parameters['e'] == 'from-env' and spec.parameters['d'] == 'dflt'
+
+
+@pytest.mark.parametrize('data, expected', [
+    ('nodes: [ {name: a, package: b', 'malformed YAML'),
+    ({'nodes': []}, 'nodes: expected a non-empty list'),
+    ({'nodez': [NODE]}, "unknown top-level key(s) ['nodez']"),
+    ({'nodes': [{'name': 'a', 'package': 'anyteleop_bringup'}]}, 'nodes[0].executable: required'),
+    ({'nodes': [dict(NODE, executable='no_such_exe')]}, "has no executable 'no_such_exe'"),
+    ({'nodes': [dict(NODE, package='no_such_package')]}, "package 'no_such_package' is not installed"),
+    ({'nodes': [dict(NODE, name='bad-name')]}, 'is not a valid ROS node name'),
+    ({'nodes': [dict(NODE, namespace='relative')]}, 'is not an absolute ROS namespace'),
+    ({'nodes': [dict(NODE, parameters={'x': None})]}, 'nodes[0] (pub).parameters.x: a ROS parameter must be'),
+    ({'nodes': [dict(NODE, parameters={'x': []})]}, 'an empty list has no ROS parameter type'),
+    ({'nodes': [dict(NODE, parameters={'x': [1, 'a']})]}, 'must hold one scalar type'),
+    ({'nodes': [dict(NODE, params_files=['config/none.yaml'])]}, 'params file'),
+    ({'nodes': [dict(NODE, parameters={'r': '${arg:missing}'})]}, 'unknown argument ${arg:missing}'),
+    ({'nodes': [dict(NODE, parameters={'r': '${foo}'})]}, 'unknown substitution ${foo}'),
+    ({'nodes': [dict(NODE, respawn='yes')]}, 'respawn: expected true or false'),
+    ({'nodes': [NODE, NODE]}, 'duplicate node /pub'),
+    ({'nodes': [dict(NODE, colour='red')]}, "unknown key(s) ['colour']"),
+])
+def test_bad_graphs_are_rejected_with_file_and_key(tmp_path, data, expected):
+    path = write(tmp_path, data)
+    with pytest.raises(GraphError) as e:
+        load_graph(path, executable_check=executables.resolve)
+    assert str(path) in str(e.value)
+    assert expected in str(e.value)
+
+
+def test_missing_file_and_undeclared_override(tmp_path):
+    with pytest.raises(GraphError, match='does not exist'):
+        load_graph(tmp_path / 'nope.yaml')
+    with pytest.raises(GraphError, match='is not declared'):
+        load_graph(write(tmp_path, {'nodes': [NODE]}), overrides={'speed': '3'})
+
+
+def test_bad_params_file_content(tmp_path):
+    pf = tmp_path / 'p.yaml'
+    pf.write_text(yaml.safe_dump({'node': {'parameters': {'a': 1}}}))
+    with pytest.raises(GraphError, match='needs a "ros__parameters" mapping'):
+        load_graph(write(tmp_path, {'nodes': [dict(NODE, params_files=[str(pf)])]}))
+
+
+def test_every_graph_in_config_is_valid():
+    graphs = sorted((Path(__file__).resolve().parents[2] / 'config' / 'graphs').glob('*.yaml'))
+    for g in graphs:
+        load_graph(g, executable_check=executables.resolve)

@@ -1,0 +1,132 @@
+"""The launcher with real node processes: clean Ctrl-C, a dying node, respawn, no orphans
+after SIGKILL, bad graphs rejected before anything starts."""
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import psutil
+import pytest
+import yaml
+
+from anyteleop_bringup import process
+from anyteleop_bringup.bag import read_bag
+from anyteleop_bringup.testing import wait_for
+
+pytestmark = pytest.mark.graph
+
+PUB = {'name': 'pub', 'package': 'anyteleop_bringup', 'executable': 'sequence_publisher'}
+
+
+class LauncherProcess:
+    def __init__(self, graph: Path, *extra: str):
+        self.proc = process.spawn([sys.executable, '-m', 'anyteleop_bringup.cli', 'launch', str(graph), *extra],
+                                  env=dict(os.environ, PYTHONUNBUFFERED='1'))
+        self.lines: list[str] = []
+        import threading
+        self._t = threading.Thread(target=self._read, daemon=True)
+        self._t.start()
+
+    def _read(self):
+        for line in self.proc.stdout:
+            self.lines.append(line.rstrip('\n'))
+
+    def text(self) -> str:
+        return '\n'.join(self.lines)
+
+    def wait(self, timeout=60) -> int:
+        code = self.proc.wait(timeout=timeout)
+        self._t.join(timeout=2)
+        return code
+
+
+def graph_file(tmp_path, nodes, name='graph.yaml') -> Path:
+    p = tmp_path / name
+    p.write_text(yaml.safe_dump({'nodes': nodes}))
+    return p
+
+
+def node_pids(launcher: LauncherProcess) -> list[int]:
+    return [c.pid for c in psutil.Process(launcher.proc.pid).children(recursive=True)]
+
+
+def test_ctrl_c_stops_every_node_cleanly_and_finalises_the_bag(tmp_path):
+    bag = tmp_path / 'bag'
+    g = graph_file(tmp_path, [
+        dict(PUB, parameters={'joint_states_count': 100000, 'detections_count': 100000, 'wait_for_subscribers': 0}),
+        {'name': 'recorder', 'package': 'anyteleop_bringup', 'executable': 'recorder',
+         'parameters': {'output': str(bag), 'topics': ['/joint_states']}},
+    ])
+    la = LauncherProcess(g)
+    wait_for(lambda: 'recording /joint_states' in la.text() and 'publishing' in la.text(), 30,
+             'recorder and publisher up')
+    pids = node_pids(la)
+    assert len(pids) >= 2
+    time.sleep(0.5)   # let some messages flow
+    la.proc.send_signal(signal.SIGINT)
+    assert la.wait() == 0, la.text()
+    out = la.text()
+    assert '[anyteleop] all nodes stopped' in out
+    assert 'died' not in out and 'SIGKILL' not in out
+    assert '[recorder]' in out and '[pub]' in out            # output prefixed by node name
+    assert not any(psutil.pid_exists(p) and psutil.Process(p).status() != psutil.STATUS_ZOMBIE for p in pids)
+    assert len(read_bag(bag)['/joint_states']) > 10
+
+
+def test_dying_node_is_reported_and_the_graph_stops_nonzero(tmp_path):
+    g = graph_file(tmp_path, [
+        dict(PUB, name='long', parameters={'joint_states_count': 100000, 'detections_count': 100000,
+                                            'wait_for_subscribers': 0}),
+        dict(PUB, name='bad', parameters={'joint_states_rate': -1.0}),   # constructor error -> exit 2
+    ])
+    la = LauncherProcess(g)
+    code = la.wait()
+    out = la.text()
+    assert code == 1, out
+    assert 'ERROR: node bad died (exit code 2)' in out
+    assert 'rates must be positive' in out                 # its last lines are shown
+    assert 'all nodes stopped' in out
+
+
+def test_respawned_node_restarts_instead_of_failing_the_graph(tmp_path):
+    g = graph_file(tmp_path, [dict(PUB, name='flaky', parameters={'joint_states_rate': -1.0},
+                                   respawn=True, respawn_delay=0.2)])
+    la = LauncherProcess(g, '--duration', '6')
+    assert la.wait() == 0, la.text()
+    assert 'respawned flaky' in la.text()
+
+
+def test_sigkill_of_the_launcher_leaves_no_node_behind(tmp_path):
+    g = graph_file(tmp_path, [
+        dict(PUB, name=f'p{i}', parameters={'joint_states_count': 100000, 'wait_for_subscribers': 0})
+        for i in range(2)])
+    la = LauncherProcess(g)
+    wait_for(lambda: la.text().count('publishing') >= 2, 30, 'both nodes publishing')
+    pids = node_pids(la)
+    assert len(pids) >= 2
+    la.proc.kill()
+    la.wait()
+
+    def all_gone():
+        return not any(psutil.pid_exists(p) and psutil.Process(p).status() != psutil.STATUS_ZOMBIE for p in pids)
+    wait_for(all_gone, 10, 'node processes to die with the launcher')
+
+
+def test_bad_graph_is_rejected_and_nothing_starts(tmp_path):
+    g = graph_file(tmp_path, [PUB, dict(PUB, name='x', executable='not_an_executable')])
+    r = subprocess.run([sys.executable, '-m', 'anyteleop_bringup.cli', 'launch', str(g)],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2
+    assert str(g) in r.stderr and "nodes[1] (x)" in r.stderr and "has no executable 'not_an_executable'" in r.stderr
+    assert 'nothing was started' in r.stderr
+    assert 'started' not in r.stdout
+
+
+def test_check_prints_commands(tmp_path):
+    g = graph_file(tmp_path, [dict(PUB, namespace='/operator0')])
+    r = subprocess.run([sys.executable, '-m', 'anyteleop_bringup.cli', 'check', str(g)],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert '/operator0/pub:' in r.stdout and '__ns:=/operator0' in r.stdout
