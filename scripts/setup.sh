@@ -94,4 +94,5 @@ if ! stamp_ok pkgs "$h"; then
   done
   stamp_set pkgs "$h"
 fi
+touch "$VENV/COLCON_IGNORE"   # colcon must not pick up the ROS packages inside the venv
 say "ready ($VENV)"

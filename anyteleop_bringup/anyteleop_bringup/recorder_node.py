@@ -1,7 +1,8 @@
 """Recorder node: writes chosen topics to a rosbag2 (mcap or sqlite3) with their exact wire bytes.
 
 Parameters
-    output (str)            bag directory; default ``bags/anyteleop_<date>_<time>`` (relative to cwd)
+    output (str)            bag directory, ``{stamp}`` replaced by the start date and time;
+                            default ``bags/anyteleop_{stamp}`` (relative to the working directory)
     storage (str)           ``mcap`` (default) or ``sqlite3``
     topics (str[])          topics to record (relative names resolve in the node's namespace)
     all_topics (bool)       record every topic seen (default false); ``exclude_regex`` filters
@@ -45,7 +46,7 @@ class RecorderNode(Node):
     def __init__(self) -> None:
         super().__init__('recorder')
         stamp = datetime.datetime.now().strftime('%Y%m%d_%H%M%S')
-        self.output = self.declare_parameter('output', f'bags/anyteleop_{stamp}').value
+        self.output = self.declare_parameter('output', 'bags/anyteleop_{stamp}').value.replace('{stamp}', stamp)
         storage = self.declare_parameter('storage', 'mcap').value
         self.all_topics = self.declare_parameter('all_topics', False).value
         self.exclude = self.declare_parameter('exclude_regex', '').value
