@@ -10,7 +10,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
     ],
-    install_requires=['setuptools'],
+    install_requires=['setuptools', 'numpy', 'PyYAML'],
     zip_safe=True,
     maintainer='AnyTeleop developers',
     maintainer_email='anyteleop@example.com',
@@ -18,7 +18,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-
+            'fusion_node = anyteleop_fusion.fusion_node:main',
         ],
     },
 )

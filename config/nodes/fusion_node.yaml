@@ -1,0 +1,24 @@
+# Defaults of anyteleop_fusion fusion_node (docs/fusion.md). The camera list
+# (`cameras`, reference camera first) belongs to the graph, not here.
+/**:
+  ros__parameters:
+    pairing_tolerance_s: 0.02        # capture-time difference fused together (< half a 30 Hz frame)
+    max_wait_s: 0.05                 # wait for a missing camera at most this long after a frame's first detection
+    camera_timeout_s: 0.5            # silent camera dropped from pairing/selection; back with its next detection
+    max_stamp_age_s: 1.0             # reject detections captured longer ago
+    max_stamp_future_s: 0.2          # reject detections stamped in the future
+    calibration_file: ""             # e.g. calibration/operator0.yaml ("" = do not save/load)
+    load_calibration: false
+    save_calibration: true
+    calibration_frames: 50           # as in the AnyTeleop paper
+    calibration_min_inlier_fraction: 0.5
+    calibration_outlier_floor_deg: 3.0
+    calibration_outlier_k: 2.5
+    shape_min_scale: 0.03
+    shape_scale_k: 3.0
+    switch_margin: 0.1
+    switch_hold_frames: 3
+    switch_immediate_margin: 0.3
+    min_confidence: 0.0
+    orientation_gain: 0.02
+    position_gain: 0.02
