@@ -1,0 +1,259 @@
+"""The hand detector pipeline of one camera (pure Python, no rclpy).
+
+    from anyteleop_detection.detector import DetectorConfig, HandDetector
+    det = HandDetector(DetectorConfig(model='full', hands='right'))
+    for r in det.process(rgb, stamp_s, intrinsics=intr, depth_m=None):   # one result per configured hand
+        r.state, r.handedness, r.keypoints_wrist, r.wrist_pose, r.pose_source, r.confidence
+
+Per frame: MediaPipe Hands (``mediapipe_hands``) -> the configured hand(s)
+-> 21 keypoints in the wrist frame (``anyteleop_bringup.hand``) -> wrist pose
+in the camera optical frame (``wrist_pose``: RGB-D rigid fit when a depth
+image is given, else RGB-only PnP with a weak-perspective fallback) -> shape
+descriptor and confidence -> tracking state (``tracking``). Results hold
+plain numpy arrays; ``anyteleop_detection.messages`` turns them into
+``anyteleop_msgs/HandDetection``. Nothing non-finite is ever returned: a hand
+whose numbers are not finite is reported lost (``state_reason ==
+'non_finite'``).
+"""
+from __future__ import annotations
+
+import collections
+import dataclasses
+import math
+
+import numpy as np
+
+from anyteleop_bringup.hand import MIDDLE_MCP, NUM_KEYPOINTS, WRIST, shape_descriptor, to_wrist_frame
+from anyteleop_detection.camera_model import CameraIntrinsics
+from anyteleop_detection.depth import DepthLookup
+from anyteleop_detection.mediapipe_hands import MODELS, MediaPipeHands, RawHand
+from anyteleop_detection.tracking import (STATE_LOST, STATE_REACQUIRED, STATE_TRACKING, HandTracker,
+                                          TrackerConfig)
+from anyteleop_detection.wrist_pose import RgbdWristPose, RgbWristPose, WristPose
+
+POSE_SOURCE_NONE = 0
+POSE_SOURCE_RGB = 1
+POSE_SOURCE_RGBD = 2
+HAND_SELECTIONS = ('right', 'left', 'both', 'any')
+
+__all__ = ['DetectorConfig', 'HandDetector', 'HandResult', 'ShapeReference', 'POSE_SOURCE_NONE',
+           'POSE_SOURCE_RGB', 'POSE_SOURCE_RGBD', 'STATE_LOST', 'STATE_TRACKING', 'STATE_REACQUIRED']
+
+
+@dataclasses.dataclass
+class HandResult:
+    """One hand in one frame; the fields of ``anyteleop_msgs/HandDetection`` as numpy."""
+    handedness: str
+    state: int = STATE_LOST
+    state_reason: str = 'lost'
+    handedness_score: float = 0.0
+    keypoints_wrist: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((NUM_KEYPOINTS, 3)))
+    keypoints_image: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((NUM_KEYPOINTS, 2)))
+    keypoints_camera: np.ndarray | None = None
+    wrist_pose: np.ndarray | None = None          # 4x4 in the camera optical frame
+    pose_source: int = POSE_SOURCE_NONE
+    pose_method: str = ''
+    shape_descriptor: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    detection_score: float = 0.0
+    confidence: float = 0.0
+    reprojection_px: float = math.nan
+
+    @property
+    def detected(self) -> bool:
+        return self.state != STATE_LOST
+
+    def is_finite(self) -> bool:
+        arrays = [self.keypoints_wrist, self.keypoints_image, self.shape_descriptor,
+                  [self.handedness_score, self.detection_score, self.confidence]]
+        if self.keypoints_camera is not None:
+            arrays.append(self.keypoints_camera)
+        if self.wrist_pose is not None:
+            arrays.append(self.wrist_pose)
+        return all(np.all(np.isfinite(np.asarray(a, dtype=float))) for a in arrays)
+
+
+@dataclasses.dataclass(frozen=True)
+class DetectorConfig:
+    model: str = 'full'                    # 'full' | 'lite' (MediaPipe model complexity 1 / 0)
+    hands: str = 'right'                   # 'right' | 'left' | 'both' | 'any'
+    max_num_hands: int = 0                 # 0: 1 for one hand, 2 for 'both'
+    min_detection_confidence: float = 0.5
+    min_tracking_confidence: float = 0.5
+    static_image_mode: bool = False
+    image_mirrored: bool = False
+    # RGB-D
+    depth_window_radius: int = 2
+    depth_min_m: float = 0.1
+    depth_max_m: float = 3.0
+    depth_tolerance_m: float = 0.02
+    depth_outlier_m: float = 0.015
+    depth_min_inliers: int = 6
+    # RGB
+    pnp_refine: bool = True
+    # confidence
+    shape_sigma: float = 0.15              # RMS relative descriptor deviation at which the shape term is 0.61
+    # tracking
+    tracker: TrackerConfig = dataclasses.field(default_factory=TrackerConfig)
+
+    def __post_init__(self) -> None:
+        if self.model not in MODELS:
+            raise ValueError(f'model must be one of {sorted(MODELS)}, got {self.model!r}')
+        if self.hands not in HAND_SELECTIONS:
+            raise ValueError(f'hands must be one of {HAND_SELECTIONS}, got {self.hands!r}')
+        if self.max_num_hands < 0 or self.max_num_hands > 4:
+            raise ValueError(f'max_num_hands must be 0 (auto) .. 4, got {self.max_num_hands}')
+        if self.hands == 'both' and self.max_num_hands == 1:
+            raise ValueError("hands 'both' needs max_num_hands >= 2 (or 0 = auto)")
+        if self.shape_sigma <= 0:
+            raise ValueError(f'shape_sigma must be positive, got {self.shape_sigma}')
+
+    @property
+    def wanted(self) -> tuple[str, ...]:
+        return {'right': ('right',), 'left': ('left',), 'both': ('right', 'left'), 'any': ('any',)}[self.hands]
+
+    @property
+    def num_hands(self) -> int:
+        return self.max_num_hands or (2 if self.hands == 'both' else 1)
+
+
+class ShapeReference:
+    """The operator's hand shape over recent tracked frames (median descriptor) and a consistency score."""
+
+    def __init__(self, sigma: float = 0.15, window: int = 90, min_samples: int = 5) -> None:
+        self.sigma = sigma
+        self.min_samples = min_samples
+        self._buf: collections.deque[np.ndarray] = collections.deque(maxlen=window)
+
+    def reference(self) -> np.ndarray | None:
+        if len(self._buf) < self.min_samples:
+            return None
+        return np.median(np.stack(self._buf), axis=0)
+
+    def score(self, descriptor: np.ndarray) -> float:
+        """exp(-0.5 (e / sigma)^2), e the RMS relative deviation from the reference; 1 without a reference."""
+        ref = self.reference()
+        if ref is None:
+            return 1.0
+        e = math.sqrt(float(np.mean(((descriptor - ref) / np.maximum(ref, 1e-6)) ** 2)))
+        return math.exp(-0.5 * (e / self.sigma) ** 2)
+
+    def add(self, descriptor: np.ndarray) -> None:
+        self._buf.append(np.asarray(descriptor, dtype=float))
+
+
+def visible_fraction(uv: np.ndarray, width: int, height: int) -> float:
+    inside = (uv[:, 0] >= 0) & (uv[:, 0] <= width) & (uv[:, 1] >= 0) & (uv[:, 1] <= height)
+    return float(inside.mean())
+
+
+class HandDetector:
+    """MediaPipe + wrist pose + shape + tracking for one camera's frame stream."""
+
+    def __init__(self, config: DetectorConfig | None = None, mediapipe: MediaPipeHands | None = None) -> None:
+        self.config = c = config or DetectorConfig()
+        self.mediapipe = mediapipe or MediaPipeHands(
+            model=c.model, max_num_hands=c.num_hands, min_detection_confidence=c.min_detection_confidence,
+            min_tracking_confidence=c.min_tracking_confidence, static_image_mode=c.static_image_mode,
+            image_mirrored=c.image_mirrored)
+        self.rgbd = RgbdWristPose(lookup=DepthLookup(radius=c.depth_window_radius, min_depth=c.depth_min_m,
+                                                     max_depth=c.depth_max_m, tolerance=c.depth_tolerance_m),
+                                  outlier_m=c.depth_outlier_m, min_inliers=c.depth_min_inliers)
+        self.rgb = RgbWristPose(refine=c.pnp_refine)
+        self.trackers = {h: HandTracker(c.tracker) for h in c.wanted}
+        self.shapes = {h: ShapeReference(c.shape_sigma) for h in ('right', 'left')}
+        self.counts: collections.Counter[str] = collections.Counter()
+
+    def close(self) -> None:
+        self.mediapipe.close()
+
+    # ------------------------------------------------------------------ per frame
+    def process(self, rgb: np.ndarray, stamp_s: float, intrinsics: CameraIntrinsics | None = None,
+                depth_m: np.ndarray | None = None) -> list[HandResult]:
+        """One frame -> one HandResult per configured hand (``config.wanted`` order).
+
+        ``rgb``: (H, W, 3) uint8 RGB; ``depth_m``: (H, W) float metres aligned to
+        colour (NaN = none) or None; ``intrinsics`` of this image (None: no wrist pose).
+        """
+        h, w = rgb.shape[:2]
+        if intrinsics is not None and (intrinsics.width, intrinsics.height) != (w, h):
+            raise ValueError(f'intrinsics are for {intrinsics.width}x{intrinsics.height}, image is {w}x{h}')
+        if depth_m is not None and depth_m.shape != (h, w):
+            raise ValueError(f'depth image is {depth_m.shape[1]}x{depth_m.shape[0]}, colour is {w}x{h}')
+        raw = self.mediapipe.process(rgb)
+        return self.assemble(raw, stamp_s, (w, h), intrinsics, depth_m)
+
+    def assemble(self, raw: list[RawHand], stamp_s: float, size: tuple[int, int],
+                 intrinsics: CameraIntrinsics | None = None, depth_m: np.ndarray | None = None) -> list[HandResult]:
+        """The rest of the pipeline on MediaPipe's output (raw hands of one frame)."""
+        out = []
+        for side in self.config.wanted:
+            cands = [r for r in raw if side == 'any' or r.handedness == side]
+            result = None
+            reason = 'lost'
+            if not cands and raw:
+                reason = 'wrong_hand'
+                self.counts['wrong_hand'] += 1
+            if cands:
+                best = max(cands, key=lambda r: r.handedness_score)
+                result = self.estimate(best, size, intrinsics, depth_m)
+                if result is None:
+                    reason = 'degenerate'
+                elif not result.is_finite():
+                    reason = 'non_finite'
+                    self.counts['non_finite'] += 1
+                    result = None
+            out.append(self._track(side, result, reason, stamp_s))
+        return out
+
+    def estimate(self, raw: RawHand, size: tuple[int, int], intrinsics: CameraIntrinsics | None,
+                 depth_m: np.ndarray | None) -> HandResult | None:
+        """Geometry of one raw hand (no tracking state); None for a degenerate hand."""
+        try:
+            kw, T_world = to_wrist_frame(raw.world_points, raw.handedness)
+            desc = shape_descriptor(kw)
+        except ValueError:
+            self.counts['degenerate'] += 1
+            return None
+        r = HandResult(handedness=raw.handedness, state=STATE_TRACKING, state_reason='',
+                       handedness_score=float(raw.handedness_score), keypoints_wrist=kw,
+                       keypoints_image=np.asarray(raw.image_points, dtype=float), shape_descriptor=desc,
+                       detection_score=float(raw.handedness_score))
+        if intrinsics is not None:
+            pose: WristPose | None = None
+            if depth_m is not None:
+                pose = self.rgbd.estimate(kw, r.keypoints_image, depth_m, intrinsics)
+                if pose is None:
+                    self.counts['depth_fit_failed'] += 1
+                else:
+                    r.pose_source = POSE_SOURCE_RGBD
+                    r.keypoints_camera = pose.points_camera
+            if pose is None:
+                pose = self.rgb.estimate(kw, T_world[:3, :3], r.keypoints_image, intrinsics)
+                if pose is not None:
+                    r.pose_source = POSE_SOURCE_RGB
+                else:
+                    self.counts['rgb_pose_failed'] += 1
+            if pose is not None:
+                r.wrist_pose = pose.T
+                r.pose_method = pose.method
+                r.reprojection_px = pose.reprojection_px
+        vis = visible_fraction(r.keypoints_image, *size)
+        shape = self.shapes[raw.handedness].score(desc)
+        r.confidence = float(np.clip(r.detection_score * vis * shape, 0.0, 1.0))
+        return r
+
+    def _track(self, side: str, result: HandResult | None, reason: str, stamp_s: float) -> HandResult:
+        tracker = self.trackers[side]
+        if result is None:
+            upd = tracker.update(False, stamp_s)
+            return HandResult(handedness=side if side != 'any' else '', state=upd.state, state_reason=reason)
+        uv = result.keypoints_image
+        palm_px = float(np.linalg.norm(uv[MIDDLE_MCP] - uv[WRIST]))
+        pos = result.wrist_pose[:3, 3] if result.pose_source == POSE_SOURCE_RGBD else None
+        upd = tracker.update(True, stamp_s, uv[WRIST], palm_px, pos)
+        if upd.state == STATE_LOST:      # still confirming a new hand
+            return HandResult(handedness=result.handedness, state=STATE_LOST, state_reason=upd.reason)
+        result.state, result.state_reason = upd.state, upd.reason
+        if upd.state == STATE_TRACKING:
+            self.shapes[result.handedness].add(result.shape_descriptor)
+        return result

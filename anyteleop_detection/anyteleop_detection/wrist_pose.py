@@ -1,0 +1,287 @@
+"""Wrist pose in the camera optical frame from one detection (pure numpy/OpenCV, no rclpy).
+
+Inputs common to both estimators:
+
+* ``keypoints_wrist`` (21, 3): the hand's metric keypoints in its wrist frame
+  (from MediaPipe's world landmarks, ``anyteleop_bringup.hand.to_wrist_frame``);
+* ``uv`` (21, 2): the image keypoints, pixels, corner origin;
+* ``intrinsics``: :class:`anyteleop_detection.camera_model.CameraIntrinsics`.
+
+Output: :class:`WristPose` with ``T`` (4x4), the wrist frame's pose in the
+camera optical frame (``p_cam = T @ p_wrist``).
+
+:class:`RgbdWristPose` back-projects robust keypoint depths and fits a rigid
+transform with iterative outlier rejection. :class:`RgbWristPose` takes the
+orientation from the local keypoints (MediaPipe's camera-aligned world
+landmarks), solves the translation by linear perspective-n-point with that
+rotation, refines rotation and translation by Levenberg-Marquardt on the
+reprojection error, and falls back to a weak-perspective (hand-size) estimate.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from anyteleop_bringup.hand import NUM_KEYPOINTS
+from anyteleop_bringup.transforms import make_transform, rigid_fit, rotation_angle_deg
+from anyteleop_detection.camera_model import PIXEL_CENTER_OFFSET, CameraIntrinsics
+from anyteleop_detection.depth import DepthLookup
+
+#: wrist-frame-relative depth of joint centres below the visible skin (the
+#: depth camera sees the surface): palm keypoints sit deeper than finger joints
+#: wrist, thumb CMC and the four finger MCPs
+PALM_MASK = np.isin(np.arange(NUM_KEYPOINTS), (0, 1, 5, 9, 13, 17))
+DEFAULT_SURFACE_DEPTH = np.array([0.012] + [0.010] * 4 + [0.012, 0.008, 0.007, 0.006] * 4)[:NUM_KEYPOINTS]
+
+
+@dataclasses.dataclass
+class WristPose:
+    T: np.ndarray                      # 4x4, wrist frame in the camera optical frame
+    method: str                        # 'rgbd', 'pnp', 'pnp_linear', 'weak_perspective'
+    inliers: np.ndarray | None = None  # (21,) bool, RGB-D: keypoints whose depth agreed
+    points_camera: np.ndarray | None = None  # (21, 3) RGB-D: measured (inliers) / fitted (others)
+    residual_m: float = math.nan       # RGB-D: RMS 3D residual of the inliers
+    reprojection_px: float = math.nan  # RMS reprojection error of the 21 keypoints
+    quality: float = 1.0               # 0..1 (RGB-D: inlier fraction; RGB: from reprojection)
+
+
+def reprojection_rms(T: np.ndarray, keypoints_wrist: np.ndarray, uv: np.ndarray,
+                     intrinsics: CameraIntrinsics) -> float:
+    P = keypoints_wrist @ T[:3, :3].T + T[:3, 3]
+    if np.any(P[:, 2] <= 1e-6):
+        return math.inf
+    return float(np.sqrt(np.mean(np.sum((intrinsics.project(P) - uv) ** 2, axis=1))))
+
+
+def _spread_ok(points: np.ndarray, min_extent: float) -> bool:
+    """At least two directions with extent >= min_extent (not collinear / a single cluster)."""
+    if len(points) < 3:
+        return False
+    s = np.linalg.svd(points - points.mean(axis=0), compute_uv=False)
+    return bool(s[1] / math.sqrt(len(points)) >= min_extent)
+
+
+@dataclasses.dataclass
+class RgbdWristPose:
+    """Rigid fit of the wrist-frame keypoints to back-projected depth, rejecting disagreeing keypoints."""
+    lookup: DepthLookup = dataclasses.field(default_factory=DepthLookup)
+    #: added to the looked-up depth of each keypoint (skin surface -> joint centre), metres
+    surface_depth: np.ndarray = dataclasses.field(default_factory=lambda: DEFAULT_SURFACE_DEPTH.copy())
+    #: a keypoint whose 3D residual exceeds max(outlier_m, outlier_k * median) is rejected
+    outlier_m: float = 0.015
+    outlier_k: float = 3.0
+    #: keypoints farther than this from the median hand depth are rejected before fitting
+    max_hand_depth_spread: float = 0.25
+    min_inliers: int = 6
+    iterations: int = 5
+    #: refine the rigid fit on reprojection + depth errors, each weighted by its noise
+    refine: bool = True
+    sigma_px: float = 3.0
+    sigma_depth_m: float = 0.006
+
+    def estimate(self, keypoints_wrist: np.ndarray, uv: np.ndarray, depth_m: np.ndarray,
+                 intrinsics: CameraIntrinsics) -> WristPose | None:
+        """None when too few keypoints have consistent depth."""
+        kw = np.asarray(keypoints_wrist, dtype=float).reshape(NUM_KEYPOINTS, 3)
+        z = self.lookup(depth_m, uv)
+        valid = np.isfinite(z)
+        if valid.sum() < self.min_inliers:
+            return None
+        zmed = float(np.median(z[valid]))
+        valid &= np.abs(np.where(valid, z, zmed) - zmed) <= self.max_hand_depth_spread
+        z = z + np.broadcast_to(self.surface_depth, z.shape)
+        P = intrinsics.backproject(uv, np.where(valid, z, 1.0))
+        # seed with the palm (rarely self-occluded), then admit the fingers that agree with it
+        inl = valid & PALM_MASK
+        if inl.sum() < 4 or not _spread_ok(kw[inl], 0.01):
+            inl = valid.copy()
+        T = None
+        for _ in range(self.iterations):
+            if inl.sum() < 3 or not _spread_ok(kw[inl], 0.01):
+                return None
+            T = rigid_fit(kw[inl], P[inl])
+            res = np.linalg.norm(kw @ T[:3, :3].T + T[:3, 3] - P, axis=1)
+            thr = max(self.outlier_m, self.outlier_k * float(np.median(res[inl])))
+            new = valid & (res <= thr)
+            if np.array_equal(new, inl):
+                break
+            inl = new
+        if T is None or inl.sum() < self.min_inliers or not _spread_ok(kw[inl], 0.01):
+            return None
+        T = rigid_fit(kw[inl], P[inl])
+        if self.refine:
+            T = refine_rgbd(T, kw, uv, z, inl, intrinsics, self.sigma_px, self.sigma_depth_m)
+        fitted = kw @ T[:3, :3].T + T[:3, 3]
+        res = np.linalg.norm(fitted - P, axis=1)
+        pts = np.where(inl[:, None], P, fitted)
+        return WristPose(T, 'rgbd', inl, pts, float(np.sqrt(np.mean(res[inl] ** 2))),
+                         reprojection_rms(T, kw, uv, intrinsics), float(inl.mean()))
+
+
+def refine_rgbd(T0: np.ndarray, kw: np.ndarray, uv: np.ndarray, z: np.ndarray, inliers: np.ndarray,
+                intrinsics: CameraIntrinsics, sigma_px: float, sigma_depth_m: float,
+                iterations: int = 6) -> np.ndarray:
+    """Gauss-Newton on the reprojection error of all keypoints plus the depth error of the inliers.
+
+    The rigid fit weighs lateral and depth errors alike although the image
+    keypoints are far more precise laterally than a depth camera is along
+    its axis; this joint refinement weighs each by its own noise. Returns
+    T0 unchanged if the refinement does not lower the cost or leaves z > 0.
+    """
+    import cv2
+    obj = kw.reshape(-1, 1, 3).astype(np.float64)
+    img = (uv - PIXEL_CENTER_OFFSET).reshape(-1).astype(np.float64)
+    K = intrinsics.K
+    D = intrinsics.D if intrinsics.has_distortion else np.zeros(0)
+    idx = np.flatnonzero(inliers)
+
+    def residuals(rvec, tvec, with_jac):
+        proj, jac = cv2.projectPoints(obj, rvec, tvec, K, D)
+        r_img = (proj.reshape(-1) - img) / sigma_px
+        R, jR = cv2.Rodrigues(rvec)
+        zc = kw[idx] @ R[2] + tvec[2]
+        r_z = (zc - z[idx]) / sigma_depth_m
+        if not with_jac:
+            return np.concatenate([r_img, r_z]), None
+        J_img = jac[:, :6] / sigma_px
+        J_z = np.zeros((len(idx), 6))
+        J_z[:, :3] = kw[idx] @ jR[:, 6:9].T
+        J_z[:, 5] = 1.0
+        return np.concatenate([r_img, r_z]), np.vstack([J_img, J_z / sigma_depth_m])
+
+    rvec, _ = cv2.Rodrigues(T0[:3, :3])
+    rvec = rvec.reshape(3)
+    tvec = T0[:3, 3].copy()
+    r, J = residuals(rvec, tvec, True)
+    cost0 = cost = float(r @ r)
+    lam = 1e-3
+    for _ in range(iterations):
+        H = J.T @ J
+        g = J.T @ r
+        try:
+            step = -np.linalg.solve(H + lam * np.diag(np.diag(H) + 1e-9), g)
+        except np.linalg.LinAlgError:
+            break
+        rv2, tv2 = rvec + step[:3], tvec + step[3:]
+        r2, _ = residuals(rv2, tv2, False)
+        c2 = float(r2 @ r2)
+        if c2 < cost:
+            rvec, tvec, cost, lam = rv2, tv2, c2, lam * 0.3
+            r, J = residuals(rvec, tvec, True)
+            if np.linalg.norm(step) < 1e-7:
+                break
+        else:
+            lam *= 10
+    R, _ = cv2.Rodrigues(rvec)
+    if not (cost < cost0 and np.all(np.isfinite(R)) and np.all(np.isfinite(tvec))
+            and np.all(kw @ R[2] + tvec[2] > 0)):
+        return T0
+    return make_transform(R, tvec)
+
+
+def translation_given_rotation(R: np.ndarray, keypoints_wrist: np.ndarray, xn: np.ndarray,
+                               weights: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+    """Linear PnP for a known rotation: the t minimising the algebraic reprojection error.
+
+    For each point Q = R p: Q_x + t_x - x_n (Q_z + t_z) = 0 and the same for y.
+    Returns (t, condition number of the system).
+    """
+    Q = keypoints_wrist @ R.T
+    n = len(Q)
+    A = np.zeros((2 * n, 3))
+    b = np.zeros(2 * n)
+    A[0::2, 0] = 1.0
+    A[0::2, 2] = -xn[:, 0]
+    A[1::2, 1] = 1.0
+    A[1::2, 2] = -xn[:, 1]
+    b[0::2] = xn[:, 0] * Q[:, 2] - Q[:, 0]
+    b[1::2] = xn[:, 1] * Q[:, 2] - Q[:, 1]
+    if weights is not None:
+        w = np.repeat(np.sqrt(np.asarray(weights, dtype=float)), 2)
+        A, b = A * w[:, None], b * w
+    t, *_ = np.linalg.lstsq(A, b, rcond=None)
+    return t, float(np.linalg.cond(A))
+
+
+def weak_perspective(R: np.ndarray, keypoints_wrist: np.ndarray, uv: np.ndarray,
+                     intrinsics: CameraIntrinsics) -> np.ndarray | None:
+    """Hand-size estimate of the translation: depth = f * metric size / image size.
+
+    The size is the RMS distance of the keypoints from their centroid, in the
+    image plane (pixels) and in the camera-aligned metric hand (x, y of R p).
+    """
+    Q = keypoints_wrist @ R.T
+    xn = intrinsics.normalize(uv)
+    if not np.all(np.isfinite(xn)):
+        return None
+    c2 = xn.mean(axis=0)
+    s2 = math.sqrt(np.mean(np.sum((xn - c2) ** 2, axis=1)))
+    c3 = Q.mean(axis=0)
+    s3 = math.sqrt(np.mean(np.sum((Q[:, :2] - c3[:2]) ** 2, axis=1)))
+    if s2 < 1e-6 or s3 < 1e-4:
+        return None
+    zc = s3 / s2
+    centroid = np.array([c2[0] * zc, c2[1] * zc, zc])
+    return centroid - c3
+
+
+@dataclasses.dataclass
+class RgbWristPose:
+    """Wrist pose from the image keypoints and the metric local hand only."""
+    refine: bool = True
+    #: LM refinement is kept only if its rotation stays within this of the local orientation
+    max_refine_deg: float = 45.0
+    min_depth: float = 0.05
+    max_depth: float = 5.0
+    #: a fit whose RMS reprojection error exceeds this (pixels) counts as failed
+    max_reprojection_px: float = 60.0
+    #: reprojection error (px) at which the quality is 0.5
+    quality_scale_px: float = 8.0
+
+    def estimate(self, keypoints_wrist: np.ndarray, R_local: np.ndarray, uv: np.ndarray,
+                 intrinsics: CameraIntrinsics) -> WristPose | None:
+        kw = np.asarray(keypoints_wrist, dtype=float).reshape(NUM_KEYPOINTS, 3)
+        uv = np.asarray(uv, dtype=float).reshape(NUM_KEYPOINTS, 2)
+        xn = intrinsics.normalize(uv)
+        result = None
+        if np.all(np.isfinite(xn)):
+            t, cond = translation_given_rotation(R_local, kw, xn)
+            if np.all(np.isfinite(t)) and cond < 1e6 and self.min_depth < t[2] < self.max_depth:
+                T = make_transform(R_local, t)
+                result = WristPose(T, 'pnp_linear', reprojection_px=reprojection_rms(T, kw, uv, intrinsics))
+                if self.refine:
+                    refined = self._refine(T, kw, uv, intrinsics)
+                    if refined is not None and refined.reprojection_px <= result.reprojection_px:
+                        result = refined
+        if result is None or not result.reprojection_px <= self.max_reprojection_px:
+            t = weak_perspective(R_local, kw, uv, intrinsics)
+            if t is None or not np.all(np.isfinite(t)) or not self.min_depth < t[2] < self.max_depth:
+                return None
+            T = make_transform(R_local, t)
+            result = WristPose(T, 'weak_perspective', reprojection_px=reprojection_rms(T, kw, uv, intrinsics))
+        e = result.reprojection_px
+        result.quality = float(1.0 / (1.0 + (e / self.quality_scale_px) ** 2)) if math.isfinite(e) else 0.0
+        return result
+
+    def _refine(self, T0: np.ndarray, kw: np.ndarray, uv: np.ndarray,
+                intrinsics: CameraIntrinsics) -> WristPose | None:
+        import cv2
+        rvec, _ = cv2.Rodrigues(T0[:3, :3])
+        tvec = T0[:3, 3].reshape(3, 1).copy()
+        img = (uv - PIXEL_CENTER_OFFSET).reshape(-1, 1, 2).astype(np.float64)
+        try:
+            rvec, tvec = cv2.solvePnPRefineLM(kw.reshape(-1, 1, 3).astype(np.float64), img, intrinsics.K,
+                                              intrinsics.D if intrinsics.has_distortion else None,
+                                              rvec.astype(np.float64), tvec.astype(np.float64))
+        except cv2.error:
+            return None
+        R, _ = cv2.Rodrigues(rvec)
+        t = tvec.reshape(3)
+        if not (np.all(np.isfinite(R)) and np.all(np.isfinite(t)) and self.min_depth < t[2] < self.max_depth):
+            return None
+        if rotation_angle_deg(R, T0[:3, :3]) > self.max_refine_deg:
+            return None
+        T = make_transform(R, t)
+        return WristPose(T, 'pnp', reprojection_px=reprojection_rms(T, kw, uv, intrinsics))
