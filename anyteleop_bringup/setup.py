@@ -22,6 +22,7 @@ setup(
             'anyteleop = anyteleop_bringup.cli:main',
             'recorder = anyteleop_bringup.recorder_node:main',
             'sequence_publisher = anyteleop_bringup.sequence_publisher:main',
+            'monitor = anyteleop_bringup.monitor_node:main',
         ],
     },
 )
