@@ -33,7 +33,8 @@ from anyteleop_fusion.observation import (POSE_SOURCE_RGB, POSE_SOURCE_RGBD, STA
                                           STATE_TRACKING, Observation)
 
 __all__ = ['CameraModel', 'Degradation', 'Outliers', 'SyntheticRig', 'SyntheticFrame', 'WristTrajectory',
-           'look_at', 'standard_cameras', 'POSE_SOURCE_RGB', 'POSE_SOURCE_RGBD']
+           'look_at', 'standard_cameras', 'aligned_position_errors', 'single_camera_track',
+           'POSE_SOURCE_RGB', 'POSE_SOURCE_RGBD']
 
 
 def look_at(position, target, up=(0.0, -1.0, 0.0)) -> np.ndarray:
@@ -187,6 +188,10 @@ class SyntheticRig:
         for i in range(1, len(w)):
             x[i] = rho * x[i - 1] + w[i]
         return x
+
+    def truth_at(self, stamp_ns: int) -> tuple[np.ndarray, np.ndarray]:
+        """The true wrist (R, p) in the operator frame at a capture stamp."""
+        return self.trajectory.pose(stamp_ns * 1e-9 - self.t0)
 
     def camera(self, name: str) -> CameraModel:
         return next(c for c in self.cameras if c.name == name)
