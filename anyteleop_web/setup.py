@@ -10,7 +10,9 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
     ],
-    install_requires=['setuptools'],
+    package_data={PACKAGE: ['static/*']},
+    include_package_data=True,
+    install_requires=['setuptools', 'numpy', 'PyYAML', 'tornado', 'meshcat', 'u-msgpack-python'],
     zip_safe=True,
     maintainer='AnyTeleop developers',
     maintainer_email='anyteleop@example.com',
@@ -18,7 +20,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-
+            'web_viewer = anyteleop_web.web_viewer:main',
         ],
     },
 )

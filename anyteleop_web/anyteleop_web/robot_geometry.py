@@ -1,0 +1,178 @@
+"""A robot's visual geometry for meshcat, posed from joint states (pure, no rclpy).
+
+The robot is the composed arm + hand URDF of ``anyteleop_bringup.robots``.
+pinocchio parses it (kinematics) and loads its visual meshes through coal (the
+same triangles the rest of the stack uses); each visual becomes one meshcat
+object, sent once, and a joint state only moves them: the viewer sends 16
+numbers per visual per update, never a mesh.
+
+Joint positions arrive by name (``sensor_msgs/JointState``): known names are
+applied, unknown names are reported (the node counts them as rejections and
+keeps the rest), non-finite values are refused per joint.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import pinocchio as pin
+from meshcat import geometry as mg
+
+from anyteleop_bringup import robots
+from anyteleop_web import meshcat_codec
+
+#: fallback colour of a visual with none in the URDF
+DEFAULT_RGBA = (0.75, 0.75, 0.78, 1.0)
+
+
+class ZCylinder(mg.Cylinder):
+    """A cylinder along z (URDF convention); three.js cylinders are along y."""
+
+    def intrinsic_transform(self) -> np.ndarray:
+        # Object.lower() flattens row-major; three.js reads column-major: send the transpose.
+        R = np.array([[1.0, 0.0, 0.0, 0.0],
+                      [0.0, 0.0, -1.0, 0.0],
+                      [0.0, 1.0, 0.0, 0.0],
+                      [0.0, 0.0, 0.0, 1.0]])      # rotation about x by +90 deg: y -> z
+        return R.T
+
+
+@dataclass
+class Visual:
+    """One visual of a robot: its name (scene sub-path), meshcat geometry and colour."""
+    name: str
+    geometry: object
+    rgba: tuple[float, float, float, float]
+    triangles: int
+
+
+def _visual_geometry(gobj) -> tuple[object, int]:
+    """pinocchio GeometryObject -> (meshcat geometry, triangle count)."""
+    import coal
+    geo = gobj.geometry
+    if isinstance(geo, coal.Box):
+        return mg.Box([2 * float(h) for h in geo.halfSide]), 12
+    if isinstance(geo, coal.Sphere):
+        return mg.Sphere(float(geo.radius)), 400
+    if isinstance(geo, coal.Cylinder):
+        return ZCylinder(2 * float(geo.halfLength), float(geo.radius)), 200
+    if hasattr(geo, 'num_tris') and hasattr(geo, 'vertices'):
+        verts = np.asarray(geo.vertices(), dtype=np.float32)
+        n = int(geo.num_tris)
+        faces = np.empty((n, 3), dtype=np.uint32)
+        for i in range(n):
+            t = geo.tri_indices(i)
+            faces[i] = (t[0], t[1], t[2])
+        return meshcat_codec.triangle_mesh(verts, faces), n
+    raise ValueError(f'visual {gobj.name!r}: unsupported geometry type {type(geo).__name__}')
+
+
+class RobotVisualModel:
+    """Kinematics and visuals of one composed robot.
+
+    ``set_joint_positions`` then ``placements()`` gives each visual's pose in
+    the robot base frame (the URDF root link).
+    """
+
+    def __init__(self, urdf_text: str, name: str = 'robot') -> None:
+        self.name = name
+        try:
+            self.model = pin.buildModelFromXML(urdf_text)
+            self.visual_model = pin.buildGeomFromUrdfString(self.model, urdf_text, pin.GeometryType.VISUAL)
+        except (ValueError, RuntimeError) as e:
+            raise ValueError(f'robot {name!r}: URDF could not be loaded by pinocchio: {e}') from e
+        self.data = self.model.createData()
+        self.geom_data = pin.GeometryData(self.visual_model)
+        self.q = pin.neutral(self.model)
+        # joint name -> (q index, kind) for the 1-DOF joints a JointState can name
+        self._joints: dict[str, tuple[int, str]] = {}
+        for jid in range(1, self.model.njoints):
+            j = self.model.joints[jid]
+            jname = self.model.names[jid]
+            if j.nq == 1 and j.nv == 1:
+                self._joints[jname] = (j.idx_q, 'scalar')
+            elif j.nq == 2 and j.nv == 1:          # continuous (unbounded) revolute: cos, sin
+                self._joints[jname] = (j.idx_q, 'continuous')
+        self._dirty = True
+        self._placements: dict[str, np.ndarray] = {}
+        names = [g.name for g in self.visual_model.geometryObjects]
+        if len(set(names)) != len(names):
+            raise ValueError(f'robot {name!r}: duplicate visual names')
+
+    @classmethod
+    def from_robot_config(cls, name_or_path: str, robot_name: str | None = None) -> 'RobotVisualModel':
+        """Load ``config/robots/<name>.yaml`` and compose its URDF (robots.py)."""
+        cfg = robots.load_robot_config(name_or_path)
+        return cls(robots.compose_urdf(cfg), robot_name or cfg.name)
+
+    # ------------------------------------------------------------------ joints
+    @property
+    def joint_names(self) -> list[str]:
+        return list(self._joints)
+
+    def joint_positions(self) -> dict[str, float]:
+        out = {}
+        for n, (i, kind) in self._joints.items():
+            out[n] = float(self.q[i]) if kind == 'scalar' else float(np.arctan2(self.q[i + 1], self.q[i]))
+        return out
+
+    def set_joint_positions(self, names: Sequence[str], positions: Sequence[float]) -> tuple[int, list[str], list[str]]:
+        """Apply named positions; returns (applied count, unknown names, non-finite names)."""
+        if len(names) != len(positions):
+            raise ValueError(f'{len(names)} joint names but {len(positions)} positions')
+        unknown: list[str] = []
+        bad: list[str] = []
+        applied = 0
+        for n, v in zip(names, positions):
+            entry = self._joints.get(n)
+            if entry is None:
+                unknown.append(n)
+                continue
+            v = float(v)
+            if not np.isfinite(v):
+                bad.append(n)
+                continue
+            i, kind = entry
+            if kind == 'scalar':
+                if self.q[i] != v:
+                    self.q[i] = v
+                    self._dirty = True
+            else:
+                c, s = np.cos(v), np.sin(v)
+                if self.q[i] != c or self.q[i + 1] != s:
+                    self.q[i], self.q[i + 1] = c, s
+                    self._dirty = True
+            applied += 1
+        return applied, unknown, bad
+
+    # ------------------------------------------------------------------ geometry
+    def visuals(self) -> list[Visual]:
+        """The meshcat geometry of every visual (meshes read once; slow-ish: call at startup)."""
+        out = []
+        for g in self.visual_model.geometryObjects:
+            geom, ntri = _visual_geometry(g)
+            rgba = tuple(float(c) for c in g.meshColor) if g.meshColor is not None else DEFAULT_RGBA
+            if len(rgba) != 4:
+                rgba = DEFAULT_RGBA
+            out.append(Visual(g.name, geom, rgba, ntri))  # type: ignore[arg-type]
+        return out
+
+    def placements(self) -> dict[str, np.ndarray]:
+        """Pose of each visual in the robot base frame (4x4), for the current joint positions."""
+        if self._dirty or not self._placements:
+            pin.forwardKinematics(self.model, self.data, self.q)
+            pin.updateGeometryPlacements(self.model, self.data, self.visual_model, self.geom_data)
+            self._placements = {g.name: self.geom_data.oMg[i].homogeneous.copy()
+                                for i, g in enumerate(self.visual_model.geometryObjects)}
+            self._dirty = False
+        return self._placements
+
+    def frame_pose(self, frame: str) -> np.ndarray:
+        """Pose of a named link/frame in the base frame for the current joint positions."""
+        if not self.model.existFrame(frame):
+            raise ValueError(f'robot {self.name!r} has no frame {frame!r}')
+        pin.forwardKinematics(self.model, self.data, self.q)
+        fid = self.model.getFrameId(frame)
+        pin.updateFramePlacement(self.model, self.data, fid)
+        return self.data.oMf[fid].homogeneous.copy()

@@ -1,0 +1,414 @@
+"""``anyteleop_web web_viewer``: the browser view of the teleoperation graph (thin rclpy node).
+
+Subscribes (relative names unless noted):
+
+* ``<robot>/joint_states`` (sensor_msgs/JointState) for each robot of ``robots``
+* ``<robot>/wrist_target`` (geometry_msgs/PoseStamped, robot base frame)
+* ``scene/object_poses`` (anyteleop_msgs/ObjectPoses, world), ``scene/task_state`` (TaskState, latched)
+* ``<operator>/operator_hand`` (anyteleop_msgs/OperatorHand) for each operator
+* ``<operator>/<camera>/hand_preview/compressed`` (sensor_msgs/CompressedImage, JPEG)
+* ``/diagnostics`` (diagnostic_msgs/DiagnosticArray)
+
+and serves the scene and the status pages over HTTP on ``host:port``
+(127.0.0.1:7070 by default) from a server thread of this process; the
+control loop runs elsewhere. Episode buttons call ``scene/start_episode``,
+``scene/stop_episode``, ``scene/reset`` (std_srvs/Trigger) when they exist.
+
+The scene logic lives in :mod:`anyteleop_web.viewer_scene` (and the modules
+it uses), the status logic in :mod:`anyteleop_web.status`, the server in
+:mod:`anyteleop_web.server`; this module converts messages and parameters.
+"""
+from __future__ import annotations
+
+import concurrent.futures
+import re
+import time
+from pathlib import Path
+
+import numpy as np
+from anyteleop_msgs.msg import ObjectPoses, OperatorHand, TaskState
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from sensor_msgs.msg import CompressedImage, JointState
+from std_srvs.srv import Trigger
+
+from anyteleop_bringup import robots as robot_registry
+from anyteleop_bringup.node_common import (QOS_DIAGNOSTICS, QOS_LATCHED, QOS_PREVIEW, QOS_STREAM,
+                                           DiagnosticsReporter, all_finite, pose_to_matrix, run_node,
+                                           stamp_to_ns)
+from anyteleop_msgs.msg import HandDetection
+from anyteleop_web import scene_config
+from anyteleop_web.robot_geometry import RobotVisualModel
+from anyteleop_web.server import WebServer, is_loopback
+from anyteleop_web.status import EPISODE_STATES, ModuleBoard, OperatorBoard, PreviewStore, RobotBoard
+from anyteleop_web.viewer_scene import ViewerScene
+
+_NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
+EPISODE_SERVICES = {'start': 'start_episode', 'stop': 'stop_episode', 'reset': 'reset'}
+
+
+def _level(v) -> int:
+    return v[0] if isinstance(v, (bytes, bytearray)) and v else int(v) if not isinstance(v, bytes) else 0
+
+
+class WebViewerNode(Node):
+    def __init__(self) -> None:
+        super().__init__('web_viewer')
+        p = self._declare_parameters()
+        self.diag = DiagnosticsReporter(self, 'web')
+        self.scene = ViewerScene()
+        self.modules = ModuleBoard(stale_s=p['module_stale_s'])
+        self.operator_board = OperatorBoard(stale_s=p['hand_timeout_s'])
+        self.robot_board = RobotBoard(stale_s=p['stale_timeout_s'])
+        self.previews = PreviewStore()
+        self.hand_timeout_s = p['hand_timeout_s']
+        self.target_timeout_s = p['target_timeout_s']
+        self._task: dict | None = None
+        self._service_ready: dict[str, bool] = {}
+        self._hand_seen: dict[str, float] = {}
+        self._target_seen: dict[str, float] = {}
+        self._subs: dict[str, object] = {}
+        self._last_stamp = None
+
+        self._build_scene(p)
+        self._camera = self._camera_config(p)
+        self.hide_axes = p['hide_axes']
+
+        # inputs
+        for robot in self.scene.robots:
+            self._subs[f'{robot}/joint_states'] = self.create_subscription(
+                JointState, f'{robot}/joint_states', lambda m, r=robot: self._on_joint_state(r, m), QOS_STREAM)
+            self._subs[f'{robot}/wrist_target'] = self.create_subscription(
+                PoseStamped, f'{robot}/wrist_target', lambda m, r=robot: self._on_target(r, m), QOS_STREAM)
+        self.create_subscription(ObjectPoses, 'scene/object_poses', self._on_objects, QOS_STREAM)
+        self.create_subscription(TaskState, 'scene/task_state', self._on_task, QOS_LATCHED)
+        self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, QOS_DIAGNOSTICS)
+        for op in p['operators']:
+            self._add_operator(op)
+        for entry in p['cameras']:
+            op, cam = scene_config.parse_named(entry, 'parameter cameras')
+            self._add_camera(op, cam)
+        self._episode_clients = {a: self.create_client(Trigger, f'scene/{s}') for a, s in EPISODE_SERVICES.items()}
+
+        # server (its own thread)
+        host = p['host']
+        if not is_loopback(host):
+            self.get_logger().warning(
+                f'web viewer listens on {host}:{p["port"]}, NOT loopback only: anyone who can reach this '
+                'address sees the cameras and the scene and can start/stop/reset episodes'
+                + ('' if p['access_token'] else ' (no access_token set!)'))
+        self.server = WebServer(self.scene.scene, self.previews, host=host, port=p['port'],
+                                status=self._status_json, config=self._config_json, actions=self._episode_action,
+                                access_token=p['access_token'], preview_rate_hz=p['preview_rate_hz'],
+                                log=self._log)
+        try:
+            self.url = self.server.start()
+        except Exception as e:
+            raise RuntimeError(str(e)) from e
+        self.diag.set('url', self.url)
+        self.get_logger().info(f'web viewer at {self.url} (listening on {self.server.bound}); '
+                               f'robots: {list(self.scene.robots)}; operators: {p["operators"]}')
+
+        self.create_timer(1.0 / p['update_rate_hz'], self._on_update)
+        self.create_timer(0.25, self._on_watch)
+        if p['discover']:
+            self.create_timer(2.0, self._discover)
+            self._discover()
+
+    # ------------------------------------------------------------------ parameters
+    def _declare_parameters(self) -> dict:
+        def dp(name, default, desc):
+            return self.declare_parameter(name, default, ParameterDescriptor(description=desc)).value
+
+        p = {
+            'robots': dp('robots', ['robot0:ur5_allegro'],
+                         'robots to show: "<namespace>:<robot config>" (config from config/robots/ or a path)'),
+            'scene_file': dp('scene_file', '', 'scene YAML (config/scenes/*.yaml): base poses, table, objects'),
+            'base_poses': dp('base_poses', [''], 'overrides: "<robot>: x y z [roll pitch yaw]" (world, m, rad)'),
+            'operators': dp('operators', ['operator0'], 'operator namespaces to show'),
+            'cameras': dp('cameras', [''], 'extra preview cameras "<operator>:<camera>" (also discovered)'),
+            'operator_anchors': dp('operator_anchors', [''],
+                                   'display pose of an operator frame in the world: "<operator>: x y z r p y"'),
+            'discover': dp('discover', True, 'find operators and preview cameras from the topic list'),
+            'host': dp('host', '127.0.0.1', 'address to listen on; anything but loopback exposes the viewer'),
+            'port': dp('port', 7070, 'TCP port (0: any free port, printed in the log)'),
+            'access_token': dp('access_token', '', 'if set, browsers must open the URL once with ?token=<it>'),
+            'update_rate_hz': dp('update_rate_hz', 60.0, 'scene update rate to the browsers'),
+            'preview_rate_hz': dp('preview_rate_hz', 10.0, 'maximum MJPEG frame rate per browser'),
+            'stale_timeout_s': dp('stale_timeout_s', 2.0, 'a robot without joint states this long is marked stale'),
+            'hand_timeout_s': dp('hand_timeout_s', 0.5, 'hide the hand skeleton after this long without data'),
+            'target_timeout_s': dp('target_timeout_s', 1.0, 'hide the wrist target after this long'),
+            'module_stale_s': dp('module_stale_s', 3.0, 'a module without diagnostics this long shows as stale'),
+            'camera_position': dp('camera_position', [0.0], 'initial browser camera position (world), [] = auto'),
+            'camera_target': dp('camera_target', [0.0], 'initial browser camera target (world), [] = auto'),
+            'hide_axes': dp('hide_axes', False, 'hide meshcat\'s world axes'),
+        }
+        for key in ('base_poses', 'cameras', 'operator_anchors'):
+            p[key] = [s for s in p[key] if s.strip()]
+        for key in ('camera_position', 'camera_target'):
+            p[key] = list(p[key]) if len(p[key]) == 3 else []
+        if p['update_rate_hz'] <= 0 or p['preview_rate_hz'] <= 0:
+            raise ValueError('update_rate_hz and preview_rate_hz must be positive')
+        if not 0 <= int(p['port']) <= 65535:
+            raise ValueError(f'port {p["port"]} out of range')
+        for op in p['operators']:
+            if not _NAME.match(op):
+                raise ValueError(f'parameter operators: {op!r} is not a valid namespace name')
+        return p
+
+    def _build_scene(self, p: dict) -> None:
+        scene_file = None
+        if p['scene_file']:
+            path = Path(p['scene_file'])
+            if not path.is_absolute():
+                path = robot_registry.project_root() / path
+            scene_file = scene_config.load_scene_file(path)
+        overrides = dict(scene_config.parse_named_pose(e, 'parameter base_poses') for e in p['base_poses'])
+        entries = []
+        for e in p['robots']:
+            name, cfg = scene_config.parse_named(e, 'parameter robots') if ':' in e or '=' in e else (e, '')
+            if not _NAME.match(name):
+                raise ValueError(f'parameter robots: {name!r} is not a valid namespace name')
+            if not cfg and scene_file and name in scene_file.robots:
+                cfg = scene_file.robots[name].config or ''
+            if not cfg:
+                raise ValueError(f'parameter robots: no robot config for {name!r} (use "{name}:<config>")')
+            entries.append((name, cfg))
+        for i, (name, cfg) in enumerate(entries):
+            if name in overrides:
+                base = overrides[name]
+            elif scene_file and name in scene_file.robots:
+                base = scene_file.robots[name].base_pose
+            else:
+                base = np.eye(4)
+                base[1, 3] = 1.0 * i
+                if len(entries) > 1:
+                    self.get_logger().warning(f'{name}: no base pose (scene_file or base_poses); drawn at y={i:.1f} m')
+            t0 = time.perf_counter()
+            rcfg = robot_registry.load_robot_config(cfg)
+            model = RobotVisualModel(robot_registry.compose_urdf(rcfg), name)
+            ws = scene_config.workspace_box(rcfg.sections, str(rcfg.path))
+            tris = self.scene.add_robot(name, model, base, ws)
+            self.robot_board.add(name, rcfg.name)
+            self.get_logger().info(f'{name}: {rcfg.name}, {len(model.joint_names)} joints, '
+                                   f'{tris} triangles, loaded in {time.perf_counter() - t0:.2f} s')
+        if scene_file is not None:
+            if scene_file.table is not None:
+                self.scene.add_object(scene_file.table)
+            for obj in scene_file.objects.values():
+                self.scene.add_object(obj)
+        self._anchors = dict(scene_config.parse_named_pose(e, 'parameter operator_anchors')
+                             for e in p['operator_anchors'])
+
+    def _camera_config(self, p: dict) -> dict:
+        bases = np.array([r.base[:3, 3] for r in self.scene.robots.values()]) if self.scene.robots \
+            else np.zeros((1, 3))
+        c = bases.mean(axis=0)
+        spread = float(np.ptp(bases, axis=0).max()) if len(bases) > 1 else 0.0
+        target = p['camera_target'] or [float(c[0]) + 0.2, float(c[1]), float(c[2]) + 0.35]
+        pos = p['camera_position'] or [float(c[0]) + 1.3 + 0.4 * spread, float(c[1]) - 1.3 - 0.9 * spread,
+                                       float(c[2]) + 1.0 + 0.3 * spread]
+        return {'position': pos, 'target': target}
+
+    # ------------------------------------------------------------------ operators / cameras
+    def _add_operator(self, op: str) -> None:
+        if op in self.scene.operators:
+            return
+        self.scene.add_operator(op, self._anchors.get(op))
+        self.operator_board.ensure(op)
+        self._subs[f'{op}/operator_hand'] = self.create_subscription(
+            OperatorHand, f'{op}/operator_hand', lambda m, o=op: self._on_hand(o, m), QOS_STREAM)
+        self.get_logger().info(f'showing operator {op}')
+
+    def _add_camera(self, op: str, cam: str) -> None:
+        key = f'{op}/{cam}/hand_preview/compressed'
+        if key in self._subs:
+            return
+        self._add_operator(op)
+        self.operator_board.add_camera(op, cam)
+        self._subs[key] = self.create_subscription(
+            CompressedImage, key, lambda m, o=op, c=cam: self._on_preview(o, c, m), QOS_PREVIEW)
+        self.get_logger().info(f'preview of {op}/{cam}')
+
+    def _discover(self) -> None:
+        ns = self.get_namespace().rstrip('/')
+        for topic, types in self.get_topic_names_and_types():
+            if ns and not topic.startswith(ns + '/'):
+                continue
+            rel = topic[len(ns) + 1:] if ns else topic.lstrip('/')
+            parts = rel.split('/')
+            if len(parts) == 2 and parts[1] == 'operator_hand' and 'anyteleop_msgs/msg/OperatorHand' in types:
+                if _NAME.match(parts[0]):
+                    self._add_operator(parts[0])
+            elif (len(parts) == 4 and parts[2:] == ['hand_preview', 'compressed']
+                  and 'sensor_msgs/msg/CompressedImage' in types):
+                if _NAME.match(parts[0]) and _NAME.match(parts[1]):
+                    self._add_camera(parts[0], parts[1])
+
+    # ------------------------------------------------------------------ callbacks
+    def _on_joint_state(self, robot: str, msg: JointState) -> None:
+        if len(msg.name) != len(msg.position) or not msg.name:
+            self.diag.reject('malformed_joint_state',
+                             f'{robot}: {len(msg.name)} names, {len(msg.position)} positions')
+            self.robot_board.reject(robot, 'malformed_joint_state')
+            return
+        stamp_ms = stamp_to_ns(msg.header.stamp) * 1e-6 if msg.header.stamp.sec else None
+        res = self.scene.update_joint_state(robot, msg.name, msg.position, stamp_ms)
+        if res.unknown:
+            self.diag.reject('unknown_joint', f'{robot}: joints {res.unknown[:6]} are not in its model '
+                                              f'(known joints applied: {res.applied})')
+            self.robot_board.reject(robot, 'unknown_joint', res.unknown)
+        if res.non_finite:
+            self.diag.reject('non_finite_joint', f'{robot}: non-finite positions for {res.non_finite[:6]}')
+            self.robot_board.reject(robot, 'non_finite_joint')
+        if res.applied:
+            self.robot_board.joint_state(robot)
+            if msg.header.stamp.sec:
+                self._last_stamp = msg.header.stamp
+
+    def _on_target(self, robot: str, msg: PoseStamped) -> None:
+        T = pose_to_matrix(msg.pose)
+        if not all_finite(T):
+            self.diag.reject('non_finite_target', f'{robot}: wrist target has NaN/inf')
+            return
+        self.scene.update_target(robot, T)
+        self._target_seen[robot] = time.monotonic()
+
+    def _on_objects(self, msg: ObjectPoses) -> None:
+        if len(msg.names) != len(msg.poses):
+            self.diag.reject('malformed_object_poses', f'{len(msg.names)} names, {len(msg.poses)} poses')
+            return
+        names, poses = [], []
+        for n, pose in zip(msg.names, msg.poses):
+            T = pose_to_matrix(pose)
+            if not _NAME.match(n) or not all_finite(T):
+                self.diag.reject('bad_object_pose', f'object {n!r}: bad name or non-finite pose')
+                continue
+            names.append(n)
+            poses.append(T)
+        for n in self.scene.update_objects(names, poses):
+            self.get_logger().info(f'object {n!r} is not in the scene file: drawn as a default box')
+
+    def _on_hand(self, op: str, msg: OperatorHand) -> None:
+        kp = np.asarray(msg.keypoints_wrist, dtype=float)
+        self.operator_board.update_hand(op, msg.state, msg.handedness, msg.camera_id, msg.confidence,
+                                        msg.calibration_state, msg.calibration_progress,
+                                        msg.calibration_residual_deg)
+        if msg.state == OperatorHand.STATE_LOST:
+            self.scene.update_hand(op, None)
+            return
+        W = pose_to_matrix(msg.wrist_pose) if msg.wrist_pose_source != HandDetection.POSE_SOURCE_NONE else None
+        if kp.size != 63 or not all_finite(kp) or (W is not None and not all_finite(W)):
+            self.diag.reject('bad_operator_hand', f'{op}: keypoints/wrist pose not finite')
+            return
+        self.scene.update_hand(op, kp, W)
+        self._hand_seen[op] = time.monotonic()
+
+    def _on_preview(self, op: str, cam: str, msg: CompressedImage) -> None:
+        data = bytes(msg.data)
+        if not data.startswith(b'\xff\xd8'):
+            try:
+                import cv2
+                img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+                ok, enc = (False, None) if img is None else cv2.imencode('.jpg', img)
+            except Exception:  # noqa: BLE001 - a bad image is a rejection, not a crash
+                ok = False
+            if not ok:
+                self.diag.reject('bad_preview', f'{op}/{cam}: format {msg.format!r} could not be decoded')
+                return
+            data = enc.tobytes()
+        self.previews.put(f'{op}/{cam}', data)
+
+    def _on_task(self, msg: TaskState) -> None:
+        self._task = {'task': msg.task, 'episode': int(msg.episode),
+                      'state': EPISODE_STATES.get(int(msg.episode_state), str(msg.episode_state)),
+                      'success': bool(msg.success), 'progress': float(msg.progress) if np.isfinite(msg.progress)
+                      else 0.0, 'elapsed': float(msg.elapsed) if np.isfinite(msg.elapsed) else 0.0,
+                      'detail': msg.detail}
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for st in msg.status:
+            self.modules.update(st.name, st.hardware_id, _level(st.level), st.message,
+                                {kv.key: kv.value for kv in st.values})
+
+    # ------------------------------------------------------------------ timers
+    def _on_update(self) -> None:
+        t0 = time.perf_counter()
+        stamps = self.scene.flush()
+        seq = self.scene.scene.seq
+        if seq != getattr(self, '_notified_seq', -1):
+            self._notified_seq = seq
+            self.server.notify_scene(stamps)
+            if stamps:
+                self.diag.tick((time.perf_counter() - t0) * 1e3, self._last_stamp)
+
+    def _on_watch(self) -> None:
+        for robot, stale, seen in self.robot_board.transitions():
+            self.scene.set_robot_stale(robot, stale)
+            if stale and not seen:
+                self.get_logger().info(f'{robot}: no joint states yet (red marker until they arrive)')
+            elif stale:
+                self.get_logger().warning(f'{robot}: no joint states for {self.robot_board.stale_s:.1f} s '
+                                          '(publisher gone?); showing its last pose with a red marker')
+            else:
+                self.get_logger().info(f'{robot}: joint states are back')
+        now = time.monotonic()
+        for op, t in list(self._hand_seen.items()):
+            if now - t > self.hand_timeout_s:
+                self.scene.update_hand(op, None)
+                del self._hand_seen[op]
+        for robot, t in list(self._target_seen.items()):
+            if now - t > self.target_timeout_s:
+                self.scene.update_target(robot, None)
+                del self._target_seen[robot]
+        self._service_ready = {a: c.service_is_ready() for a, c in self._episode_clients.items()}
+        lat = self.server.browser_latency.summary()
+        self.diag.set('clients', self.server.client_count())
+        self.diag.set('batch_rate_hz', round(self.server.batch_rate.rate(), 2))
+        if lat['n']:
+            self.diag.set('browser_latency_ms_median', float(lat['median']))
+            self.diag.set('browser_latency_ms_p99', float(lat['p99']))
+
+    # ------------------------------------------------------------------ server callbacks (server thread)
+    def _status_json(self) -> dict:
+        return {'operators': self.operator_board.snapshot(), 'robots': self.robot_board.snapshot(),
+                'modules': self.modules.snapshot(), 'previews': self.previews.snapshot(),
+                'task': self._task, 'services': dict(self._service_ready), 'clients': self.server.client_info()}
+
+    def _config_json(self) -> dict:
+        return {'camera': self._camera, 'hide_axes': self.hide_axes, 'robots': list(self.scene.robots),
+                'operators': self.operator_board.operators()}
+
+    def _episode_action(self, action: str) -> concurrent.futures.Future:
+        out: concurrent.futures.Future = concurrent.futures.Future()
+        client = self._episode_clients[action]
+        if not client.service_is_ready():
+            out.set_result((False, f'service {client.srv_name} is not available (is the simulation running?)'))
+            return out
+        fut = client.call_async(Trigger.Request())
+
+        def done(f) -> None:
+            try:
+                res = f.result()
+                out.set_result((bool(res.success), res.message or ('ok' if res.success else 'failed')))
+            except Exception as e:  # noqa: BLE001
+                out.set_result((False, f'{client.srv_name} failed: {e}'))
+        fut.add_done_callback(done)
+        self.get_logger().info(f'episode {action} requested from the web page')
+        return out
+
+    def _log(self, level: str, msg: str) -> None:
+        (self.get_logger().warning if level == 'warn' else self.get_logger().info)(msg)
+
+    def on_shutdown(self) -> None:
+        self.server.stop()
+
+
+def main(args=None) -> int:
+    return run_node(WebViewerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
