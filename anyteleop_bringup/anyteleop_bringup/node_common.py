@@ -35,6 +35,12 @@ QOS_LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 QOS_PREVIEW = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.BEST_EFFORT,
                          durability=DurabilityPolicy.VOLATILE)
+#: Camera images and their camera_info (docs/interfaces.md "Image transport"):
+#: reliable (no frame lost on the way) with a 2-deep queue, so a consumer that
+#: falls behind gets the newest frames instead of an ever older backlog.
+QOS_IMAGE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
 #: Diagnostics (``/diagnostics``), as diagnostic_updater publishes them.
 QOS_DIAGNOSTICS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                              reliability=ReliabilityPolicy.RELIABLE,
