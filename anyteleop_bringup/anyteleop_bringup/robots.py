@@ -16,6 +16,7 @@ and a robot configuration (``config/robots/<name>.yaml``) composes them::
       arm: ur5                 # a registry arm name, or "floating"
       hand: allegro_right      # a registry hand name (optional)
       mount: {xyz: [0, 0, 0.095], rpy: [0, 0, 0]}   # hand root in the arm tip frame
+      home: {shoulder_lift_joint: -1.57, ...}       # initial joint positions (rad/m); others 0
     motion: {...}              # sections owned by the modules that read them
     sim: {...}
 
@@ -221,6 +222,9 @@ class RobotConfig:
     hand: HandSpec | None
     mount: Mount
     sections: dict[str, Any] = field(default_factory=dict)
+    #: ``robot.home``: joint name -> position (rad or m), the initial/rest posture
+    #: (the sim bridge starts there; joints not named start at 0 clipped into their limits).
+    home: dict[str, float] = field(default_factory=dict)
 
     @property
     def floating(self) -> bool:
@@ -286,7 +290,22 @@ def load_robot_config(name_or_path: str | Path, registry: Registry | None = None
     mount = Mount(_vec3(m.get('xyz', (0, 0, 0)), f'{path}: robot.mount.xyz'),
                   _vec3(m.get('rpy', (0, 0, 0)), f'{path}: robot.mount.rpy'))
     sections = {k: v for k, v in data.items() if k != 'robot'}
-    return RobotConfig(path.stem, path, arm, hand, mount, sections)
+    return RobotConfig(path.stem, path, arm, hand, mount, sections,
+                       _home(robot.get('home'), f'{path}: robot.home'))
+
+
+def _home(value: Any, where: str) -> dict[str, float]:
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise RobotConfigError(f'{where}: expected a mapping joint name -> position, got {value!r}')
+    out: dict[str, float] = {}
+    for name, v in value.items():
+        try:
+            out[str(name)] = float(v)
+        except (TypeError, ValueError) as e:
+            raise RobotConfigError(f'{where}.{name}: expected a number, got {v!r}') from e
+    return out
 
 
 # --------------------------------------------------------------------------- URDF composition

@@ -1,0 +1,78 @@
+"""One differential-IK step as a QP (proxsuite): min sum |J dq - e|^2 + lm |e_pose|^2 |dq|^2
+subject to box limits and linear inequality rows."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from proxsuite import proxqp
+
+
+@dataclass
+class IKResult:
+    dq: np.ndarray
+    solved: bool
+    relaxed: bool          # the collision rows had to be relaxed (pairs inside the buffer)
+    n_rows: int
+    iterations: int
+
+
+def solve_qp(H: np.ndarray, g: np.ndarray, lb: np.ndarray, ub: np.ndarray,
+             C: np.ndarray, l: np.ndarray, u: np.ndarray, eps: float = 1e-7) -> tuple[np.ndarray, bool, int]:
+    """Dense proxsuite QP with box constraints; returns (x, solved, iterations)."""
+    n = len(g)
+    qp = proxqp.dense.QP(n, 0, C.shape[0], True)
+    qp.settings.eps_abs = eps
+    qp.settings.eps_rel = 0.0
+    qp.settings.max_iter = 200
+    qp.settings.verbose = False
+    qp.init(H, g, None, None, C if C.shape[0] else None, l if C.shape[0] else None,
+            u if C.shape[0] else None, lb, ub)
+    qp.solve()
+    st = qp.results.info.status
+    ok = st == proxqp.QPSolverOutput.PROXQP_SOLVED and bool(np.all(np.isfinite(qp.results.x)))
+    return np.asarray(qp.results.x, dtype=float), ok, int(qp.results.info.iter)
+
+
+def solve_ik(tasks: list[tuple[np.ndarray, np.ndarray]], nq: int, lm_damping: float, pose_error_sq: float,
+             boxes: list[tuple[np.ndarray, np.ndarray]], rows=None, max_rounds: int = 6,
+             tolerance: float = 1e-6) -> IKResult:
+    """Assemble and solve the QP.
+
+    ``tasks``: list of (J, e); ``boxes``: list of (lb, ub), intersected; ``rows``: an object with
+    ``rows(relaxed) -> (C, l, u)`` and ``refine(dq, relaxed) -> bool`` (a working-set inequality
+    limit such as CollisionLimit), or None. If the strict problem fails, the rows are relaxed
+    (pairs inside the buffer need only not approach); if that fails too, dq = 0 (hold).
+    """
+    H = np.zeros((nq, nq))
+    g = np.zeros(nq)
+    for J, e in tasks:
+        H += J.T @ J
+        g -= J.T @ e
+    H[np.diag_indices(nq)] += lm_damping * pose_error_sq
+    lb = np.full(nq, -np.inf)
+    ub = np.full(nq, np.inf)
+    for lo, hi in boxes:
+        lb = np.maximum(lb, lo)
+        ub = np.minimum(ub, hi)
+    lb = np.minimum(lb, 0.0)            # dq = 0 is always box-feasible
+    ub = np.maximum(ub, 0.0)
+    empty = (np.zeros((0, nq)), np.zeros(0), np.zeros(0))
+    iterations = 0
+    n_rows = 0
+    for relaxed in (False, True):
+        x = None
+        for _ in range(max_rounds):
+            C, l, u = rows.rows(relaxed) if rows is not None else empty
+            x, ok, it = solve_qp(H, g, lb, ub, C, l, u)
+            iterations += it
+            n_rows = C.shape[0]
+            if not ok or (C.shape[0] and float(np.max(l - C @ x)) > tolerance):
+                x = None
+                break
+            x = np.clip(x, lb, ub)
+            if rows is None or not rows.refine(x, relaxed):
+                return IKResult(x, True, relaxed, n_rows, iterations)
+        if x is not None:               # rounds exhausted: the last solution, rows partly unchecked
+            return IKResult(x, True, relaxed, n_rows, iterations)
+    return IKResult(np.zeros(nq), False, True, n_rows, iterations)

@@ -1,0 +1,147 @@
+"""Validation of incoming targets and the operating state machine inputs (pure Python, no rclpy).
+
+* ``WristTargetGate``: rejects non-finite or malformed poses, zero quaternions,
+  stale or out-of-order stamps; clamps the position into the workspace box.
+* ``HandTargetGate``: maps a JointState-like (names, positions) onto the hand
+  joints (unknown names ignored, mimic joints filled), rejects non-finite
+  values and length mismatches, clips into the command limits.
+* ``DeviationMonitor``: measured vs commanded joints, with hysteresis.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from anyteleop_bringup.transforms import quat_to_matrix
+
+from anyteleop_motion.config import SafetyConfig, Workspace
+from anyteleop_motion.model import RobotModel
+
+
+class TargetRejected(ValueError):
+    """A target was refused; ``reason`` is the diagnostics key (``rejected.<reason>``)."""
+
+    def __init__(self, reason: str, detail: str = '') -> None:
+        super().__init__(f'{reason}: {detail}' if detail else reason)
+        self.reason = reason
+        self.detail = detail
+
+
+@dataclass
+class WristTarget:
+    T: np.ndarray            # 4x4 in the base frame, position clamped into the workspace
+    stamp: float             # capture time carried by the header (s)
+    received: float          # local receipt time (s)
+    clamped: bool            # the position was outside the workspace box
+
+
+class WristTargetGate:
+    def __init__(self, workspace: Workspace, safety: SafetyConfig) -> None:
+        self.lo = np.array(workspace.min, dtype=float)
+        self.hi = np.array(workspace.max, dtype=float)
+        self.safety = safety
+        self.last: WristTarget | None = None
+        self.clamped_count = 0
+
+    def accept(self, position, quat_xyzw, stamp: float, now: float) -> WristTarget:
+        """Validate one pose; raises TargetRejected (nothing changes) or returns the accepted target."""
+        try:
+            p = np.asarray(position, dtype=float).reshape(3)
+            q = np.asarray(quat_xyzw, dtype=float).reshape(4)
+        except (TypeError, ValueError) as e:
+            raise TargetRejected('malformed', str(e)) from e
+        if not (np.all(np.isfinite(p)) and np.all(np.isfinite(q)) and math.isfinite(stamp)):
+            raise TargetRejected('non_finite', f'position {p}, quaternion {q}, stamp {stamp}')
+        n = float(np.linalg.norm(q))
+        if not 0.5 < n < 1.5:
+            raise TargetRejected('bad_quaternion', f'|q| = {n:.3g}')
+        if stamp > 0 and now - stamp > self.safety.max_target_age_s:
+            raise TargetRejected('too_old', f'stamp {now - stamp:.3f} s old')
+        if self.last is not None and stamp > 0 and stamp < self.last.stamp:
+            raise TargetRejected('out_of_order', f'stamp {self.last.stamp - stamp:.3f} s before the last one')
+        T = np.eye(4)
+        T[:3, :3] = quat_to_matrix(q / n)
+        pc = np.clip(p, self.lo, self.hi)
+        clamped = bool(np.any(pc != p))
+        self.clamped_count += clamped
+        T[:3, 3] = pc
+        self.last = WristTarget(T, stamp, now, clamped)
+        return self.last
+
+    def fresh(self, now: float) -> bool:
+        return self.last is not None and now - self.last.received <= self.safety.target_timeout_s
+
+
+class HandTargetGate:
+    def __init__(self, robot: RobotModel, safety: SafetyConfig) -> None:
+        self.robot = robot
+        self.safety = safety
+        self.hand_set = set(robot.hand_joints)
+        self.target: np.ndarray | None = None       # full-length array; NaN where never given
+        self.received: float | None = None
+        self.ignored_names: set[str] = set()
+
+    def accept(self, names, positions, now: float) -> np.ndarray:
+        names = list(names)
+        try:
+            pos = np.asarray(positions, dtype=float).reshape(-1)
+        except (TypeError, ValueError) as e:
+            raise TargetRejected('malformed', str(e)) from e
+        if len(names) != len(pos):
+            raise TargetRejected('malformed', f'{len(names)} names but {len(pos)} positions')
+        if not np.all(np.isfinite(pos)):
+            raise TargetRejected('non_finite', 'hand target positions')
+        idx, val = [], []
+        for n, x in zip(names, pos):
+            if n in self.hand_set:
+                idx.append(self.robot.joint_index[n])
+                val.append(x)
+            else:
+                self.ignored_names.add(n)
+        if not idx:
+            raise TargetRejected('unknown_joints', f'none of {names[:4]}... is a hand joint')
+        t = self.target.copy() if self.target is not None else np.full(self.robot.nq, np.nan)
+        t[idx] = val
+        for mm in self.robot.mimics:
+            if mm.leader in idx and mm.follower not in idx:
+                t[mm.follower] = mm.multiplier * t[mm.leader] + mm.offset
+        ok = ~np.isnan(t)
+        t[ok] = np.clip(t[ok], self.robot.lower_cmd[ok], self.robot.upper_cmd[ok])
+        self.target = t
+        self.received = now
+        return t
+
+    def fresh(self, now: float) -> bool:
+        return self.received is not None and now - self.received <= self.safety.target_timeout_s
+
+
+class DeviationMonitor:
+    """Flags a measured joint state far from the command (arm and, optionally, hand thresholds).
+
+    ``deviating`` turns on beyond the threshold and off below half of it.
+    """
+
+    def __init__(self, robot: RobotModel, safety: SafetyConfig) -> None:
+        th = np.full(robot.nq, np.inf)
+        if safety.deviation_threshold is not None:
+            th[robot.arm_idx] = safety.deviation_threshold
+        if safety.hand_deviation_threshold is not None:
+            th[robot.hand_idx] = safety.hand_deviation_threshold
+        self.threshold = th
+        self.deviating = False
+        self.worst = 0.0
+        self.worst_joint = ''
+        self.names = robot.joint_names
+
+    def update(self, measured: np.ndarray, commanded: np.ndarray) -> bool:
+        err = np.abs(np.asarray(measured) - np.asarray(commanded))
+        ratio = err / self.threshold
+        k = int(np.argmax(ratio))
+        self.worst, self.worst_joint = float(err[k]), self.names[k]
+        if self.deviating:
+            self.deviating = bool(ratio[k] > 0.5)
+        else:
+            self.deviating = bool(ratio[k] > 1.0)
+        return self.deviating
