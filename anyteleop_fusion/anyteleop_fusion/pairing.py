@@ -13,8 +13,9 @@ own capture stamp. :class:`TimePairer` groups them into *fusion frames*:
 * a camera is *active* while it has delivered something within ``timeout``;
   a camera that stopped is no longer waited for and comes back with its next
   detection;
-* a detection older than the last emitted group (it came too late) is refused
-  with the reason ``late``.
+* a detection not newer than the anchor of the last emitted group (it came
+  too late) is refused with the reason ``late`` (one that is newer but was
+  meant for that group makes a group of its own: groups stay in time order).
 
 Times are integers in nanoseconds. ``now_ns`` is the arrival clock (the
 node's clock); stamps are capture times (the same wall clock in this system).
@@ -53,7 +54,7 @@ class TimePairer:
         if camera not in self._queues:
             raise KeyError(f'unknown camera {camera!r}')
         self._last_arrival[camera] = now_ns
-        if self._last_anchor is not None and stamp_ns <= self._last_anchor + self.tolerance_ns:
+        if self._last_anchor is not None and stamp_ns <= self._last_anchor:
             return 'late'
         q = self._queues[camera]
         q.append((stamp_ns, now_ns, item))

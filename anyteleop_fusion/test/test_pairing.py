@@ -83,9 +83,20 @@ def test_late_detection_is_refused():
     p.pop(100 * MS)
     p.push('a', 133 * MS, 'a1', now_ns=140 * MS)
     p.pop(200 * MS)                                 # emitted without b
-    assert p.push('b', 134 * MS, 'b1', now_ns=201 * MS) == 'late'
+    assert p.push('b', 133 * MS, 'b1', now_ns=201 * MS) == 'late'
     assert p.push('b', 50 * MS, 'old', now_ns=201 * MS) == 'late'
     assert p.pending() == 0
+    assert p.push('b', 134 * MS, 'b1', now_ns=201 * MS) is None      # newer: a group of its own
+    assert [g.items for g in p.pop(260 * MS)] == [{'b': 'b1'}]        # (after waiting for a)
+
+
+def test_fast_frames_of_one_camera_are_not_late():
+    p = make(cameras=('a',))
+    out = []
+    for k, t in enumerate((0, 33, 40, 45, 80)):             # a publisher catching up after a stall
+        assert p.push('a', t * MS, k, now_ns=t * MS) is None
+        out += p.pop(t * MS)
+    assert [g.items['a'] for g in out] == [0, 1, 2, 3, 4]
 
 
 def test_unknown_camera_is_an_error_and_queue_is_bounded():
