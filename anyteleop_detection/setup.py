@@ -6,6 +6,7 @@ setup(
     name=PACKAGE,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
+    package_data={PACKAGE: ['fastdds/*.xml']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
@@ -18,7 +19,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-
+            'camera_driver = anyteleop_detection.camera_driver_node:main',
+            'hand_detector = anyteleop_detection.hand_detector_node:main',
         ],
     },
 )
