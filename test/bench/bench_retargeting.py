@@ -1,0 +1,270 @@
+#!/usr/bin/env python3
+"""Retargeting benchmark: this project vs dex-retargeting (the peer), side by side.
+
+    .venv/bin/python test/bench/bench_retargeting.py [--json PATH] [--frames N] [--no-peer]
+
+Same Allegro right URDF file for both (example-robot-data's, plus a fixed
+``wrist`` link 0.095 m behind ``palm_link`` where the palm ends, written to a
+temporary file), the same 621 frames of ``../shared/data/human_joint_right.npz``,
+the same formulation and weights (vectors wrist -> thumb/index/middle/ring
+tips, scaling 1.6, Huber delta 0.02, smoothness 4e-3, low-pass 0.2, warm start
+from the last solution, starting at the middle of the joint ranges). Each
+library runs the whole sequence in its own pass, one right after the other in
+the same process (interleaving them frame by frame made each evict the
+other's caches). Timings are of the whole per-frame call of each library
+(ours: ``Retargeter.retarget`` incl. input checks and filter; peer:
+``SeqRetargeting.retarget``). Errors and objective values are computed with
+one kinematic model (pinocchio, same URDF) on each library's unfiltered
+solution: error = mean over the vectors of |robot vector - 1.6 human vector|
+(m); objective = the common cost (mean Huber + 4e-3 |q - q_prev|^2, q_prev
+each library's own previous solution).
+
+The peer is optional: install it with
+    .venv/bin/pip install --no-deps -r requirements-peer.txt
+Without it the benchmark reports ours only and says so.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO / 'anyteleop_retargeting'))
+sys.path.insert(0, str(REPO / 'anyteleop_bringup'))
+
+from anyteleop_bringup.robots import example_robot_data_dir, load_urdf_tree  # noqa: E402
+from anyteleop_bringup.stats import summarize_ms  # noqa: E402
+from anyteleop_retargeting.config import load_config  # noqa: E402
+from anyteleop_retargeting.retargeter import Retargeter  # noqa: E402
+
+DATA = Path(os.environ.get('ANYTELEOP_SHARED_DATA', REPO.parent / 'shared' / 'data')) / 'human_joint_right.npz'
+PEER_INSTALL = '.venv/bin/pip install --no-deps -r requirements-peer.txt'
+TIPS = ['link_15.0_tip', 'link_3.0_tip', 'link_7.0_tip', 'link_11.0_tip']
+
+
+def allegro_with_wrist(tmp: Path) -> Path:
+    root = load_urdf_tree(example_robot_data_dir() / 'allegro_hand_description/urdf/allegro_right_hand.urdf')
+    ET.SubElement(root, 'link', name='wrist')
+    j = ET.SubElement(root, 'joint', name='wrist_joint', type='fixed')
+    ET.SubElement(j, 'parent', link='palm_link')
+    ET.SubElement(j, 'child', link='wrist')
+    ET.SubElement(j, 'origin', xyz='0 0 -0.095', rpy='0 0 0')
+    path = tmp / 'allegro_right_wrist.urdf'
+    path.write_text(ET.tostring(root, encoding='unicode'))
+    return path
+
+
+def ours_allegro(urdf: Path, kind: str) -> Retargeter:
+    name = 'allegro_right.yaml' if kind == 'vector' else 'allegro_right_dexpilot.yaml'
+    cfg = load_config(REPO / 'config' / 'retargeting' / name)
+    cfg.urdf = urdf
+    cfg.extra_links = {}          # the URDF has the wrist link itself
+    return Retargeter(cfg)
+
+
+def peer_allegro(urdf: Path, kind: str):
+    from dex_retargeting.retargeting_config import RetargetingConfig
+    if kind == 'vector':
+        d = dict(type='vector', urdf_path=str(urdf), target_origin_link_names=['wrist'] * 4,
+                 target_task_link_names=TIPS, scaling_factor=1.6, target_link_human_indices=[[0] * 4, [4, 8, 12, 16]],
+                 normal_delta=4e-3, huber_delta=0.02, low_pass_alpha=0.2)
+    else:
+        d = dict(type='dexpilot', urdf_path=str(urdf), wrist_link_name='wrist', finger_tip_link_names=TIPS,
+                 scaling_factor=1.6, low_pass_alpha=0.2)
+    return RetargetingConfig.from_dict(d).build()
+
+
+def run_ours(ours: Retargeter, kp: np.ndarray):
+    times, sols, iters = [], [], []
+    for frame in kp:
+        t0 = time.perf_counter()
+        out = ours.retarget(frame)
+        times.append((time.perf_counter() - t0) * 1e3)
+        sols.append(ours.x_prev.copy())
+        iters.append(out.iterations)
+    return times, sols, iters
+
+
+def run_peer(peer, kp: np.ndarray):
+    idx = peer.optimizer.target_link_human_indices
+    times, sols = [], []
+    for frame in kp:
+        ref = frame[idx[1]] - frame[idx[0]]
+        t0 = time.perf_counter()
+        peer.retarget(ref)
+        times.append((time.perf_counter() - t0) * 1e3)
+        sols.append(np.asarray(peer.last_qpos, dtype=float).copy())
+    return times, sols
+
+
+def score(kind: str, urdf: Path, kp: np.ndarray, sols: list, x0: np.ndarray):
+    """Error and objective of a solution sequence, with our kinematics (DexPilot: our pinch flags)."""
+    judge = ours_allegro(urdf, kind).optimizer
+    errors, costs = [], []
+    x_prev = x0
+    for frame, x in zip(kp, sols):
+        if kind == 'dexpilot':
+            judge.update_pinch(frame)
+        c, e = judge.evaluate(frame, x, x_prev)
+        errors.append(e)
+        costs.append(c)
+        x_prev = x
+    return errors, costs
+
+
+def compare(kind: str, urdf: Path, kp: np.ndarray, with_peer: bool) -> dict:
+    """Each library runs the whole sequence in its own pass (same process, one after the other), so
+    neither evicts the other's caches between frames; the scoring happens after the timed passes."""
+    ours = ours_allegro(urdf, kind)
+    x0 = ours.x_prev.copy()
+    t_o, s_o, iters = run_ours(ours, kp)
+    e_o, c_o = score(kind, urdf, kp, s_o, x0)
+    res = {'ours': {**_side(t_o, e_o, c_o), 'iterations': summarize_ms(iters)}}
+    if not with_peer:
+        return res
+    peer = peer_allegro(urdf, kind)
+    if list(peer.joint_names) != ours.joint_names:
+        raise RuntimeError(f'joint order differs: {peer.joint_names} vs {ours.joint_names}')
+    if not np.allclose(np.asarray(peer.last_qpos, dtype=float), x0, atol=1e-6):
+        raise RuntimeError('the peer does not start from the same initial configuration')
+    t_p, s_p = run_peer(peer, kp)
+    e_p, c_p = score(kind, urdf, kp, s_p, x0)
+    e_o, e_p = np.array(e_o), np.array(e_p)
+    res['peer'] = _side(t_p, e_p, c_p)
+    res['frames_ours_not_worse_pct'] = float(np.mean(e_o <= e_p) * 100)
+    res['frames_ours_not_worse_within_1um_pct'] = float(np.mean(e_o <= e_p + 1e-6) * 100)
+    res['frames_ours_not_worse_within_10um_pct'] = float(np.mean(e_o <= e_p + 1e-5) * 100)
+    res['frames_ours_lower_objective_pct'] = float(np.mean(np.array(c_o) <= np.array(c_p)) * 100)
+    res['error_difference_m'] = {'max_ours_worse': float(np.max(e_o - e_p)),
+                                 'max_ours_better': float(np.max(e_p - e_o)),
+                                 'mean_ours_minus_peer': float(np.mean(e_o - e_p))}
+    res['speedup_median'] = res['peer']['median_ms'] / res['ours']['median_ms']
+    return res
+
+
+def _side(times, errors, costs) -> dict:
+    s = summarize_ms(times)
+    return {'median_ms': s['median'], 'p99_ms': s['p99'], 'time_ms': s,
+            'mean_error_m': float(np.mean(errors)), 'error_m': summarize_ms(errors),
+            'mean_objective': float(np.mean(costs)), 'objective': summarize_ms(costs)}
+
+
+def per_hand(kp: np.ndarray) -> dict:
+    out = {}
+    for path in sorted((REPO / 'config' / 'retargeting').glob('*.yaml')):
+        rt = Retargeter.from_file(path)
+        times, errors, iters = [], [], []
+        for frame in kp:
+            t0 = time.perf_counter()
+            o = rt.retarget(frame)
+            times.append((time.perf_counter() - t0) * 1e3)
+            errors.append(o.error_m)
+            iters.append(o.iterations)
+        s = summarize_ms(times)
+        out[path.stem] = {'type': rt.config.type, 'dof': rt.hand.dof, 'variables': rt.joint_map.nx,
+                          'median_ms': s['median'], 'p99_ms': s['p99'], 'time_ms': s,
+                          'mean_error_m': float(np.mean(errors)), 'max_error_m': float(np.max(errors)),
+                          'iterations_median': float(np.median(iters)), 'iterations_max': int(np.max(iters))}
+    return out
+
+
+def versions() -> dict:
+    import numpy
+    import pinocchio
+    v = {'python': platform.python_version(), 'numpy': numpy.__version__, 'pinocchio': pinocchio.__version__}
+    for mod in ('dex_retargeting', 'torch', 'nlopt'):
+        try:
+            m = __import__(mod)
+            v[mod] = getattr(m, '__version__', 'installed')
+        except ImportError:
+            v[mod] = None
+    return v
+
+
+def git_commit() -> str:
+    try:
+        return subprocess.check_output(['git', '-C', str(REPO), 'rev-parse', 'HEAD'], text=True).strip()
+    except (OSError, subprocess.CalledProcessError):
+        return 'unknown'
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap.add_argument('--json', help='write the results as one JSON object to this path')
+    ap.add_argument('--frames', type=int, default=0, help='use only the first N frames (default: all 621)')
+    ap.add_argument('--no-peer', action='store_true', help='skip dex-retargeting even if installed')
+    args = ap.parse_args()
+    if not DATA.exists():
+        print(f'missing input {DATA} (the shared data folder ../shared/data)', file=sys.stderr)
+        return 2
+    kp = np.load(DATA)['keypoints']
+    if args.frames:
+        kp = kp[:args.frames]
+    with_peer = not args.no_peer
+    peer_note = None
+    if with_peer:
+        try:
+            import dex_retargeting  # noqa: F401
+        except ImportError as e:
+            with_peer = False
+            peer_note = f'dex-retargeting not installed ({e}); install it with: {PEER_INSTALL}'
+            print(f'NOTE: {peer_note}\n      reporting ours only.', file=sys.stderr)
+    with tempfile.TemporaryDirectory() as tmp:
+        urdf = allegro_with_wrist(Path(tmp))
+        vector = compare('vector', urdf, kp, with_peer)
+        dexpilot = compare('dexpilot', urdf, kp, with_peer)
+    hands = per_hand(kp)
+    result = {
+        'benchmark': 'retargeting', 'frames': int(len(kp)), 'input': str(DATA.name),
+        'case': 'allegro_right vector (same URDF, input, scaling 1.6, huber 0.02, smoothness 4e-3)',
+        'ours': vector['ours'], 'peer': vector.get('peer'),
+        'frames_ours_not_worse_pct': vector.get('frames_ours_not_worse_pct'),
+        'vector': vector, 'dexpilot': dexpilot, 'per_hand': hands,
+        'targets': {'median_ms_max': 1.0, 'p99_ms_max': 3.0, 'frames_ours_not_worse_pct_min': 95.0},
+        'peer_note': peer_note,
+        'machine': {'processor': platform.processor(), 'machine': platform.machine(), 'cpu_count': os.cpu_count(),
+                    'load_avg_1min': os.getloadavg()[0]},
+        'versions': versions(), 'git_commit': git_commit(),
+    }
+    print_table(result)
+    if args.json:
+        Path(args.json).write_text(json.dumps(result, indent=2))
+        print(f'wrote {args.json}')
+    return 0
+
+
+def print_table(r: dict) -> None:
+    print(f"\nAllegro right, {r['frames']} frames of {r['input']} (load avg {r['machine']['load_avg_1min']:.1f})")
+    print(f"{'case':<10} {'who':<6} {'median ms':>10} {'p99 ms':>8} {'mean err m':>11} {'objective':>10}")
+    for case in ('vector', 'dexpilot'):
+        for who in ('ours', 'peer'):
+            s = r[case].get(who)
+            if s:
+                print(f"{case:<10} {who:<6} {s['median_ms']:>10.3f} {s['p99_ms']:>8.3f} {s['mean_error_m']:>11.5f} "
+                      f"{s['mean_objective']:>10.6f}")
+        if r[case].get('peer'):
+            c = r[case]
+            print(f"{case:<10} ours not worse on {c['frames_ours_not_worse_pct']:.1f} % of frames "
+                  f"({c['frames_ours_not_worse_within_10um_pct']:.1f} % within 10 um), lower objective on "
+                  f"{c['frames_ours_lower_objective_pct']:.1f} %, median speed-up {c['speedup_median']:.1f}x")
+    if r['peer_note']:
+        print(f"peer: {r['peer_note']}")
+    print(f"\n{'hand config':<28} {'type':<9} {'dof':>4} {'median ms':>10} {'p99 ms':>8} {'mean err m':>11} "
+          f"{'iters':>6}")
+    for name, h in r['per_hand'].items():
+        print(f"{name:<28} {h['type']:<9} {h['dof']:>4} {h['median_ms']:>10.3f} {h['p99_ms']:>8.3f} "
+              f"{h['mean_error_m']:>11.5f} {h['iterations_median']:>6.0f}")
+
+
+if __name__ == '__main__':
+    sys.exit(main())
