@@ -77,6 +77,28 @@ def _ns_to_time(ns: int) -> Time:
     return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
 
 
+def fused_to_msg(f: FusedHand, frame_id: str, operator_id: str) -> OperatorHand:
+    """:class:`FusedHand` -> ``anyteleop_msgs/OperatorHand``."""
+    m = OperatorHand()
+    m.header.stamp = _ns_to_time(f.stamp_ns)
+    m.header.frame_id = frame_id
+    m.operator_id = operator_id
+    m.handedness = f.handedness
+    m.state = f.state
+    m.keypoints_wrist = np.asarray(f.keypoints_wrist, dtype=float).reshape(63)
+    T = np.eye(4)
+    T[:3, :3] = f.R
+    T[:3, 3] = f.p
+    matrix_to_pose(T, m.wrist_pose)
+    m.wrist_pose_source = f.pose_source
+    m.camera_id = f.camera
+    m.confidence = float(f.confidence)
+    m.calibration_state = f.calibration_state
+    m.calibration_progress = float(f.calibration_progress)
+    m.calibration_residual_deg = float(f.calibration_residual_deg)
+    return m
+
+
 class FusionNode(Node):
     def __init__(self) -> None:
         super().__init__('fusion_node')
@@ -173,30 +195,9 @@ class FusionNode(Node):
                     and np.all(np.isfinite(fused.keypoints_wrist))):
                 self.diag.reject('non_finite_output', 'fused pose is not finite; not published')
                 continue
-            self.pub.publish(self._to_msg(fused))
+            self.pub.publish(fused_to_msg(fused, self.frame_id, self.operator_id))
             self.diag.tick((time.perf_counter() - t0) * 1e3, _ns_to_time(fused.stamp_ns))
             t0 = time.perf_counter()
-
-    # ------------------------------------------------------------------ output
-    def _to_msg(self, f: FusedHand) -> OperatorHand:
-        m = OperatorHand()
-        m.header.stamp = _ns_to_time(f.stamp_ns)
-        m.header.frame_id = self.frame_id
-        m.operator_id = self.operator_id
-        m.handedness = f.handedness
-        m.state = f.state
-        m.keypoints_wrist = np.asarray(f.keypoints_wrist, dtype=float).reshape(63)
-        T = np.eye(4)
-        T[:3, :3] = f.R
-        T[:3, 3] = f.p
-        matrix_to_pose(T, m.wrist_pose)
-        m.wrist_pose_source = f.pose_source
-        m.camera_id = f.camera
-        m.confidence = float(f.confidence)
-        m.calibration_state = f.calibration_state
-        m.calibration_progress = float(f.calibration_progress)
-        m.calibration_residual_deg = float(f.calibration_residual_deg)
-        return m
 
     # ------------------------------------------------------------------ calibration
     def _on_calibrated(self, cameras: list[str]) -> None:

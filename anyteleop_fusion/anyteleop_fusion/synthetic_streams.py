@@ -28,7 +28,7 @@ from typing import Iterator, Sequence
 import numpy as np
 
 from anyteleop_bringup.hand import PARENTS, shape_descriptor, to_wrist_frame
-from anyteleop_bringup.transforms import so3_exp
+from anyteleop_bringup.transforms import matrix_to_quat, so3_exp
 from anyteleop_fusion.observation import (POSE_SOURCE_RGB, POSE_SOURCE_RGBD, STATE_LOST, STATE_REACQUIRED,
                                           STATE_TRACKING, Observation)
 
@@ -274,3 +274,27 @@ def single_camera_track(frames: Sequence[SyntheticFrame], cam: CameraModel) -> t
         P.append(last if last is not None else g)
         G.append(g)
     return np.array(P), np.array(G)
+
+
+def to_detection_msg(obs: Observation, stamp_ns: int, frame_id: str = ''):
+    """An :class:`Observation` as the ``anyteleop_msgs/HandDetection`` a detector would publish."""
+    from anyteleop_msgs.msg import HandDetection     # message package only, no rclpy
+    m = HandDetection()
+    m.header.stamp.sec, m.header.stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)
+    m.header.frame_id = frame_id or f'{obs.camera}_optical_frame'
+    m.camera_id = obs.camera_id
+    m.state = obs.state
+    if obs.has_hand:
+        m.handedness = obs.handedness
+        m.handedness_score = 0.95
+        m.keypoints_wrist = np.asarray(obs.keypoints_wrist, dtype=float).reshape(63)
+        if obs.R is not None:
+            q = matrix_to_quat(obs.R)
+            o = m.wrist_pose.orientation
+            o.x, o.y, o.z, o.w = (float(v) for v in q)
+        m.wrist_pose.position.x, m.wrist_pose.position.y, m.wrist_pose.position.z = (float(v) for v in obs.p)
+        m.wrist_pose_source = obs.pose_source
+        m.shape_descriptor = [float(v) for v in obs.descriptor]
+        m.detection_score = float(obs.detection_score)
+        m.confidence = float(obs.confidence)
+    return m

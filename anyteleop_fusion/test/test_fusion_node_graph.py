@@ -12,13 +12,13 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 
-from anyteleop_bringup.node_common import matrix_to_pose, parse_diagnostic_values, stamp_to_ns
+from anyteleop_bringup.node_common import parse_diagnostic_values, stamp_to_ns
 from anyteleop_bringup.testing import NodeProcess, TopicProbe, wait_for
 from anyteleop_bringup.transforms import quat_to_matrix, rotation_angle_deg
 from anyteleop_fusion.calibration import load_calibration
 from anyteleop_fusion.observation import (CALIBRATION_DONE, CALIBRATION_IN_PROGRESS, CALIBRATION_LOADED,
                                           CALIBRATION_NOT_NEEDED, STATE_LOST, Observation)
-from anyteleop_fusion.synthetic_streams import Degradation, SyntheticRig, standard_cameras
+from anyteleop_fusion.synthetic_streams import Degradation, SyntheticRig, standard_cameras, to_detection_msg
 from anyteleop_msgs.msg import HandDetection, OperatorHand
 
 pytestmark = pytest.mark.graph
@@ -27,24 +27,7 @@ OUT = f'{NS}/operator_hand'
 
 
 def to_msg(obs: Observation, stamp_ns: int) -> HandDetection:
-    m = HandDetection()
-    m.header.stamp.sec, m.header.stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)
-    m.header.frame_id = f'operator0/{obs.camera}_optical_frame'
-    m.camera_id = obs.camera_id
-    m.state = obs.state
-    if obs.has_hand:
-        m.handedness = obs.handedness
-        m.handedness_score = 0.95
-        m.keypoints_wrist = obs.keypoints_wrist.reshape(63)
-        T = np.eye(4)
-        T[:3, :3] = obs.R
-        T[:3, 3] = obs.p
-        matrix_to_pose(T, m.wrist_pose)
-        m.wrist_pose_source = obs.pose_source
-        m.shape_descriptor = [float(v) for v in obs.descriptor]
-        m.detection_score = obs.detection_score
-        m.confidence = obs.confidence
-    return m
+    return to_detection_msg(obs, stamp_ns, frame_id=f'operator0/{obs.camera}_optical_frame')
 
 
 class CameraStreams:
