@@ -63,7 +63,7 @@ def _tangents(R: np.ndarray, Rs: np.ndarray) -> np.ndarray:
     return np.array([so3_log(R.T @ Ri) for Ri in Rs])
 
 
-def geodesic_median(rotations, R0: np.ndarray | None = None, iters: int = 100, tol: float = 1e-10) -> np.ndarray:
+def geodesic_median(rotations, R0: np.ndarray | None = None, iters: int = 100, tol: float = 1e-8) -> np.ndarray:
     """The L1 (geodesic) median by Weiszfeld iterations on SO(3)."""
     Rs = _as_stack(rotations)
     R = Rs[medoid(Rs)].copy() if R0 is None else np.asarray(R0, dtype=float).copy()
