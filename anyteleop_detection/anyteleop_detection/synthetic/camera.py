@@ -1,0 +1,186 @@
+"""Virtual pinhole cameras and camera rigs (pure numpy).
+
+Image convention (docs/interfaces.md): pixel coordinates with the origin at
+the top-left pixel *corner*, so pixel (i, j) covers [i, i+1) x [j, j+1) and
+its centre is (i + 0.5, j + 0.5); ``u = fx x / z + cx``, ``v = fy y / z + cy``
+in the camera optical frame (x right, y down, z forward). No distortion.
+
+A camera's pose is ``T_world_camera`` (the optical frame in the world frame;
+world z up, metres). Rigs are data: ``rigs.yaml`` next to this module, or a
+user YAML file of the same form.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+from anyteleop_bringup.transforms import make_transform
+
+RIGS_FILE = Path(__file__).with_name('rigs.yaml')
+
+
+@dataclass(frozen=True)
+class Intrinsics:
+    width: int = 640
+    height: int = 480
+    fx: float = 600.0
+    fy: float = 600.0
+    cx: float = 320.0
+    cy: float = 240.0
+
+    def __post_init__(self) -> None:
+        if self.width <= 0 or self.height <= 0 or self.fx <= 0 or self.fy <= 0:
+            raise ValueError(f'invalid intrinsics {self}')
+
+    @property
+    def K(self) -> np.ndarray:
+        return np.array([[self.fx, 0, self.cx], [0, self.fy, self.cy], [0, 0, 1.0]])
+
+    def project(self, points_cam: np.ndarray) -> np.ndarray:
+        """(N, 3) optical-frame points -> (N, 2) pixels."""
+        p = np.asarray(points_cam, dtype=float).reshape(-1, 3)
+        return np.column_stack([self.fx * p[:, 0] / p[:, 2] + self.cx, self.fy * p[:, 1] / p[:, 2] + self.cy])
+
+    def backproject(self, uv: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """Pixels (N, 2) and depths (N,) -> optical-frame points (N, 3)."""
+        uv = np.asarray(uv, dtype=float).reshape(-1, 2)
+        z = np.asarray(z, dtype=float).reshape(-1)
+        return np.column_stack([(uv[:, 0] - self.cx) / self.fx * z, (uv[:, 1] - self.cy) / self.fy * z, z])
+
+    def gl_projection(self, near: float, far: float) -> np.ndarray:
+        """4x4 matrix taking optical-frame points to OpenGL clip space (image row 0 = NDC y = +1).
+
+        Maps u in [0, width] (pixel corners) to NDC x in [-1, 1] and v in
+        [0, height] to NDC y in [+1, -1], depth z in [near, far] to [-1, 1].
+        """
+        W, Hh = self.width, self.height
+        a = (far + near) / (far - near)
+        b = -2.0 * far * near / (far - near)
+        return np.array([
+            [2 * self.fx / W, 0, 2 * self.cx / W - 1, 0],
+            [0, -2 * self.fy / Hh, 1 - 2 * self.cy / Hh, 0],
+            [0, 0, a, b],
+            [0, 0, 1, 0],
+        ])
+
+
+def look_at(position, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
+    """``T_world_camera`` of an optical frame at ``position`` looking at ``target`` (image up ~ ``up``)."""
+    p = np.asarray(position, dtype=float)
+    z = np.asarray(target, dtype=float) - p
+    if np.linalg.norm(z) < 1e-9:
+        raise ValueError('camera position equals its target')
+    z /= np.linalg.norm(z)
+    x = np.cross(z, np.asarray(up, dtype=float))   # right = forward x up; optical y = down
+    if np.linalg.norm(x) < 1e-9:
+        raise ValueError('camera looks along its up vector')
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    return make_transform(np.column_stack([x, y, z]), p)
+
+
+@dataclass
+class VirtualCamera:
+    camera_id: str
+    intrinsics: Intrinsics
+    T_world_camera: np.ndarray
+    depth: bool = True   # publishes aligned depth (an RGB-D camera)
+    extra: dict = field(default_factory=dict)
+
+    def world_to_camera(self, points_world: np.ndarray) -> np.ndarray:
+        p = np.asarray(points_world, dtype=float).reshape(-1, 3)
+        R, t = self.T_world_camera[:3, :3], self.T_world_camera[:3, 3]
+        return (p - t) @ R
+
+
+def _err(source: str, key: str, msg: str) -> ValueError:
+    return ValueError(f'{source}: {key}: {msg}')
+
+
+def _vec(value, n: int, source: str, key: str) -> np.ndarray:
+    try:
+        a = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise _err(source, key, f'expected {n} numbers, got {value!r}') from None
+    if a.shape != (n,) or not np.all(np.isfinite(a)):
+        raise _err(source, key, f'expected {n} finite numbers, got {value!r}')
+    return a
+
+
+def camera_from_dict(camera_id: str, d: dict, source: str = '<dict>') -> VirtualCamera:
+    """One camera from a rig entry: ``intrinsics`` {width, height, fx, fy, cx, cy} (defaults 640x480,
+    f 600, centre) and either ``position`` + ``look_at`` (+ ``up``) or ``pose`` (4x4 or
+    [x, y, z, qx, qy, qz, qw]); optional ``depth`` (bool)."""
+    from anyteleop_bringup.transforms import quat_to_matrix
+    key = f'cameras.{camera_id}'
+    if not isinstance(d, dict):
+        raise _err(source, key, f'expected a mapping, got {type(d).__name__}')
+    unknown = set(d) - {'intrinsics', 'position', 'look_at', 'up', 'pose', 'depth'}
+    if unknown:
+        raise _err(source, key, f'unknown keys {sorted(unknown)}')
+    intr = d.get('intrinsics', {}) or {}
+    try:
+        width = int(intr.get('width', 640))
+        height = int(intr.get('height', 480))
+        f = float(intr.get('f', 600.0))
+        intrinsics = Intrinsics(width, height, float(intr.get('fx', f)), float(intr.get('fy', f)),
+                                float(intr.get('cx', width / 2)), float(intr.get('cy', height / 2)))
+    except (TypeError, ValueError) as e:
+        raise _err(source, f'{key}.intrinsics', str(e)) from None
+    if 'pose' in d:
+        pose = np.asarray(d['pose'], dtype=float)
+        if pose.shape == (4, 4):
+            T = pose
+        elif pose.shape == (7,):
+            T = make_transform(quat_to_matrix(pose[3:]), pose[:3])
+        else:
+            raise _err(source, f'{key}.pose', 'expected a 4x4 matrix or [x, y, z, qx, qy, qz, qw]')
+    elif 'position' in d and 'look_at' in d:
+        T = look_at(_vec(d['position'], 3, source, f'{key}.position'),
+                    _vec(d['look_at'], 3, source, f'{key}.look_at'),
+                    _vec(d.get('up', (0, 0, 1)), 3, source, f'{key}.up'))
+    else:
+        raise _err(source, key, 'needs "pose" or "position" and "look_at"')
+    return VirtualCamera(camera_id, intrinsics, T, bool(d.get('depth', True)))
+
+
+def load_rigs(path: str | Path | None = None) -> dict[str, dict[str, VirtualCamera]]:
+    """All rigs of a rig file: ``{rig_name: {camera_id: VirtualCamera}}``."""
+    path = Path(path) if path else RIGS_FILE
+    if not path.exists():
+        raise FileNotFoundError(f'rig file {path} does not exist')
+    with open(path) as fh:
+        data = yaml.safe_load(fh) or {}
+    rigs_data = data.get('rigs')
+    if not isinstance(rigs_data, dict):
+        raise ValueError(f'{path}: rigs: expected a mapping of rig names')
+    rigs = {}
+    for name, rig in rigs_data.items():
+        cams = (rig or {}).get('cameras') if isinstance(rig, dict) else None
+        if not isinstance(cams, dict) or not cams:
+            raise ValueError(f'{path}: rigs.{name}.cameras: expected a mapping of camera ids')
+        rigs[name] = {cid: camera_from_dict(cid, c, f'{path}: rigs.{name}') for cid, c in cams.items()}
+    return rigs
+
+
+def rig(name_or_path: str = 'front') -> dict[str, VirtualCamera]:
+    """A rig by name (from ``rigs.yaml``) or the single rig of a YAML file path (``path[:name]``)."""
+    path, name = name_or_path, ''
+    head, sep, tail = name_or_path.rpartition(':')
+    if sep and head.endswith(('.yaml', '.yml')):
+        path, name = head, tail
+    if path.endswith(('.yaml', '.yml')):
+        rigs = load_rigs(path)
+        if name:
+            if name not in rigs:
+                raise KeyError(f'{path}: no rig {name!r}; has {", ".join(rigs)}')
+            return rigs[name]
+        if len(rigs) != 1:
+            raise ValueError(f'{path}: holds {len(rigs)} rigs; name one as {path}:<rig>')
+        return next(iter(rigs.values()))
+    rigs = load_rigs()
+    if name_or_path not in rigs:
+        raise KeyError(f'unknown camera rig {name_or_path!r}; known: {", ".join(rigs)}')
+    return rigs[name_or_path]
