@@ -13,6 +13,7 @@ arms:
     tip_link: tool0            # flange face (wrist_3 geometry ends at z = 0)
   ur10:
     urdf: erd://ur_description/urdf/ur10_robot.urdf
+    srdf: erd://ur_description/srdf/ur5.srdf   # same links and kinematic structure as the UR5
     base_link: base_link
     tip_link: tool0            # flange face
   xarm7:

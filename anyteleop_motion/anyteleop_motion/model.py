@@ -102,7 +102,7 @@ class RobotModel:
             raise RobotConfigError(f'{cfg.path}: joints without finite position limits in {self.urdf_path}: '
                                    f'{[self.joint_names[i] for i in np.flatnonzero(bad)]}')
         self.lower, self.upper = lo, hi
-        pad = np.minimum(self.motion.limits.position_padding, 0.25 * (hi - lo))
+        pad = np.minimum(self.motion.limits.position_padding, 0.1 * (hi - lo))
         self.lower_cmd, self.upper_cmd = lo + pad, hi - pad
 
         # kinematic limits
