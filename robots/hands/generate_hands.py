@@ -218,15 +218,15 @@ def inspire_right() -> Hand:
                    Joint(f'{name}_tip_joint', f'{name}_intermediate', f'{name}_tip', 'fixed', xyz=(0.0, 0.0, li))]
     # thumb: yaw about the palm's long axis (towards the palm side), then flexion
     links += [Link('thumb_proximal_base', 0.010, [Geom('box', (0.016, 0.016, 0.014), (0.0, 0.0, 0.0))]),
-              Link('thumb_proximal', 0.018, [Geom('cylinder', (0.0085, 0.044), (0.0, 0.0, 0.022))]),
+              Link('thumb_proximal', 0.018, [Geom('cylinder', (0.0085, 0.050), (0.0, 0.0, 0.025))]),
               Link('thumb_intermediate', 0.008, [Geom('cylinder', (0.0078, 0.028), (0.0, 0.0, 0.014))]),
               Link('thumb_distal', 0.006, [Geom('cylinder', (0.0072, 0.026), (0.0, 0.0, 0.013))]),
               tip_link('thumb_tip')]
-    joints += [Joint('thumb_proximal_yaw_joint', 'base_link', 'thumb_proximal_base', xyz=(0.008, 0.030, 0.030),
+    joints += [Joint('thumb_proximal_yaw_joint', 'base_link', 'thumb_proximal_base', xyz=(-0.010, 0.026, 0.045),
                      axis=(0.0, 0.0, -1.0), lower=0.0, upper=1.308, effort=1.0),
                Joint('thumb_proximal_pitch_joint', 'thumb_proximal_base', 'thumb_proximal', xyz=(0.0, 0.006, 0.004),
-                     rpy=(-1.0472, 0.0, 0.0), lower=0.0, upper=0.6, effort=1.0),
-               Joint('thumb_intermediate_joint', 'thumb_proximal', 'thumb_intermediate', xyz=(0.0, 0.0, 0.044),
+                     rpy=(-0.6, 0.0, 0.0), lower=0.0, upper=0.6, effort=1.0),
+               Joint('thumb_intermediate_joint', 'thumb_proximal', 'thumb_intermediate', xyz=(0.0, 0.0, 0.050),
                      lower=0.0, upper=0.8005, mimic=('thumb_proximal_pitch_joint', 1.334, 0.0)),
                Joint('thumb_distal_joint', 'thumb_intermediate', 'thumb_distal', xyz=(0.0, 0.0, 0.028),
                      lower=0.0, upper=0.4003, mimic=('thumb_proximal_pitch_joint', 0.667, 0.0)),

@@ -311,23 +311,23 @@
   </link>
   <link name="thumb_proximal">
     <inertial>
-      <origin xyz="0 0 0.022" rpy="0 0 0" />
+      <origin xyz="0 0 0.025" rpy="0 0 0" />
       <mass value="0.018" />
-      <inertia ixx="3.32912e-06" ixy="0" ixz="0" iyy="3.32912e-06" iyz="0" izz="7.5025e-07" />
+      <inertia ixx="4.17513e-06" ixy="0" ixz="0" iyy="4.17513e-06" iyz="0" izz="7.5025e-07" />
     </inertial>
     <visual>
-      <origin xyz="0 0 0.022" rpy="0 0 0" />
+      <origin xyz="0 0 0.025" rpy="0 0 0" />
       <geometry>
-        <cylinder radius="0.0085" length="0.044" />
+        <cylinder radius="0.0085" length="0.05" />
       </geometry>
       <material name="thumb_proximal_color">
         <color rgba="0.75 0.75 0.78 1" />
       </material>
     </visual>
     <collision>
-      <origin xyz="0 0 0.022" rpy="0 0 0" />
+      <origin xyz="0 0 0.025" rpy="0 0 0" />
       <geometry>
-        <cylinder radius="0.0085" length="0.044" />
+        <cylinder radius="0.0085" length="0.05" />
       </geometry>
     </collision>
   </link>
@@ -488,7 +488,7 @@
   <joint name="thumb_proximal_yaw_joint" type="revolute">
     <parent link="base_link" />
     <child link="thumb_proximal_base" />
-    <origin xyz="0.008 0.03 0.03" rpy="0 0 0" />
+    <origin xyz="-0.01 0.026 0.045" rpy="0 0 0" />
     <axis xyz="0 0 -1" />
     <limit lower="0" upper="1.308" effort="1" velocity="3" />
     <dynamics damping="0.01" friction="0" />
@@ -496,7 +496,7 @@
   <joint name="thumb_proximal_pitch_joint" type="revolute">
     <parent link="thumb_proximal_base" />
     <child link="thumb_proximal" />
-    <origin xyz="0 0.006 0.004" rpy="-1.0472 0 0" />
+    <origin xyz="0 0.006 0.004" rpy="-0.6 0 0" />
     <axis xyz="0 1 0" />
     <limit lower="0" upper="0.6" effort="1" velocity="3" />
     <dynamics damping="0.01" friction="0" />
@@ -504,7 +504,7 @@
   <joint name="thumb_intermediate_joint" type="revolute">
     <parent link="thumb_proximal" />
     <child link="thumb_intermediate" />
-    <origin xyz="0 0 0.044" rpy="0 0 0" />
+    <origin xyz="0 0 0.05" rpy="0 0 0" />
     <axis xyz="0 1 0" />
     <limit lower="0" upper="0.8005" effort="1" velocity="3" />
     <dynamics damping="0.01" friction="0" />
