@@ -6,7 +6,7 @@ setup(
     name=PACKAGE,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
-    package_data={PACKAGE: ['fastdds/*.xml']},
+    package_data={PACKAGE: ['fastdds/*.xml', 'synthetic/*.yaml']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
@@ -21,6 +21,7 @@ setup(
         'console_scripts': [
             'camera_driver = anyteleop_detection.camera_driver_node:main',
             'hand_detector = anyteleop_detection.hand_detector_node:main',
+            'synthetic_camera = anyteleop_detection.synthetic.node:main',
         ],
     },
 )
