@@ -14,6 +14,8 @@
   <exec_depend>anyteleop_msgs</exec_depend>
   <exec_depend>anyteleop_bringup</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>pinocchio</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
