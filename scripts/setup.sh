@@ -21,6 +21,10 @@ STAMPS="$VENV/.stamps"
 PY=${PYTHON:-python3.11}
 say() { printf '[setup] %s\n' "$*"; }
 
+# one setup at a time (tests, make targets and people may start it concurrently)
+exec 9>"$ROOT/.setup.lock"
+flock 9
+
 stamp_ok() { [ -f "$STAMPS/$1" ] && [ "$(cat "$STAMPS/$1")" = "$2" ]; }
 stamp_set() { mkdir -p "$STAMPS"; printf '%s' "$2" > "$STAMPS/$1"; }
 hash_of() { cat "$@" 2>/dev/null | sha256sum | cut -c1-16; }
@@ -61,11 +65,12 @@ if ! stamp_ok pip "$h"; then
   "$VENV/bin/python" -c "import rclpy, mediapipe, pinocchio, coal, proxsuite, ruckig, pybullet, meshcat, rosbags" \
     || { say "Python dependencies failed to import"; exit 1; }
   stamp_set pip "$h"
-  rm -f "$STAMPS/msgs"   # the cmake fix must run again after a reinstall
 fi
 
 # --- 3. anyteleop_msgs -----------------------------------------------------
-h=$(hash_of anyteleop_msgs/CMakeLists.txt anyteleop_msgs/package.xml anyteleop_msgs/msg/*.msg "$STAMPS/pip")
+ros_pins=$(mktemp); grep -i '^ros-jazzy' requirements.txt constraints.txt > "$ros_pins" || true
+h=$(hash_of anyteleop_msgs/CMakeLists.txt anyteleop_msgs/package.xml anyteleop_msgs/msg/*.msg "$ros_pins")
+rm -f "$ros_pins"
 if ! stamp_ok msgs "$h"; then
   say "building anyteleop_msgs (rosidl, about 20 s)"
   "$VENV/bin/python" scripts/fix_ros_wheel_cmake.py
