@@ -7,7 +7,10 @@ the hand at the same instant, both measure the same physical wrist frame:
     R_ref_wrist = R_ref_c  R_c_wrist   =>   R_ref_c = R_ref_wrist  R_c_wrist^T
 
 so every simultaneous pair is one sample of camera ``c``'s rotation in the
-operator frame. :class:`PairCalibrator` collects ``frames`` such samples (50
+operator frame. When both detections carry depth-measured camera-frame
+keypoints (RGB-D), the sample is instead the rigid (Kabsch) rotation between
+the two sets of 21 keypoints, which does not depend on the detector's wrist
+orientation (see :class:`PairCalibrator`). :class:`PairCalibrator` collects ``frames`` such samples (50
 by default, as in the AnyTeleop paper) and averages them robustly
 (:mod:`anyteleop_fusion.rotation_averaging`: median, outlier cut, mean of the
 inliers). A rough translation (median of ``p_ref - R_ref_c p_c`` over the
@@ -29,7 +32,7 @@ from typing import Iterable, Mapping
 import numpy as np
 import yaml
 
-from anyteleop_bringup.transforms import matrix_to_quat, quat_to_matrix
+from anyteleop_bringup.transforms import matrix_to_quat, quat_to_matrix, rigid_fit
 from anyteleop_fusion.confidence import ShapeReference, ShapeReferenceBuilder
 from anyteleop_fusion.observation import (CALIBRATION_DONE, CALIBRATION_IN_PROGRESS, CALIBRATION_LOADED,
                                           CALIBRATION_NOT_NEEDED, NUM_DESCRIPTOR, Observation)
@@ -47,14 +50,50 @@ class CameraExtrinsic:
     frames: int = 0
     inliers: int = 0
     translation_spread_m: float = 0.0
+    method: str = ''                # 'keypoints' or 'wrist_orientation' (how it was estimated)
 
     @staticmethod
     def identity() -> 'CameraExtrinsic':
         return CameraExtrinsic(R=np.eye(3), t=np.zeros(3))
 
 
+class _Samples:
+    """Per-frame samples of one kind: rotations R_ref_c and the positions for the translation."""
+
+    def __init__(self, max_frames: int) -> None:
+        self.max_frames = max_frames
+        self.R: list[np.ndarray] = []
+        self.t_ref: list[np.ndarray] = []     # a point in the reference frame ...
+        self.t_cam: list[np.ndarray] = []     # ... and the same point in the camera frame
+
+    def add(self, R: np.ndarray, p_ref: np.ndarray, p_cam: np.ndarray) -> None:
+        self.R.append(R)
+        self.t_ref.append(np.asarray(p_ref, dtype=float))
+        self.t_cam.append(np.asarray(p_cam, dtype=float))
+        if len(self.R) > self.max_frames:     # a sliding window while the data is poor
+            del self.R[0], self.t_ref[0], self.t_cam[0]
+
+    def __len__(self) -> int:
+        return len(self.R)
+
+
 class PairCalibrator:
-    """One camera against the reference: collects simultaneous wrist poses, then estimates."""
+    """One camera against the reference: collects simultaneous detections, then estimates.
+
+    Two kinds of per-frame sample of ``R_ref_c``:
+
+    * ``keypoints`` (both detections carry depth-measured camera-frame
+      keypoints, RGB-D): the Kabsch rotation between the two 21-point sets. It
+      does not depend on the detector's wrist orientation, whose errors depend
+      on the view (measured on rendered hands with the real detector: wrist
+      orientations of two cameras disagree by 20-40 deg, camera keypoints
+      agree to 1.6 deg after 50 frames);
+    * ``wrist_orientation`` (otherwise): ``R_ref_wrist R_c_wrist^T``.
+
+    The estimate uses the keypoint samples once there are ``frames`` of them;
+    the wrist samples only when ``frames`` of them exist and keypoint samples
+    are rare (under half as many: an RGB-only pair).
+    """
 
     def __init__(self, frames: int = 50, min_inlier_fraction: float = 0.5, floor_deg: float = 3.0,
                  k: float = 2.5, max_frames: int = 300, retry_every: int = 10) -> None:
@@ -66,15 +105,14 @@ class PairCalibrator:
         self.k = k
         self.max_frames = max(max_frames, frames)
         self.retry_every = retry_every
-        self._Rs: list[np.ndarray] = []
-        self._ref_p: list[np.ndarray] = []
-        self._cam_p: list[np.ndarray] = []
+        self.samples = {'keypoints': _Samples(self.max_frames), 'wrist_orientation': _Samples(self.max_frames)}
         self.result: CameraExtrinsic | None = None
         self.last_attempt: CameraExtrinsic | None = None
 
     @property
     def count(self) -> int:
-        return len(self._Rs)
+        """Frames of the kind that will be used (the larger count)."""
+        return max(len(s) for s in self.samples.values())
 
     @property
     def progress(self) -> float:
@@ -82,34 +120,52 @@ class PairCalibrator:
             return 1.0
         return min(0.99, self.count / self.frames)     # 1.0 only once an estimate was accepted
 
-    def add(self, R_ref: np.ndarray, p_ref: np.ndarray, R_cam: np.ndarray, p_cam: np.ndarray) -> bool:
-        """One simultaneous pair; True when this sample completed the calibration."""
+    def add(self, ref: Observation, cam: Observation) -> bool:
+        """One simultaneous pair of detections (both with a wrist pose); True when it completed the calibration."""
+        if ref.keypoints_camera is not None and cam.keypoints_camera is not None:
+            T = rigid_fit(cam.keypoints_camera, ref.keypoints_camera)
+            return self._add('keypoints', T[:3, :3], ref.keypoints_camera.mean(axis=0),
+                             cam.keypoints_camera.mean(axis=0))
+        return self.add_wrist(ref.R, ref.p, cam.R, cam.p)
+
+    def add_wrist(self, R_ref: np.ndarray, p_ref: np.ndarray, R_cam: np.ndarray, p_cam: np.ndarray) -> bool:
+        """One simultaneous pair of wrist poses (reference camera, this camera)."""
+        return self._add('wrist_orientation', R_ref @ R_cam.T, p_ref, p_cam)
+
+    def _add(self, kind: str, R: np.ndarray, p_ref: np.ndarray, p_cam: np.ndarray) -> bool:
         if self.result is not None:
             return False
-        self._Rs.append(R_ref @ R_cam.T)
-        self._ref_p.append(np.asarray(p_ref, dtype=float))
-        self._cam_p.append(np.asarray(p_cam, dtype=float))
-        if len(self._Rs) > self.max_frames:     # keep a sliding window while the data is poor
-            del self._Rs[0], self._ref_p[0], self._cam_p[0]
-        n = len(self._Rs)
-        if n < self.frames or (n > self.frames and (n - self.frames) % self.retry_every):
+        self.samples[kind].add(R, p_ref, p_cam)
+        kind = self._usable_kind()
+        if kind is None:
             return False
-        est = self.estimate()
+        n = len(self.samples[kind])
+        if n > self.frames and (n - self.frames) % self.retry_every:
+            return False
+        est = self.estimate(kind)
         self.last_attempt = est
         if est.inliers >= self.min_inlier_fraction * n:
             self.result = est
             return True
         return False
 
-    def estimate(self) -> CameraExtrinsic:
-        avg = robust_rotation_average(np.array(self._Rs), floor_deg=self.floor_deg, k=self.k)
-        ref_p = np.array(self._ref_p)[avg.inliers]
-        cam_p = np.array(self._cam_p)[avg.inliers]
+    def _usable_kind(self) -> str | None:
+        kp, wr = len(self.samples['keypoints']), len(self.samples['wrist_orientation'])
+        if kp >= self.frames:
+            return 'keypoints'
+        if wr >= self.frames and kp < 0.5 * wr:
+            return 'wrist_orientation'
+        return None
+
+    def estimate(self, kind: str = 'wrist_orientation') -> CameraExtrinsic:
+        s = self.samples[kind]
+        avg = robust_rotation_average(np.array(s.R), floor_deg=self.floor_deg, k=self.k)
+        ref_p = np.array(s.t_ref)[avg.inliers]
+        cam_p = np.array(s.t_cam)[avg.inliers]
         ts = ref_p - cam_p @ avg.R.T
         t = np.median(ts, axis=0)
-        return CameraExtrinsic(R=avg.R, t=t, residual_deg=avg.residual_deg, frames=len(self._Rs),
-                               inliers=avg.n_inliers,
-                               translation_spread_m=float(np.median(np.linalg.norm(ts - t, axis=1))))
+        return CameraExtrinsic(R=avg.R, t=t, residual_deg=avg.residual_deg, frames=len(s), inliers=avg.n_inliers,
+                               translation_spread_m=float(np.median(np.linalg.norm(ts - t, axis=1))), method=kind)
 
 
 @dataclass
@@ -216,7 +272,7 @@ class SelfCalibration:
                 continue
             self._shape_builder.add(ref.descriptor)
             self._shape_builder.add(obs.descriptor)
-            if pc.add(ref.R, ref.p, obs.R, obs.p):
+            if pc.add(ref, obs):
                 self.extrinsics[c] = pc.result
                 finished.append(c)
         if finished and self.done:
@@ -240,7 +296,7 @@ def save_calibration(path: str | Path, result: CalibrationResult, operator: str 
             c: {'rotation_xyzw': [float(v) for v in matrix_to_quat(e.R)],
                 'translation_m': [float(v) for v in e.t],
                 'residual_deg': float(e.residual_deg), 'frames': int(e.frames), 'inliers': int(e.inliers),
-                'translation_spread_m': float(e.translation_spread_m)}
+                'translation_spread_m': float(e.translation_spread_m), 'method': e.method}
             for c, e in result.extrinsics.items()},
     }
     if result.shape is not None:
@@ -290,7 +346,7 @@ def load_calibration(path: str | Path) -> CalibrationResult:
         extrinsics[str(c)] = CameraExtrinsic(
             R=quat_to_matrix(q), t=t, residual_deg=float(entry.get('residual_deg', 0.0)),
             frames=int(entry.get('frames', 0)), inliers=int(entry.get('inliers', 0)),
-            translation_spread_m=float(entry.get('translation_spread_m', 0.0)))
+            translation_spread_m=float(entry.get('translation_spread_m', 0.0)), method=str(entry.get('method', '')))
     shape = None
     if doc.get('shape_reference') is not None:
         sr = doc['shape_reference']

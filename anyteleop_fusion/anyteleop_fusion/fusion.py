@@ -143,8 +143,8 @@ class Fuser:
                     R1, p1 = self._prev[motion_camera]
                     o2 = group[motion_camera]
                     self.motion.apply_delta(cal.extrinsics[motion_camera].R, R1, p1, o2.R, o2.p)
-                self.motion.pull_orientation(R_abs)
                 if sel == self.reference:
+                    self.motion.pull_orientation(R_abs)
                     self.motion.pull_position(obs.p)
                 state = STATE_TRACKING
             self._keypoints = obs.keypoints_wrist

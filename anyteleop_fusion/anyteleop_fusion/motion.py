@@ -12,14 +12,14 @@ calibrated rotation),
 and the fused pose becomes ``R <- dR R``, ``p <- p + dp``. Within one camera
 the increments telescope (the fused pose follows that camera exactly, noise
 does not accumulate); at a camera switch the pose is continuous by
-construction. Two optional slow pulls bound the drift that switches leave:
-
-* the orientation towards the selected camera's absolute orientation
-  ``E R2`` (calibrated rotation is good to about a degree), by a fraction
-  ``orientation_gain`` of the difference per frame;
-* the position towards the reference camera's absolute position, only while
-  the reference camera is selected (the operator frame is defined by it), by
-  ``position_gain`` per frame.
+construction. While the reference camera is selected (the operator frame
+is defined by it), two slow pulls remove the drift that switches left: the
+orientation towards its absolute orientation (a fraction
+``orientation_gain`` of the difference per frame) and the position towards
+its absolute position (``position_gain``). Not towards the other cameras'
+absolute poses: a detector's wrist orientation has view-dependent errors
+(tens of degrees between two views on rendered hands), which the relative
+motion does not carry over but an absolute pull would.
 
 A per-frame pull of g moves at most g times the offset per frame: with the
 default 0.02 a 2 cm offset moves 0.4 mm per frame, never a jump.

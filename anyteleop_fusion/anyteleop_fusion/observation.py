@@ -48,6 +48,7 @@ class Observation:
     p: np.ndarray | None = None                 # (3,), metres
     pose_source: int = POSE_SOURCE_NONE
     descriptor: np.ndarray | None = None        # (20,)
+    keypoints_camera: np.ndarray | None = None  # (21, 3) optical frame, metres, from depth (RGB-D only)
     detection_score: float = 1.0
     confidence: float = 1.0                     # the detector's own confidence (passed through for one camera)
     camera_id: str = ''                         # as the message said (checked against ``camera``)
@@ -90,4 +91,6 @@ def observation_from_msg(msg, camera: str, stamp_ns: int) -> Observation:
         except ValueError:
             desc = np.full(NUM_DESCRIPTOR, np.nan)
     obs.descriptor = desc
+    if msg.has_keypoints_camera:
+        obs.keypoints_camera = as_keypoints(msg.keypoints_camera).copy()
     return obs

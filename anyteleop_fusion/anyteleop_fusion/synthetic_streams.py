@@ -58,6 +58,8 @@ class CameraModel:
     t: np.ndarray = field(default_factory=lambda: np.zeros(3))
     pose_source: int = POSE_SOURCE_RGB
     rotation_sigma_deg: float = 3.0         # per axis
+    rotation_bias_deg: tuple = (0.0, 0.0, 0.0)   # constant wrist-orientation error of this view (wrist frame,
+                                            # rotation vector): detectors' 3D hand shape errors depend on the view
     lateral_sigma_m: float = 0.0015         # white, per frame
     depth_sigma_m: float = 0.002            # white, per frame
     slow_lateral_sigma_m: float = 0.002     # slowly varying (AR(1), ``slow_tau_s``)
@@ -68,6 +70,8 @@ class CameraModel:
     stamp_offset_s: float = 0.0             # capture clock offset of this camera
     stamp_jitter_s: float = 0.001
     detection_score: float = 0.95
+    camera_keypoint_sigma_m: float = 0.003   # RGB-D: depth-measured camera-frame keypoints
+    surface_offset_m: float = 0.006          # ... lie on the skin facing the camera, not at the joint centres
 
 
 @dataclass
@@ -231,7 +235,7 @@ class SyntheticRig:
         R_c = cam.R.T @ R_w
         p_c = cam.R.T @ (p_w - cam.t)
         rot_sigma = np.radians(deg.rotation_sigma_deg if deg else cam.rotation_sigma_deg)
-        R_m = R_c @ so3_exp(rng.normal(0.0, rot_sigma, 3))
+        R_m = R_c @ so3_exp(np.radians(cam.rotation_bias_deg)) @ so3_exp(rng.normal(0.0, rot_sigma, 3))
         white = rng.normal(0.0, [cam.lateral_sigma_m, cam.lateral_sigma_m, cam.depth_sigma_m])
         p_m = cam.depth_scale * p_c + self._slow[cam.name][i % self.max_frames] + white
         kp = kp_true
@@ -244,12 +248,19 @@ class SyntheticRig:
             axis /= np.linalg.norm(axis)
             R_m = R_m @ so3_exp(axis * np.radians(rng.uniform(*out.rotation_deg)))
             p_m = p_m + rng.normal(0.0, out.position_m / np.sqrt(3), 3)
+        kc = None
+        if cam.pose_source == POSE_SOURCE_RGBD:
+            kc = kp_true @ R_c.T + p_c
+            kc = kc - cam.surface_offset_m * kc / np.linalg.norm(kc, axis=1, keepdims=True)
+            kc = kc + rng.normal(0.0, deg.keypoint_sigma_m if deg else cam.camera_keypoint_sigma_m, kc.shape)
+            if out is not None:          # a 2D failure: fingers confused (thumb <-> little, index <-> ring)
+                kc = kc[[0, *range(17, 21), *range(13, 17), *range(9, 13), *range(5, 9), *range(1, 5)]]
         kp_w, _ = to_wrist_frame(kp, self.handedness)
         state = STATE_REACQUIRED if i == 0 or self.is_lost(cam.name, i - 1) else STATE_TRACKING
         return Observation(camera=cam.name, camera_id=cam.name, stamp_ns=stamp_ns, state=state,
                            handedness=self.handedness, keypoints_wrist=kp_w, R=R_m, p=p_m,
                            pose_source=cam.pose_source, descriptor=shape_descriptor(kp_w),
-                           detection_score=deg.detection_score if deg else cam.detection_score,
+                           keypoints_camera=kc, detection_score=deg.detection_score if deg else cam.detection_score,
                            confidence=deg.detection_score if deg else cam.detection_score)
 
 
@@ -294,6 +305,9 @@ def to_detection_msg(obs: Observation, stamp_ns: int, frame_id: str = ''):
             o.x, o.y, o.z, o.w = (float(v) for v in q)
         m.wrist_pose.position.x, m.wrist_pose.position.y, m.wrist_pose.position.z = (float(v) for v in obs.p)
         m.wrist_pose_source = obs.pose_source
+        if obs.keypoints_camera is not None:
+            m.has_keypoints_camera = True
+            m.keypoints_camera = np.asarray(obs.keypoints_camera, dtype=float).reshape(63)
         m.shape_descriptor = [float(v) for v in obs.descriptor]
         m.detection_score = float(obs.detection_score)
         m.confidence = float(obs.confidence)

@@ -11,8 +11,8 @@ Each check names the reason it returns; the node counts and logs it
   ``max_age_s`` behind / ``max_future_s`` ahead of the fusion's clock;
 * ``bad_state``: a state that is not LOST, TRACKING or REACQUIRED;
 * ``bad_handedness``: a tracked hand that is neither "right" nor "left";
-* ``non_finite``: NaN/inf in the keypoints, the wrist pose or the shape
-  descriptor of a tracked hand;
+* ``non_finite``: NaN/inf in the keypoints (wrist frame, or camera frame when
+  given), the wrist pose or the shape descriptor of a tracked hand;
 * ``bad_pose``: a wrist orientation that is not a unit quaternion (|q| off by
   more than 1 %) or an unknown pose source;
 * ``bad_descriptor``: a shape descriptor that is not 20 values (or none could
@@ -70,7 +70,8 @@ class InputGate:
         if obs.handedness not in ('right', 'left'):
             return 'bad_handedness'
         q = obs.quat_xyzw
-        arrays = [obs.keypoints_wrist, obs.p] + ([q] if q is not None else [])
+        arrays = [obs.keypoints_wrist, obs.p] + ([q] if q is not None else []) + (
+            [obs.keypoints_camera] if obs.keypoints_camera is not None else [])
         if any(a is None or not np.all(np.isfinite(a)) for a in arrays):
             return 'non_finite'
         if obs.descriptor is not None and obs.descriptor.size and not np.all(np.isfinite(obs.descriptor)):

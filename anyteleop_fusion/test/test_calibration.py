@@ -58,6 +58,36 @@ def test_outlier_frame_every_few_frames_keeps_error_below_2_deg(human_keypoints,
     assert max(errors(plain, rig).values()) > max(err.values())
 
 
+@pytest.mark.parametrize('n_cameras', [2, 3])
+def test_rgbd_cameras_calibrate_from_camera_keypoints(human_keypoints, n_cameras):
+    cams = standard_cameras(n_cameras, rgbd=True)
+    outliers = [Outliers(c.name, every=4, phase=k) for k, c in enumerate(cams[1:])]
+    rig = SyntheticRig(cams, human_keypoints, outliers=outliers, seed=6)
+    cal, n = calibrate(rig)
+    assert n == 50
+    assert all(cal.extrinsics[c.name].method == 'keypoints' for c in cams[1:])
+    err = errors(cal, rig)
+    assert max(err.values()) < 2.0, err
+    for c in cams[1:]:       # depth-measured keypoints: the translation is good too
+        assert np.linalg.norm(cal.extrinsics[c.name].t - c.t) < 0.02
+
+
+def test_view_dependent_wrist_orientation_error_spoils_only_the_wrist_method(human_keypoints):
+    """A detector whose wrist orientation is off by 10 deg in one view and -10 deg in the other (as
+    measured with the real detector on rendered hands): wrist orientations cannot calibrate it,
+    depth-measured keypoints can."""
+    errs = {}
+    for rgbd in (False, True):
+        cams = standard_cameras(2, rgbd=rgbd)
+        cams[0].rotation_bias_deg = (0.0, 0.0, -10.0)
+        cams[1].rotation_bias_deg = (3.0, 0.0, 10.0)
+        rig = SyntheticRig(cams, human_keypoints, seed=7)
+        cal, _ = calibrate(rig)
+        errs[rgbd] = errors(cal, rig)['cam1']
+    assert errs[False] > 10.0
+    assert errs[True] < 2.0
+
+
 def test_translation_is_rough_with_rgb_depth_bias(human_keypoints):
     rig = SyntheticRig(standard_cameras(2), human_keypoints, seed=0)
     cal, _ = calibrate(rig)
@@ -103,7 +133,7 @@ def test_too_many_outliers_keep_calibrating():
             R_ref = so3_exp(rng.normal(size=3) * 3)
         else:
             R_ref = R_true @ R_cam @ noise
-        if pc.add(R_ref, np.zeros(3), R_cam, np.zeros(3)):
+        if pc.add_wrist(R_ref, np.zeros(3), R_cam, np.zeros(3)):
             done_at = i
             break
     assert done_at is not None and done_at > 19
@@ -133,6 +163,7 @@ def test_yaml_round_trip_and_load(tmp_path, human_keypoints):
         assert rotation_angle_deg(back.extrinsics[c].R, cal.extrinsics[c].R) < 1e-6
         assert np.allclose(back.extrinsics[c].t, cal.extrinsics[c].t)
         assert back.extrinsics[c].inliers == cal.extrinsics[c].inliers
+        assert back.extrinsics[c].method == cal.extrinsics[c].method == 'wrist_orientation'
     assert np.allclose(back.shape.descriptor, cal.shape.descriptor)
     fresh = SelfCalibration(['cam0', 'cam1', 'cam2'])
     fresh.load(back)
