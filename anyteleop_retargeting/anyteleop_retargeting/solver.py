@@ -102,7 +102,7 @@ class RobustGaussNewton:
         H = g = None
         for it in range(1, opt.max_iterations + 1):  # noqa: B007 - it is reported
             if H is None:
-                H, g = self._model(ev, x, weights, beta, x_ref, eye2b)
+                H, g = self._model(ev, x, weights, beta, x_ref, eye2b, lo, hi)
             dx, _ = solve_box_qp(H, g, np.maximum(lo - x, -radius), np.minimum(hi - x, radius))
             pred = -(g @ dx + 0.5 * dx @ (H @ dx))
             step = float(np.max(np.abs(dx)))
@@ -129,7 +129,7 @@ class RobustGaussNewton:
                 break
         return SolveResult(x, ev.cost, it, evals, converged, ev.r)
 
-    def _model(self, ev: '_Evaluation', x, weights, beta, x_ref, eye2b):
+    def _model(self, ev: '_Evaluation', x, weights, beta, x_ref, eye2b, lo=None, hi=None):
         """Gradient and Hessian model of E at x (see the module docstring)."""
         r, J = ev.r, ev.J
         k, d, n = J.shape
@@ -143,12 +143,29 @@ class RobustGaussNewton:
         H = Jf.T @ (np.repeat(weights * ev.b, d)[:, None] * Jf) + Ju.T @ ((weights * (a - ev.b))[:, None] * Ju) + eye2b
         if ev.so is not None and self.options.curvature == 'newton':
             Hn = H + ev.so(wd[:, None] * u)
-            try:
-                np.linalg.cholesky(Hn)
+            if _positive_definite(Hn):
                 return Hn, g
-            except np.linalg.LinAlgError:
-                pass
+            if lo is not None:
+                # Often indefinite only along joints held at a bound by the gradient (they stay there):
+                # keep the Newton model on the free joints, decouple the held ones (Gauss-Newton diagonal).
+                held = ((x <= lo) & (g > 0)) | ((x >= hi) & (g < 0))
+                if held.any() and not held.all():
+                    free = ~held
+                    Hm = Hn.copy()
+                    Hm[held, :] = 0.0
+                    Hm[:, held] = 0.0
+                    Hm[held, held] = np.diag(H)[held]
+                    if _positive_definite(Hm[np.ix_(free, free)]):
+                        return Hm, g
         return H, g
+
+
+def _positive_definite(M: np.ndarray) -> bool:
+    try:
+        np.linalg.cholesky(M)
+        return True
+    except np.linalg.LinAlgError:
+        return False
 
 
 class _Evaluation:
