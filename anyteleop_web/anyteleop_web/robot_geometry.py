@@ -12,6 +12,7 @@ keeps the rest), non-finite values are refused per joint.
 """
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -75,13 +76,22 @@ class RobotVisualModel:
     the robot base frame (the URDF root link).
     """
 
+    #: URDF digest -> (model, visual model, visuals): robots of one config share them
+    _shared: dict[str, tuple] = {}
+
     def __init__(self, urdf_text: str, name: str = 'robot') -> None:
         self.name = name
-        try:
-            self.model = pin.buildModelFromXML(urdf_text)
-            self.visual_model = pin.buildGeomFromUrdfString(self.model, urdf_text, pin.GeometryType.VISUAL)
-        except (ValueError, RuntimeError) as e:
-            raise ValueError(f'robot {name!r}: URDF could not be loaded by pinocchio: {e}') from e
+        key = hashlib.sha256(urdf_text.encode()).hexdigest()
+        shared = self._shared.get(key)
+        if shared is None:
+            try:
+                model = pin.buildModelFromXML(urdf_text)
+                visual_model = pin.buildGeomFromUrdfString(model, urdf_text, pin.GeometryType.VISUAL)
+            except (ValueError, RuntimeError) as e:
+                raise ValueError(f'robot {name!r}: URDF could not be loaded by pinocchio: {e}') from e
+            shared = self._shared[key] = [model, visual_model, None]
+        self._shared_entry = shared
+        self.model, self.visual_model = shared[0], shared[1]
         self.data = self.model.createData()
         self.geom_data = pin.GeometryData(self.visual_model)
         self.q = pin.neutral(self.model)
@@ -148,7 +158,9 @@ class RobotVisualModel:
 
     # ------------------------------------------------------------------ geometry
     def visuals(self) -> list[Visual]:
-        """The meshcat geometry of every visual (meshes read once; slow-ish: call at startup)."""
+        """The meshcat geometry of every visual (meshes read once per URDF; slow-ish: call at startup)."""
+        if self._shared_entry[2] is not None:
+            return self._shared_entry[2]
         out = []
         for g in self.visual_model.geometryObjects:
             geom, ntri = _visual_geometry(g)
@@ -156,6 +168,7 @@ class RobotVisualModel:
             if len(rgba) != 4:
                 rgba = DEFAULT_RGBA
             out.append(Visual(g.name, geom, rgba, ntri))  # type: ignore[arg-type]
+        self._shared_entry[2] = out
         return out
 
     def placements(self) -> dict[str, np.ndarray]:

@@ -40,6 +40,8 @@ class SceneConfigError(ValueError):
 
 DEFAULT_OBJECT_RGBA = (0.85, 0.45, 0.15, 1.0)
 DEFAULT_TABLE_RGBA = (0.55, 0.42, 0.30, 1.0)
+OBSTACLE_RGBA = (0.55, 0.55, 0.58, 1.0)
+MODEL_PLACEHOLDER_SIZE = (0.08, 0.08, 0.08)
 
 
 def _floats(value: Any, n: int | tuple[int, ...], where: str) -> list[float]:
@@ -140,8 +142,11 @@ def parse_shape(d: Any, where: str, base_dir: Path | None = None,
                 default_rgba: tuple = DEFAULT_OBJECT_RGBA) -> ShapeSpec:
     if not isinstance(d, dict):
         raise SceneConfigError(f'{where}: expected a mapping with a "shape", got {d!r}')
-    kind = str(d.get('shape', d.get('type', 'box'))).lower()
     rgba = _rgba(d.get('color', d.get('rgba')), default_rgba, f'{where}.color')
+    if 'shape' not in d and 'type' not in d and 'model' in d:
+        # an authored model of the simulation (mug, door) without a drawable shape: a placeholder
+        return ShapeSpec('box', MODEL_PLACEHOLDER_SIZE, rgba=rgba)
+    kind = str(d.get('shape', d.get('type', 'box'))).lower()
     if kind in ('box', 'cube'):
         if 'half_extents' in d:
             size = tuple(2 * v for v in _floats(d['half_extents'], 3, f'{where}.half_extents'))
@@ -198,6 +203,7 @@ class RobotPlacement:
     name: str
     config: str | None
     base_pose: np.ndarray
+    home: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass
@@ -251,7 +257,8 @@ def load_scene_file(path: str | Path) -> SceneFile:
     for name, d in _named_entries(data.get('robots'), f'{p}: robots'):
         cfg = d.get('robot', d.get('config'))
         scene.robots[name] = RobotPlacement(name, str(cfg) if cfg else None,
-                                            _pose_of(d, f'{p}: robots.{name}'))
+                                            _pose_of(d, f'{p}: robots.{name}'),
+                                            parse_joint_map(d.get('home'), f'{p}: robots.{name}.home'))
     table = data.get('table')
     if table is not None:
         if not isinstance(table, dict):
@@ -266,7 +273,58 @@ def load_scene_file(path: str | Path) -> SceneFile:
     return scene
 
 
-# ---------------------------------------------------------------------- workspace
+def parse_joint_map(value: Any, where: str) -> dict[str, float]:
+    """``{joint: position}`` with finite numbers (``{}`` for None)."""
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise SceneConfigError(f'{where}: expected a mapping joint -> position, got {value!r}')
+    out = {}
+    for k, v in value.items():
+        out[str(k)] = _floats([v], 1, f'{where}.{k}')[0]
+    return out
+
+
+# ---------------------------------------------------------------------- robot config sections
+
+_OBSTACLE_SHAPES = ('box', 'sphere', 'cylinder', 'capsule')
+
+
+def robot_obstacles(robot_sections: dict[str, Any], where: str) -> list[SceneObject]:
+    """The robot config's ``motion.collision.obstacles`` (base frame) as drawable objects.
+
+    Items: ``{name, box: [x, y, z] | sphere: r | cylinder: [r, l] | capsule: [r, l], xyz, rpy}``
+    (capsules drawn as cylinders).
+    """
+    motion = robot_sections.get('motion') if isinstance(robot_sections.get('motion'), dict) else {}
+    coll = motion.get('collision') if isinstance(motion.get('collision'), dict) else {}
+    items = coll.get('obstacles')
+    if items is None:
+        return []
+    if not isinstance(items, list):
+        raise SceneConfigError(f'{where}: motion.collision.obstacles: expected a list')
+    out = []
+    for i, it in enumerate(items):
+        w = f'{where}: motion.collision.obstacles[{i}]'
+        if not isinstance(it, dict):
+            raise SceneConfigError(f'{w}: expected a mapping')
+        shapes = [k for k in _OBSTACLE_SHAPES if k in it]
+        if len(shapes) != 1:
+            raise SceneConfigError(f'{w}: needs exactly one of {list(_OBSTACLE_SHAPES)}')
+        kind = shapes[0]
+        v = it[kind]
+        if kind == 'box':
+            spec = parse_shape({'shape': 'box', 'size': v}, w, default_rgba=OBSTACLE_RGBA)
+        elif kind == 'sphere':
+            spec = parse_shape({'shape': 'sphere', 'radius': v[0] if isinstance(v, (list, tuple)) else v}, w,
+                               default_rgba=OBSTACLE_RGBA)
+        else:
+            r, length = _floats(v, 2, f'{w}.{kind}')
+            spec = parse_shape({'shape': 'cylinder', 'radius': r, 'length': length}, w, default_rgba=OBSTACLE_RGBA)
+        pose = parse_pose({'xyz': it.get('xyz', (0, 0, 0)), 'rpy': it.get('rpy', (0, 0, 0))}, w)
+        out.append(SceneObject(str(it.get('name', f'obstacle{i}')), spec, pose))
+    return out
+
 
 def workspace_box(robot_sections: dict[str, Any], where: str) -> tuple[np.ndarray, np.ndarray] | None:
     """(center, size) of a robot's workspace box in its base frame, or None if it has none."""

@@ -196,6 +196,7 @@ class _Mjpeg(_Base):
         period = 1.0 / max(self.server.preview_rate_hz, 0.1)
         last = 0
         self.server._mjpeg_clients += 1
+        sent = 0
         try:
             while not self._gone and not self.server._stopping:
                 frame = self.server.previews.get(key)
@@ -204,9 +205,14 @@ class _Mjpeg(_Base):
                     self.write(f'--{self.BOUNDARY}\r\nContent-Type: image/jpeg\r\n'
                                f'Content-Length: {len(jpeg)}\r\n\r\n'.encode() + jpeg + b'\r\n')
                     await asyncio.wait_for(self.flush(), WRITE_TIMEOUT_S)
+                    sent += 1
                 await asyncio.sleep(period)
+            if self._gone:
+                self.server.log_info(f'preview stream {key} to {self.request.remote_ip} closed by the client '
+                                     f'after {sent} frames')
         except (tornado.iostream.StreamClosedError, asyncio.TimeoutError):
-            self.server.log_info(f'preview stream {key} to {self.request.remote_ip} closed mid-stream')
+            self.server.log_info(f'preview stream {key} to {self.request.remote_ip} lost mid-stream '
+                                 f'after {sent} frames')
         finally:
             self.server._mjpeg_clients -= 1
 
@@ -409,6 +415,8 @@ class WebServer:
                 with self._stamps_lock:
                     stamps = {k: v for k, v in self._stamps.items() if c.stamps.get(k) != v}
                 c.stamps.update(stamps)
+                if delta.reset:
+                    stamps = {}       # a full scene is not an update: its stamps would count as latency
                 ws = c.handler
                 if delta.reset or delta.deletes:
                     await self._write(ws, meshcat_codec.encode_batch(

@@ -32,6 +32,8 @@ from anyteleop_web.scene_model import SceneModel
 
 ROOT = '/meshcat'
 DEFAULT_UNKNOWN_OBJECT = ShapeSpec('box', (0.05, 0.05, 0.05), rgba=(0.9, 0.2, 0.6, 1.0))
+#: an unknown pose whose name has "target" in it (the tasks' goal positions): a green marker
+TARGET_MARKER = ShapeSpec('sphere', (0.025,), rgba=(0.1, 0.85, 0.2, 0.6))
 STALE_RGBA = (0.9, 0.1, 0.1, 0.8)
 WORKSPACE_RGBA = (0.2, 0.6, 1.0, 0.12)
 
@@ -69,10 +71,18 @@ class ViewerScene:
 
     # ------------------------------------------------------------------ construction
     def add_robot(self, name: str, model: RobotVisualModel, base_pose: np.ndarray | None = None,
-                  workspace: tuple[np.ndarray, np.ndarray] | None = None) -> int:
-        """Send a robot's meshes once; returns the number of triangles."""
+                  workspace: tuple[np.ndarray, np.ndarray] | None = None, home: dict[str, float] | None = None,
+                  obstacles: Sequence[SceneObject] = ()) -> int:
+        """Send a robot's meshes once (posed at ``home`` until joint states arrive); returns the triangle count.
+
+        ``workspace`` (center, size) and ``obstacles`` are in the robot base frame.
+        """
         if name in self.robots:
             raise ValueError(f'robot {name!r} added twice')
+        if home:
+            _, unknown, bad = model.set_joint_positions(list(home), list(home.values()))
+            if unknown or bad:
+                raise ValueError(f'robot {name!r}: home names unknown/non-finite joints {unknown + bad}')
         r = _Robot(name, model, np.eye(4) if base_pose is None else np.asarray(base_pose, float))
         base = f'{ROOT}/robots/{name}'
         tris = 0
@@ -95,6 +105,11 @@ class ViewerScene:
                 f'{base}/workspace', mg.Box([float(s) for s in size]),
                 meshcat_codec.material(WORKSPACE_RGBA, kind='lambert')))
             self.scene.set_transform(f'{base}/workspace', _translation(*center))
+        for ob in obstacles:
+            p = f'{base}/obstacles/{ob.name}'
+            self.scene.set_object(p, meshcat_codec.encode_set_object(p, ob.shape.geometry(),
+                                                                      meshcat_codec.material(ob.shape.rgba)))
+            self.scene.set_transform(p, ob.pose)
         self.robots[name] = r
         self._push_robot(r)
         self.set_robot_stale(name, True)
@@ -166,7 +181,8 @@ class ViewerScene:
         items = []
         for n, T in zip(names, poses):
             if n not in self.objects:
-                self.add_object(SceneObject(n, DEFAULT_UNKNOWN_OBJECT, np.asarray(T, float)))
+                shape = TARGET_MARKER if 'target' in n.lower() else DEFAULT_UNKNOWN_OBJECT
+                self.add_object(SceneObject(n, shape, np.asarray(T, float)))
                 new.append(n)
             path = f'{ROOT}/objects/{n}' if n != 'table' else f'{ROOT}/table'
             items.append((path, np.asarray(T, float) @ self._object_scale[n]))

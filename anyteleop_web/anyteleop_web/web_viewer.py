@@ -123,8 +123,9 @@ class WebViewerNode(Node):
             return self.declare_parameter(name, default, ParameterDescriptor(description=desc)).value
 
         p = {
-            'robots': dp('robots', ['robot0:ur5_allegro'],
-                         'robots to show: "<namespace>:<robot config>" (config from config/robots/ or a path)'),
+            'robots': dp('robots', [''],
+                         'robots to show: "<namespace>:<robot config>" (config from config/robots/ or a path); '
+                         'empty: the scene file\'s robots, else robot0:ur5_allegro'),
             'scene_file': dp('scene_file', '', 'scene YAML (config/scenes/*.yaml): base poses, table, objects'),
             'base_poses': dp('base_poses', [''], 'overrides: "<robot>: x y z [roll pitch yaw]" (world, m, rad)'),
             'operators': dp('operators', ['operator0'], 'operator namespaces to show'),
@@ -144,8 +145,11 @@ class WebViewerNode(Node):
             'camera_position': dp('camera_position', [0.0], 'initial browser camera position (world), [] = auto'),
             'camera_target': dp('camera_target', [0.0], 'initial browser camera target (world), [] = auto'),
             'hide_axes': dp('hide_axes', False, 'hide meshcat\'s world axes'),
+            'show_workspaces': dp('show_workspaces', True, 'draw each robot config\'s motion.workspace box'),
+            'show_robot_obstacles': dp('show_robot_obstacles', True,
+                                       'draw robot configs\' motion.collision.obstacles (when no scene table)'),
         }
-        for key in ('base_poses', 'cameras', 'operator_anchors'):
+        for key in ('robots', 'base_poses', 'cameras', 'operator_anchors'):
             p[key] = [s for s in p[key] if s.strip()]
         for key in ('camera_position', 'camera_target'):
             p[key] = list(p[key]) if len(p[key]) == 3 else []
@@ -167,7 +171,9 @@ class WebViewerNode(Node):
             scene_file = scene_config.load_scene_file(path)
         overrides = dict(scene_config.parse_named_pose(e, 'parameter base_poses') for e in p['base_poses'])
         entries = []
-        for e in p['robots']:
+        robots = p['robots'] or (list(scene_file.robots) if scene_file and scene_file.robots
+                                 else ['robot0:ur5_allegro'])
+        for e in robots:
             name, cfg = scene_config.parse_named(e, 'parameter robots') if ':' in e or '=' in e else (e, '')
             if not _NAME.match(name):
                 raise ValueError(f'parameter robots: {name!r} is not a valid namespace name')
@@ -189,8 +195,14 @@ class WebViewerNode(Node):
             t0 = time.perf_counter()
             rcfg = robot_registry.load_robot_config(cfg)
             model = RobotVisualModel(robot_registry.compose_urdf(rcfg), name)
-            ws = scene_config.workspace_box(rcfg.sections, str(rcfg.path))
-            tris = self.scene.add_robot(name, model, base, ws)
+            ws = scene_config.workspace_box(rcfg.sections, str(rcfg.path)) if p['show_workspaces'] else None
+            home = dict(getattr(rcfg, 'home', {}) or {})
+            if scene_file and name in scene_file.robots:
+                home.update(scene_file.robots[name].home)
+            # the robot config's collision obstacles (its table) unless the scene file draws the table
+            obstacles = scene_config.robot_obstacles(rcfg.sections, str(rcfg.path)) \
+                if p['show_robot_obstacles'] and not (scene_file and scene_file.table) else []
+            tris = self.scene.add_robot(name, model, base, ws, home, obstacles)
             self.robot_board.add(name, rcfg.name)
             self.get_logger().info(f'{name}: {rcfg.name}, {len(model.joint_names)} joints, '
                                    f'{tris} triangles, loaded in {time.perf_counter() - t0:.2f} s')

@@ -17,3 +17,5 @@
     module_stale_s: 3.0           # module row greyed after this long without /diagnostics
     discover: true                # find operators and preview cameras from the topic list
     hide_axes: false
+    show_workspaces: true         # robot config motion.workspace as a translucent box
+    show_robot_obstacles: true    # robot config motion.collision.obstacles (the table) when no scene_file table

@@ -6,7 +6,7 @@
   'use strict';
   const state = {
     connected: false, client: null, seq: 0, batches: 0, objects: 0, resets: 0, errors: 0,
-    lastBatchMs: 0, latencies: [], rendered: 0, config: null,
+    lastBatchMs: 0, latencies: [], rendered: 0, renderedSeq: 0, config: null,
   };
   window.anyteleop = state;
   const pane = document.getElementById('meshcat-pane');
@@ -15,7 +15,7 @@
   state.viewer = viewer;
   const pendingLatency = [];   // latencies measured since the last report to the server
 
-  // Pose of a scene path as 16 numbers (column-major, world frame), or null if absent.
+  // Pose of a scene path as 16 numbers (column-major, world frame z up), or null if absent.
   // Walks the tree without creating nodes (SceneNode.find would create them).
   state.worldMatrix = function (path) {
     let node = viewer.scene_tree;
@@ -23,8 +23,12 @@
       node = node.children[name];
       if (node === undefined) { return null; }
     }
-    node.object.updateMatrixWorld(true);
-    return Array.from(node.object.matrixWorld.elements);
+    // three.js is y-up: meshcat turns its scene root by Rx(-90 deg); report the pose in
+    // meshcat's (z-up, ROS world) frame, i.e. relative to the scene root
+    viewer.scene.updateMatrixWorld(true);
+    const rel = new MeshCat.THREE.Matrix4().copy(viewer.scene.matrixWorld).invert()
+      .multiply(node.object.matrixWorld);
+    return Array.from(rel.elements);
   };
   state.hasObject = function (path) {
     let node = viewer.scene_tree;
@@ -75,10 +79,24 @@
     if (cfg.hide_axes) { viewer.set_property(['Axes'], 'visible', false); }
   }).catch(e => console.warn('no viewer config', e));
 
+  // A full scene (after a reset batch) is applied in one go when its closing batch arrives:
+  // applied object by object, the browser would render the growing scene between
+  // messages, which costs seconds with software WebGL.
+  let snapshot = null;
+  function applyObject(data) {
+    try { viewer.handle_command_bytearray(new Uint8Array(data)); state.objects += 1; } catch (e) {
+      state.errors += 1; console.warn('bad object', e);
+    }
+  }
   function handleBatch(msg) {
     if (msg.reset) {
       viewer.handle_command({ type: 'delete', path: '/meshcat' });
       state.resets += 1;
+      snapshot = [];
+    }
+    if (snapshot !== null && msg.stamps !== undefined) {
+      for (const data of snapshot) { applyObject(data); }
+      snapshot = null;
     }
     for (const cmd of msg.cmds) {
       try { viewer.handle_command(cmd); } catch (e) { state.errors += 1; console.warn('bad command', cmd, e); }
@@ -87,20 +105,20 @@
     if (msg.stamps === undefined) { return; }
     state.batches += 1;
     state.lastBatchMs = Date.now();
+    const seq = msg.seq;
     const stamps = Object.values(msg.stamps);
-    if (stamps.length) {
-      // meshcat renders in its requestAnimationFrame loop (registered before this one):
-      // the update is on screen when this callback runs.
-      requestAnimationFrame(() => {
-        const now = Date.now();
-        for (const s of stamps) {
-          const l = now - s;
-          state.latencies.push(l); pendingLatency.push(l);
-        }
-        if (state.latencies.length > 2000) { state.latencies.splice(0, state.latencies.length - 2000); }
-        state.rendered += 1;
-      });
-    }
+    // meshcat renders in its requestAnimationFrame loop (registered before this one):
+    // the update is on screen when this callback runs.
+    requestAnimationFrame(() => {
+      const now = Date.now();
+      for (const s of stamps) {
+        const l = now - s;
+        state.latencies.push(l); pendingLatency.push(l);
+      }
+      if (state.latencies.length > 2000) { state.latencies.splice(0, state.latencies.length - 2000); }
+      state.rendered += 1;
+      state.renderedSeq = Math.max(state.renderedSeq, seq);
+    });
   }
 
   let backoff = 500;
@@ -116,14 +134,15 @@
         try { msg = JSON.parse(ev.data); } catch (e) { state.errors += 1; return; }
         if (msg.type === 'hello') { state.client = msg.client; return; }
         if (msg.type === 'batch') { handleBatch(msg); }
+      } else if (snapshot !== null) {
+        snapshot.push(ev.data);
       } else {
-        try { viewer.handle_command_bytearray(new Uint8Array(ev.data)); state.objects += 1; } catch (e) {
-          state.errors += 1; console.warn('bad object', e);
-        }
+        applyObject(ev.data);
       }
     };
     ws.onclose = () => {
       state.connected = false;
+      snapshot = null;
       setTimeout(connect, backoff);          // the server resends the full scene on reconnect
       backoff = Math.min(backoff * 2, 5000);
     };

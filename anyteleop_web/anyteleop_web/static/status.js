@@ -117,7 +117,7 @@
     clear(modulesBox);
     modulesBox.appendChild(el('h2', { text: 'Modules (/diagnostics)' }));
     const t = el('table', { class: 'modules', id: 'modules-table' });
-    t.appendChild(el('tr', {}, ...['node', 'module', 'state', 'rate Hz', 'proc ms (p50/p99)', 'input age ms (p50/p99)', 'rejected']
+    t.appendChild(el('tr', {}, ...['node', 'module', 'state', 'Hz', 'proc ms p50/p99', 'age ms p50/p99', 'rej.']
       .map(h => el('th', { text: h }))));
     for (const x of moduleOrder(mods)) {
       const v = x.values;
