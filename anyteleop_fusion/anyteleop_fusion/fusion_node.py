@@ -67,7 +67,7 @@ PARAMETERS = {
     'switch_hold_frames': (3, 'frames the margin must hold before switching'),
     'switch_immediate_margin': (0.3, 'confidence margin that switches at once'),
     'min_confidence': (0.0, 'cameras below this confidence are not selected'),
-    'orientation_gain': (0.02, 'per-frame pull of the fused orientation to the selected camera (0 = pure motion)'),
+    'orientation_gain': (0.02, 'per-frame pull of the fused orientation to the reference camera while selected'),
     'position_gain': (0.02, 'per-frame pull of the fused position to the reference camera while selected'),
 }
 _CONFIG_FIELDS = set(FusionConfig.__dataclass_fields__)
