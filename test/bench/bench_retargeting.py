@@ -149,7 +149,38 @@ def compare(kind: str, urdf: Path, kp: np.ndarray, with_peer: bool) -> dict:
                                  'max_ours_better': float(np.max(e_p - e_o)),
                                  'mean_ours_minus_peer': float(np.mean(e_o - e_p))}
     res['speedup_median'] = res['peer']['median_ms'] / res['ours']['median_ms']
+    res['same_start'] = same_start(kind, urdf, kp, s_p, x0)
     return res
+
+
+def same_start(kind: str, urdf: Path, kp: np.ndarray, s_p: list, x0: np.ndarray) -> dict:
+    """Solver quality without trajectory effects: per frame, our solver starts from the peer's previous
+    solution (same warm start, same q_prev) and is compared with the peer's solution of that frame."""
+    ours = ours_allegro(urdf, kind)
+    opt = ours.optimizer
+    judge = ours_allegro(urdf, kind).optimizer
+    lower_cost, not_worse, gaps = [], [], []
+    x_prev = x0
+    for frame, xp in zip(kp, s_p):
+        kp_root = ours.to_root_frame(frame)
+        if kind == 'dexpilot':
+            judge.update_pinch(frame)
+            opt.projected[:] = judge.projected
+            targets, weights = opt.prepare_stateless(kp_root)
+            res = opt.solver.solve(opt.residual_fn(targets), x_prev, opt.map.x_lower, opt.map.x_upper, weights,
+                                   opt.loss, opt.beta, x_prev)
+            x_o = res.x
+        else:
+            x_o = opt.solve(kp_root, x_prev).x
+        c_o, e_o = judge.evaluate(frame, x_o, x_prev)
+        c_p, e_p = judge.evaluate(frame, xp, x_prev)
+        lower_cost.append(c_o <= c_p + 1e-12)
+        not_worse.append(e_o <= e_p)
+        gaps.append(c_p - c_o)
+        x_prev = xp
+    return {'ours_lower_objective_pct': float(np.mean(lower_cost) * 100),
+            'ours_not_worse_error_pct': float(np.mean(not_worse) * 100),
+            'objective_gap_peer_minus_ours': summarize_ms(gaps)}
 
 
 def _side(times, errors, costs) -> dict:
@@ -254,6 +285,9 @@ def print_table(r: dict) -> None:
                       f"{s['mean_objective']:>10.6f}")
         if r[case].get('peer'):
             c = r[case]
+            print(f"{case:<10} same start (peer's previous solution): ours lower objective on "
+                  f"{c['same_start']['ours_lower_objective_pct']:.1f} % of frames, error not worse on "
+                  f"{c['same_start']['ours_not_worse_error_pct']:.1f} %")
             print(f"{case:<10} ours not worse on {c['frames_ours_not_worse_pct']:.1f} % of frames "
                   f"({c['frames_ours_not_worse_within_10um_pct']:.1f} % within 10 um), lower objective on "
                   f"{c['frames_ours_lower_objective_pct']:.1f} %, median speed-up {c['speedup_median']:.1f}x")
