@@ -37,6 +37,7 @@ class RetargetingNode(Node):
         robot = p('robot', '').value
         hand = p('hand', '').value
         config = p('config', '').value
+        urdf_dir = p('urdf_dir', '').value
         base_frame = p('base_frame', '').value
         wcfg = dict(
             mode=p('wrist_mode', 'relative').value,
@@ -67,7 +68,7 @@ class RetargetingNode(Node):
                 raise ValueError(f"hand {spec.name!r} has no default retargeting config in the registry; "
                                  f"set the parameter 'config'")
             config = str(spec.retargeting)
-        self.retargeter = Retargeter(load_config(config))
+        self.retargeter = Retargeter(load_config(config, urdf_dir or None))
         if self.retargeter.config.urdf.resolve() != Path(spec.urdf).resolve():
             self.get_logger().warning(f'retargeting config {config} uses {self.retargeter.config.urdf}, '
                                       f'the robot hand is {spec.urdf}')

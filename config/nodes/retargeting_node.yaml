@@ -4,6 +4,7 @@
     robot: ""                     # config/robots/<name>.yaml (its hand is retargeted) ...
     hand: ""                      # ... or a hand of robots/registry.yaml (exactly one of the two)
     config: ""                    # retargeting config; default: the hand's registry `retargeting:` entry
+    urdf_dir: ""                  # for dex-retargeting configs: the folder their relative urdf_path starts from
     base_frame: ""                # default: <namespace>/<arm base_link> (robot) or <namespace>/<hand root> (hand)
     wrist_mode: relative          # relative (re-anchored when tracking resumes) | absolute
     operator_to_base_rpy: [-1.5707963267948966, 0.0, 1.5707963267948966]   # base x = -cam z, y = cam x, z = -cam y
