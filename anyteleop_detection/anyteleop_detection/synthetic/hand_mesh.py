@@ -166,7 +166,7 @@ class HandField:
         model = hm.HandModel('right', 1.0)
         kp, self.rest_bones = model._fk_anatomical(hm.rest_angles())
         kp = kp.copy()
-        kp[1] = kp[1] - np.asarray(model.proportions.thumb_cmc_landmark_offset)  # the CMC joint itself
+        kp[1] = np.asarray(model.proportions.thumb_cmc)  # the CMC joint itself, not MediaPipe's landmark
         P = model.proportions
         B = hm.BONE_INDEX
         eye = np.eye(3)

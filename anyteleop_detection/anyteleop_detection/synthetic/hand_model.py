@@ -14,9 +14,10 @@ Keypoint definitions follow MediaPipe's landmarks, not anatomy, where the two
 differ: MediaPipe puts its wrist landmark about 12 mm from the wrist joint
 centre (distal, towards the little finger) and its thumb CMC landmark about
 11 mm palmar-distal of the CMC joint. Both offsets were fitted on renders of
-this very skin (reprojection of MediaPipe 0.10.21's landmarks over 100 views)
-and are palm-fixed; the other 19 keypoints are the joint centres and the
-fingertips (their fitted offsets were all below 3 mm).
+this very skin (reprojection of MediaPipe 0.10.21's landmarks over 100 views);
+the wrist landmark is palm-fixed, the CMC one moves with the metacarpal. The
+other 19 keypoints are the joint centres and the fingertips (their fitted
+offsets were all below 3 mm).
 
 A right hand is computed; a left hand is its mirror image (y -> -y of every
 point, ``M T M`` of every frame with ``M = diag(1, -1, 1)``), exactly the
@@ -134,7 +135,8 @@ class HandProportions:
     thumb_dir: tuple = (0.16, 0.60, 0.78)
     #: the thumb's own flexion direction at rest (towards the pulp: palm side and across the palm)
     thumb_flex_dir: tuple = (0.75, -0.55, 0.0)
-    #: where MediaPipe's wrist and thumb-CMC landmarks sit (anatomical frame; CMC: relative to the joint)
+    #: where MediaPipe's wrist and thumb-CMC landmarks sit (anatomical frame; the CMC landmark relative to
+    #: the CMC joint at zero thumb angles, carried by the metacarpal)
     wrist_landmark: tuple = (0.0, -0.0078, 0.0091)
     thumb_cmc_landmark_offset: tuple = (0.0076, 0.0021, 0.0078)
 
@@ -219,6 +221,7 @@ class HandModel:
         base = np.asarray(p.thumb_cmc) * s
         R0 = _frame_from_zx(np.asarray(p.thumb_dir, float), np.asarray(p.thumb_flex_dir, float))
         R = R0 @ _rz(qr) @ _rx(-qa) @ _ry(qf)
+        R_meta = R
         lengths = np.asarray(p.segments['thumb']) * s
         idx = DIGIT_KEYPOINTS['thumb']
         pos = base
@@ -228,7 +231,8 @@ class HandModel:
             pos = pos + R[:, 2] * L
             kp[idx[k + 1]] = pos
         kp[H.WRIST] = np.asarray(p.wrist_landmark) * s
-        kp[idx[0]] = base + np.asarray(p.thumb_cmc_landmark_offset) * s
+        # the CMC landmark moves with the metacarpal (its offset is given at zero thumb angles)
+        kp[idx[0]] = base + R_meta @ (R0.T @ np.asarray(p.thumb_cmc_landmark_offset)) * s
         return kp, bones
 
 
