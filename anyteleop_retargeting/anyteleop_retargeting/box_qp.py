@@ -12,6 +12,13 @@ from __future__ import annotations
 import numpy as np
 
 
+def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    try:
+        return np.linalg.solve(A, b)
+    except np.linalg.LinAlgError:            # singular (e.g. no smoothness term): minimum-norm solution
+        return np.linalg.lstsq(A, b, rcond=None)[0]
+
+
 def solve_box_qp(H: np.ndarray, g: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                  max_iter: int | None = None) -> tuple[np.ndarray, int]:
     """Solve the box QP starting from the feasible point ``clip(0, lo, hi)``.
@@ -32,12 +39,12 @@ def solve_box_qp(H: np.ndarray, g: np.ndarray, lo: np.ndarray, hi: np.ndarray,
         target[active_lo] = lo[active_lo]
         target[active_hi] = hi[active_hi]
         if free.all():
-            target = np.linalg.solve(H, -g)
+            target = _solve(H, -g)
         elif free.any():
             fi = np.flatnonzero(free)
             ci = np.flatnonzero(~free)
             rhs = -g[fi] - H[fi[:, None], ci] @ target[ci]
-            target[fi] = np.linalg.solve(H[fi[:, None], fi], rhs)
+            target[fi] = _solve(H[fi[:, None], fi], rhs)
         # ratio test: move from x towards the subspace minimiser, stop at the first bound
         d = target - x
         t = np.full(n, np.inf)

@@ -121,6 +121,9 @@ class RetargetingNode(Node):
         except ValueError as e:
             self.diag.reject(str(e) if str(e) in ('solver_failed',) else 'invalid_input', str(e))
             return
+        except Exception as e:  # noqa: BLE001 - one bad frame must not stop the node
+            self.diag.reject('solver_failed', f'{type(e).__name__}: {e}')
+            return
         reanchor = msg.state == OperatorHand.STATE_REACQUIRED or not self.tracking
         T_base = self.mapper.map(T_op, reanchor=reanchor)
         if not (np.all(np.isfinite(out.q)) and np.all(np.isfinite(T_base))):

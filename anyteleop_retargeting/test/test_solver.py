@@ -81,3 +81,10 @@ def test_solver_options_are_checked():
         SolverOptions(curvature='bfgs')
     with pytest.raises(ValueError):
         SolverOptions(max_iterations=0)
+
+
+def test_box_qp_singular_hessian_gives_a_feasible_minimiser():
+    H = np.diag([1.0, 0.0])
+    g = np.array([-1.0, 0.0])
+    x, _ = solve_box_qp(H, g, np.array([-2.0, -1.0]), np.array([2.0, 1.0]))
+    assert np.allclose(x, [1.0, 0.0])
