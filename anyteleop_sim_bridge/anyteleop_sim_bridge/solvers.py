@@ -32,6 +32,8 @@ PALM_LINK = 'palm_link'
 #: The palm of the lateral (side) power grasp: palm normal (+x palm) along world +y,
 #: fingers (+z palm) along world +x, thumb side (+y palm) up.
 LATERAL = np.column_stack([(0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (1.0, 0.0, 0.0)])
+#: The same grasp from the other side: palm normal along world -y, fingers +x, thumb down.
+LATERAL_MIRRORED = np.column_stack([(0.0, -1.0, 0.0), (0.0, 0.0, -1.0), (1.0, 0.0, 0.0)])
 
 
 def rot_z(a: float) -> np.ndarray:
@@ -47,6 +49,17 @@ def rot_x(a: float) -> np.ndarray:
 def rot_y(a: float) -> np.ndarray:
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def align(v_from: np.ndarray, v_to: np.ndarray) -> np.ndarray:
+    """The smallest rotation taking direction ``v_from`` to ``v_to``."""
+    a = np.asarray(v_from, dtype=float) / np.linalg.norm(v_from)
+    b = np.asarray(v_to, dtype=float) / np.linalg.norm(v_to)
+    axis = np.cross(a, b)
+    s = np.linalg.norm(axis)
+    if s < 1e-9:
+        return np.eye(3)
+    return so3_exp(axis / s * np.arctan2(s, float(a @ b)))
 
 
 def _allegro(fingers=(0.0, 0.0, 0.0), thumb=(0.263, 0.0, 0.0, 0.0), spread: float = 0.0,
@@ -67,15 +80,19 @@ POSTURES = {
     'open': _allegro(),
     'thumb_in': _allegro(thumb=(1.4, 0.2, 0.0, 0.0)),
     'power': _allegro(fingers=(1.2, 1.0, 1.0), thumb=(1.4, 0.3, 1.0, 1.0)),
-    'hook': _allegro(fingers=(0.9, 1.2, 1.0), thumb=(0.263, 0.0, 0.0, 0.0)),
+    # proximal phalanges straight, middle and distal bent: a hook for a bar
+    'hook': _allegro(fingers=(0.0, 1.2, 1.2)),
     # the middle finger straight, index and ring folded at their middle joints
     'point': _allegro(fingers=(0.0, 1.7, 1.6), middle=(0.0, 0.0, 0.0)),
 }
 
 
-def grasp_offset(radius: float) -> np.ndarray:
-    """Where a cylinder of ``radius`` sits in the palm frame in the lateral power grasp."""
-    return np.array([0.011 + radius + 0.005, -0.015, -0.036])
+def grasp_offset(radius: float, along: float = -0.015) -> np.ndarray:
+    """Where a cylinder of ``radius`` sits in the palm frame in the lateral power grasp.
+
+    ``along`` is the grasp point's offset along the palm's y axis (the cylinder axis).
+    """
+    return np.array([0.011 + radius + 0.005, along, -0.036])
 
 
 @dataclass
@@ -221,18 +238,21 @@ def _radius(sim: Simulation, name: str) -> float:
 
 
 def pick(run: ScriptRunner, robot: str, obj: str, R: np.ndarray, approach: np.ndarray,
-         lift: float = 0.15) -> Script:
-    """Lateral power grasp of a standing cylinder ``obj`` from the direction ``approach`` (unit, world)."""
-    c = run.object_position(obj)
-    o = R @ grasp_offset(_radius(run.sim, obj))
-    grasp = c - o
+         lift: float = 0.15, height: float = 0.0, lift_s: float = 1.0) -> Script:
+    """Lateral power grasp of a cylinder ``obj`` from the direction ``approach`` (unit, world).
+
+    ``height`` is the grasp point along the cylinder's axis from its centre (world z when standing).
+    """
+    c = run.object_position(obj) + run.object_rotation(obj)[:, 2] * height
+    grasp = c - R @ grasp_offset(_radius(run.sim, obj))
     yield [Move(robot, 1.5, grasp - 0.12 * approach + [0, 0, 0.06], R, 'open')]
     yield [Move(robot, 0.6, grasp - 0.12 * approach, R, 'open')]
     yield [Move(robot, 1.0, grasp, R, 'open')]
     yield [Move(robot, 0.4, posture='thumb_in')]
     yield [Move(robot, 0.8, posture='power')]
     yield [Move(robot, 0.3)]
-    yield [Move(robot, 1.0, grasp + [0, 0, lift])]
+    if lift:
+        yield [Move(robot, lift_s, grasp + [0, 0, lift])]
 
 
 def carry_to(run: ScriptRunner, robot: str, obj: str, target: np.ndarray, duration: float = 1.5,
@@ -288,9 +308,76 @@ class FlipMugSolver(TaskSolver):
         yield [Move(robot, 1.2, p + 0.16 * up)]
 
 
+class OpenDoorSolver(TaskSolver):
+    """Hook the fingers over the lever bar, push it down, then pull the door round its hinge."""
+    push_down = 0.05      # m the hand lowers on the bar (about 45 deg of lever turn)
+    open_deg = 40.0
+
+    def script(self, run):
+        task = self.sim.task
+        robot = next(iter(self.sim.robots))
+        g = task.geometry
+        lever_p, lever_R = task.link_frame('lever')
+        bar = lever_p + lever_R @ np.array([-0.6 * g.lever_length, -g.lever_standoff, 0.0])
+        normal = -lever_R[:, 1]                       # out of the door, towards the robot
+        normal[2] = 0.0
+        normal /= np.linalg.norm(normal)
+        up = np.array([0.0, 0.0, 1.0])
+        x_palm = -normal
+        R = np.column_stack([x_palm, np.cross(up, x_palm), up])
+        # in the hook the bar sits at (0.024, 0, 0.058) of the palm frame, under the middle phalanges
+        hooked = bar - R @ np.array([0.024, 0.0, 0.058])
+        yield [Move(robot, 1.5, hooked + 0.2 * normal + 0.06 * up, R, 'hook')]
+        yield [Move(robot, 1.0, hooked + 0.06 * up, R, 'hook')]
+        yield [Move(robot, 0.8, hooked)]
+        yield [Move(robot, 1.0, hooked - self.push_down * up)]
+        hinge_p, _ = task.link_frame('panel')
+        p0, R0 = run.palm(robot)
+        steps = 8
+        for k in range(1, steps + 1):
+            Rk = rot_z(-np.radians(self.open_deg) * k / steps)
+            yield [Move(robot, 0.5, hinge_p + Rk @ (p0 - hinge_p), Rk @ R0)]
+
+
+class HandoverSolver(TaskSolver):
+    """The giver picks the tall cylinder low, holds it up; the receiver grasps it high; hand over."""
+
+    def script(self, run):
+        task = self.sim.task
+        a, b = task.giver, task.receiver
+        length = float(self.sim.objects[task.object].spec.params.get('length', 0.34))
+        level = length / 2 - 0.085                      # each hand's grasp point from the centre
+        base_a = self.sim.robots[a].base_xyz
+        base_b = self.sim.robots[b].base_xyz
+        meet = 0.5 * (base_a + base_b) + np.array([0.5, 0.0, 0.3])
+        side = (base_b - base_a) / np.linalg.norm(base_b - base_a)   # from the giver towards the receiver
+        yield from pick(run, a, task.object, LATERAL, side, lift=0.08, height=-level)
+        yield from carry_to(run, a, task.object, meet, duration=2.0, corrections=1)
+        c = run.object_position(task.object)
+        axis = run.object_rotation(task.object)[:, 2]
+        Rb = align(LATERAL_MIRRORED[:, 1], -axis) @ LATERAL_MIRRORED   # palm y along the (tilted) axis
+        grasp_b = c + axis * level - Rb @ grasp_offset(_radius(self.sim, task.object))
+        yield [Move(b, 2.0, grasp_b + 0.12 * side + [0, 0, 0.04], Rb, 'open')]
+        yield [Move(b, 0.6, grasp_b + 0.12 * side, Rb, 'open')]
+        yield [Move(b, 1.0, grasp_b)]
+        yield [Move(b, 0.4, posture='thumb_in')]
+        yield [Move(b, 0.8, posture='power')]
+        yield [Move(b, 0.3)]
+        yield [Move(a, 0.6, posture='thumb_in')]
+        yield [Move(a, 0.4, posture='open')]
+        pa, _ = run.palm(a)
+        yield [Move(a, 1.0, pa - 0.12 * side), Move(b, 1.0)]
+        pb_, _ = run.palm(b)
+        yield [Move(a, 1.5, pa - 0.15 * side - [0, 0, 0.05]),
+               Move(b, 1.5, pb_ + (task.target - run.object_position(task.object)))]
+        yield from carry_to(run, b, task.object, task.target, duration=0.8, corrections=1)
+
+
 SOLVERS: dict[str, Callable[[Simulation], TaskSolver]] = {
     'relocate': RelocateSolver,
     'flip_mug': FlipMugSolver,
+    'open_door': OpenDoorSolver,
+    'handover': HandoverSolver,
 }
 
 

@@ -249,6 +249,18 @@ class OpenDoorTask(Task):
                           f'door {math.degrees(hinge):.0f} deg, lever {math.degrees(lever):.0f} deg'
                           f'{" (latched)" if self.latched else ""}')
 
+    @property
+    def geometry(self) -> obj.DoorGeometry:
+        p = self.sim.objects[self.object].spec.params
+        fields = obj.DoorGeometry.__dataclass_fields__
+        return obj.DoorGeometry(**{k: float(v) for k, v in p.items() if k in fields})
+
+    def link_frame(self, which: str) -> tuple[np.ndarray, np.ndarray]:
+        """World position and rotation matrix of the ``panel`` (hinge) or ``lever`` joint frame."""
+        link = self.hinge if which == 'panel' else self.lever
+        s = pb.getLinkState(self.body, link, computeForwardKinematics=True, physicsClientId=self.sim.client)
+        return np.array(s[4]), quat_to_matrix(np.array(s[5]))
+
     def _link_pose(self, link: int) -> tuple[np.ndarray, np.ndarray]:
         s = pb.getLinkState(self.body, link, computeForwardKinematics=True, physicsClientId=self.sim.client)
         return np.array(s[0]), np.array(s[1])
