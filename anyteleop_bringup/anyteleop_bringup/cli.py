@@ -3,6 +3,8 @@
     anyteleop launch GRAPH.yaml [name:=value ...] [--duration S] [--shutdown-timeout S]
     anyteleop check  GRAPH.yaml [name:=value ...]    validate, print the node commands, start nothing
     anyteleop list                                   graph files, robots, hands
+    anyteleop export BAG [BAG ...] --out PATH [--format hdf5|lerobot] [--rate HZ]
+                                                     recorded demos -> a learning dataset
 """
 from __future__ import annotations
 
@@ -44,7 +46,25 @@ def main(argv: list[str] | None = None) -> int:
     p_launch.add_argument('--shutdown-timeout', type=float, default=5.0,
                           help='seconds to wait after SIGINT (then SIGTERM, then SIGKILL)')
     sub.add_parser('list', help='list graph files, robots and hands')
+    p_export = sub.add_parser('export', help='convert recorded bags to a learning dataset')
+    p_export.add_argument('bags', nargs='+', type=Path)
+    p_export.add_argument('--out', type=Path, required=True, help='output .h5 file or LeRobot folder')
+    p_export.add_argument('--format', choices=('hdf5', 'lerobot'), default='hdf5')
+    p_export.add_argument('--rate', type=float, default=30.0, help='resampling rate (Hz)')
+    p_export.add_argument('--robot-ns', default='/robot0')
+    p_export.add_argument('--operator-ns', default='/operator0')
     ns = parser.parse_args(argv)
+
+    if ns.cmd == 'export':
+        from anyteleop_bringup import demos
+        for b in ns.bags:
+            if not (b / 'metadata.yaml').exists():
+                print(f'anyteleop: error: {b} is not a rosbag2 folder (no metadata.yaml)', file=sys.stderr)
+                return 2
+        fn = demos.export_hdf5 if ns.format == 'hdf5' else demos.export_lerobot
+        n = fn(ns.bags, ns.out, ns.robot_ns, ns.operator_ns, ns.rate)
+        print(f'wrote {n} episode(s) to {ns.out}')
+        return 0
 
     if ns.cmd == 'list':
         graphs = sorted((project_root() / 'config' / 'graphs').glob('*.yaml'))
