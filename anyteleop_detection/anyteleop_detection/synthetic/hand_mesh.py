@@ -304,7 +304,7 @@ def _smooth(values: np.ndarray, src: np.ndarray, dst: np.ndarray, iterations: in
     return values
 
 
-def build_hand_mesh(voxel: float = 0.0021, tau: float = 0.0028) -> HandMesh:
+def build_hand_mesh(voxel: float = 0.0024, tau: float = 0.0028) -> HandMesh:
     """Mesh and skin the rest-pose hand (right, scale 1). ``voxel``: grid spacing (m)."""
     field = HandField()
     axes = [np.arange(-0.040, 0.055, voxel), np.arange(-0.075, 0.105, voxel)]
