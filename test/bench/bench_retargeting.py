@@ -13,7 +13,9 @@ library runs the whole sequence in its own pass, one right after the other in
 the same process (interleaving them frame by frame made each evict the
 other's caches). Timings are of the whole per-frame call of each library
 (ours: ``Retargeter.retarget`` incl. input checks and filter; peer:
-``SeqRetargeting.retarget``). Errors and objective values are computed with
+``SeqRetargeting.retarget``): wall clock (``median_ms``, ``p99_ms``) and the
+thread's CPU time (``cpu_time_ms``, insensitive to other processes' load on
+this shared machine). Errors and objective values are computed with
 one kinematic model (pinocchio, same URDF) on each library's unfiltered
 solution: error = mean over the vectors of |robot vector - 1.6 human vector|
 (m); objective = the common cost (mean Huber + 4e-3 |q - q_prev|^2, q_prev
@@ -85,26 +87,30 @@ def peer_allegro(urdf: Path, kind: str):
 
 
 def run_ours(ours: Retargeter, kp: np.ndarray):
-    times, sols, iters = [], [], []
+    times, cpu, sols, iters = [], [], [], []
     for frame in kp:
+        c0 = time.thread_time_ns()
         t0 = time.perf_counter()
         out = ours.retarget(frame)
         times.append((time.perf_counter() - t0) * 1e3)
+        cpu.append((time.thread_time_ns() - c0) * 1e-6)
         sols.append(ours.x_prev.copy())
         iters.append(out.iterations)
-    return times, sols, iters
+    return times, cpu, sols, iters
 
 
 def run_peer(peer, kp: np.ndarray):
     idx = peer.optimizer.target_link_human_indices
-    times, sols = [], []
+    times, cpu, sols = [], [], []
     for frame in kp:
         ref = frame[idx[1]] - frame[idx[0]]
+        c0 = time.thread_time_ns()
         t0 = time.perf_counter()
         peer.retarget(ref)
         times.append((time.perf_counter() - t0) * 1e3)
+        cpu.append((time.thread_time_ns() - c0) * 1e-6)
         sols.append(np.asarray(peer.last_qpos, dtype=float).copy())
-    return times, sols
+    return times, cpu, sols
 
 
 def score(kind: str, urdf: Path, kp: np.ndarray, sols: list, x0: np.ndarray):
@@ -127,9 +133,9 @@ def compare(kind: str, urdf: Path, kp: np.ndarray, with_peer: bool) -> dict:
     neither evicts the other's caches between frames; the scoring happens after the timed passes."""
     ours = ours_allegro(urdf, kind)
     x0 = ours.x_prev.copy()
-    t_o, s_o, iters = run_ours(ours, kp)
+    t_o, cpu_o, s_o, iters = run_ours(ours, kp)
     e_o, c_o = score(kind, urdf, kp, s_o, x0)
-    res = {'ours': {**_side(t_o, e_o, c_o), 'iterations': summarize_ms(iters)}}
+    res = {'ours': {**_side(t_o, e_o, c_o), 'cpu_time_ms': summarize_ms(cpu_o), 'iterations': summarize_ms(iters)}}
     if not with_peer:
         return res
     peer = peer_allegro(urdf, kind)
@@ -137,10 +143,10 @@ def compare(kind: str, urdf: Path, kp: np.ndarray, with_peer: bool) -> dict:
         raise RuntimeError(f'joint order differs: {peer.joint_names} vs {ours.joint_names}')
     if not np.allclose(np.asarray(peer.last_qpos, dtype=float), x0, atol=1e-6):
         raise RuntimeError('the peer does not start from the same initial configuration')
-    t_p, s_p = run_peer(peer, kp)
+    t_p, cpu_p, s_p = run_peer(peer, kp)
     e_p, c_p = score(kind, urdf, kp, s_p, x0)
     e_o, e_p = np.array(e_o), np.array(e_p)
-    res['peer'] = _side(t_p, e_p, c_p)
+    res['peer'] = {**_side(t_p, e_p, c_p), 'cpu_time_ms': summarize_ms(cpu_p)}
     res['frames_ours_not_worse_pct'] = float(np.mean(e_o <= e_p) * 100)
     res['frames_ours_not_worse_within_1um_pct'] = float(np.mean(e_o <= e_p + 1e-6) * 100)
     res['frames_ours_not_worse_within_10um_pct'] = float(np.mean(e_o <= e_p + 1e-5) * 100)
@@ -276,12 +282,14 @@ def main() -> int:
 
 def print_table(r: dict) -> None:
     print(f"\nAllegro right, {r['frames']} frames of {r['input']} (load avg {r['machine']['load_avg_1min']:.1f})")
-    print(f"{'case':<10} {'who':<6} {'median ms':>10} {'p99 ms':>8} {'mean err m':>11} {'objective':>10}")
+    print(f"{'case':<10} {'who':<6} {'median ms':>10} {'p99 ms':>8} {'cpu med':>8} {'cpu p99':>8} {'mean err m':>11} "
+          f"{'objective':>10}")
     for case in ('vector', 'dexpilot'):
         for who in ('ours', 'peer'):
             s = r[case].get(who)
             if s:
-                print(f"{case:<10} {who:<6} {s['median_ms']:>10.3f} {s['p99_ms']:>8.3f} {s['mean_error_m']:>11.5f} "
+                print(f"{case:<10} {who:<6} {s['median_ms']:>10.3f} {s['p99_ms']:>8.3f} "
+                      f"{s['cpu_time_ms']['median']:>8.3f} {s['cpu_time_ms']['p99']:>8.3f} {s['mean_error_m']:>11.5f} "
                       f"{s['mean_objective']:>10.6f}")
         if r[case].get('peer'):
             c = r[case]
