@@ -20,6 +20,7 @@ from __future__ import annotations
 import collections
 import dataclasses
 import math
+import time
 
 import numpy as np
 
@@ -162,6 +163,7 @@ class HandDetector:
         self.trackers = {h: HandTracker(c.tracker) for h in c.wanted}
         self.shapes = {h: ShapeReference(c.shape_sigma) for h in ('right', 'left')}
         self.counts: collections.Counter[str] = collections.Counter()
+        self.last_mediapipe_ms = math.nan
 
     def close(self) -> None:
         self.mediapipe.close()
@@ -179,7 +181,13 @@ class HandDetector:
             raise ValueError(f'intrinsics are for {intrinsics.width}x{intrinsics.height}, image is {w}x{h}')
         if depth_m is not None and depth_m.shape != (h, w):
             raise ValueError(f'depth image is {depth_m.shape[1]}x{depth_m.shape[0]}, colour is {w}x{h}')
+        if self.config.image_mirrored:
+            # MediaPipe's landmarks are un-mirrored (mediapipe_hands): geometry uses the unmirrored image
+            intrinsics = intrinsics.mirrored() if intrinsics is not None else None
+            depth_m = depth_m[:, ::-1] if depth_m is not None else None
+        t0 = time.perf_counter()
         raw = self.mediapipe.process(rgb)
+        self.last_mediapipe_ms = (time.perf_counter() - t0) * 1e3
         return self.assemble(raw, stamp_s, (w, h), intrinsics, depth_m)
 
     def assemble(self, raw: list[RawHand], stamp_s: float, size: tuple[int, int],

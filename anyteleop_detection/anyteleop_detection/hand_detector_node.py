@@ -1,0 +1,321 @@
+"""``hand_detector``: MediaPipe hand detection with wrist pose for one camera.
+
+Subscribes (relative names, inside the operator namespace):
+``<camera_id>/color/image_raw``, ``<camera_id>/color/camera_info`` and, with
+``use_depth``, ``<camera_id>/aligned_depth_to_color/image_raw``. With
+``capture: true`` the node owns the camera itself (the camera_driver source
+parameters) and publishes those image topics for other consumers, so the
+detector gets each frame without an inter-process hop.
+
+Publishes ``<camera_id>/hand_detection`` (anyteleop_msgs/HandDetection, one
+per configured hand per frame, QOS_STREAM) and
+``<camera_id>/hand_preview/compressed`` (JPEG with the keypoints drawn, at
+``preview_rate``, QOS_PREVIEW). The logic is ``anyteleop_detection.detector``.
+"""
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+from anyteleop_msgs.msg import HandDetection
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image
+
+from anyteleop_bringup.node_common import (QOS_IMAGE, QOS_PREVIEW, QOS_STREAM, DiagnosticsReporter, run_node,
+                                           stamp_to_ns)
+from anyteleop_bringup.stats import RollingStats
+from anyteleop_detection import image_transport
+from anyteleop_detection.camera_driver_node import CameraPublisher, stamp_msg
+from anyteleop_detection.capture_params import (capture_setup, declare_source_parameters, make_executor,
+                                                optical_frame_id, resolve_intrinsics)
+from anyteleop_detection.depth import depth_to_metres
+from anyteleop_detection.detector import DetectorConfig, HandDetector, HandResult
+from anyteleop_detection.frame_sync import ColorDepthSync, GapCounter
+from anyteleop_detection.messages import to_msg
+from anyteleop_detection.preview import draw_preview, encode_jpeg
+from anyteleop_detection.ros_convert import (FrameRejected, camera_info_to_intrinsics, check_sizes, image_to_depth,
+                                             image_to_rgb)
+from anyteleop_detection.sources import CaptureLoop, Frame, make_source
+from anyteleop_detection.tracking import STATE_NAMES, TrackerConfig
+
+PARAMETERS = {
+    'camera_id': 'cam0',
+    'frame_id': '',                  # '' = <namespace>/<camera_id>_optical_frame (capture mode)
+    'model': 'full',                 # full | lite
+    'hands': 'right',                # right | left | both | any
+    'max_num_hands': 0,              # 0 = 1 (or 2 for 'both')
+    'min_detection_confidence': 0.5,
+    'min_tracking_confidence': 0.5,
+    'image_mirrored': False,         # true for a selfie-mirrored camera stream
+    'use_depth': False,              # subscribe the aligned depth image (RGB-D wrist pose)
+    'depth_wait_s': 0.05,            # how long a colour frame waits for its depth frame
+    'depth_window_radius': 2,
+    'depth_min_m': 0.1,
+    'depth_max_m': 3.0,
+    'depth_tolerance_m': 0.02,
+    'depth_outlier_m': 0.015,
+    'pnp_refine': True,
+    'max_image_speed': 40.0,         # palm lengths / s; faster = implausible jump
+    'max_speed_mps': 5.0,            # RGB-D wrist speed; faster = implausible jump
+    'max_gap_s': 0.5,                # longer frame gaps re-acquire
+    'reacquire_frames': 1,           # consecutive detections before a new hand is reported
+    'image_qos': 'reliable',         # reliable | best_effort (match an external driver's publisher)
+    'preview_rate': 10.0,            # Hz, 0 = no preview
+    'preview_max_width': 640,
+    'preview_jpeg_quality': 70,
+    'capture': False,                # own the camera in-process (camera_driver source parameters)
+    'publish_images': True,          # capture mode: also publish the image topics
+}
+
+
+class HandDetectorNode(Node):
+    def __init__(self) -> None:
+        super().__init__('hand_detector')
+        for name, default in PARAMETERS.items():
+            self.declare_parameter(name, default)
+        p = {name: self.get_parameter(name).value for name in PARAMETERS}
+        self.p = p
+        self.camera_id = str(p['camera_id'])
+        if not self.camera_id:
+            raise ValueError('parameter camera_id must not be empty')
+        tracker = TrackerConfig(max_image_speed=float(p['max_image_speed']), max_speed_mps=float(p['max_speed_mps']),
+                                max_gap_s=float(p['max_gap_s']), reacquire_frames=int(p['reacquire_frames']))
+        self.config = DetectorConfig(
+            model=str(p['model']), hands=str(p['hands']), max_num_hands=int(p['max_num_hands']),
+            min_detection_confidence=float(p['min_detection_confidence']),
+            min_tracking_confidence=float(p['min_tracking_confidence']), image_mirrored=bool(p['image_mirrored']),
+            depth_window_radius=int(p['depth_window_radius']), depth_min_m=float(p['depth_min_m']),
+            depth_max_m=float(p['depth_max_m']), depth_tolerance_m=float(p['depth_tolerance_m']),
+            depth_outlier_m=float(p['depth_outlier_m']), pnp_refine=bool(p['pnp_refine']), tracker=tracker)
+        if float(p['preview_rate']) < 0:
+            raise ValueError(f"preview_rate must be >= 0, got {p['preview_rate']}")
+        if str(p['image_qos']) not in ('reliable', 'best_effort'):
+            raise ValueError(f"image_qos must be 'reliable' or 'best_effort', got {p['image_qos']!r}")
+        self.detector = HandDetector(self.config)
+        self.diag = DiagnosticsReporter(self, 'detection')
+        self.diag.set('model', self.config.model)
+        self.diag.set('hands', self.config.hands)
+        self.det_pub = self.create_publisher(HandDetection, f'{self.camera_id}/hand_detection', QOS_STREAM)
+        self.preview_pub = self.create_publisher(CompressedImage, f'{self.camera_id}/hand_preview/compressed',
+                                                 QOS_PREVIEW)
+        self._preview_period = 1.0 / float(p['preview_rate']) if float(p['preview_rate']) > 0 else None
+        self._last_preview = 0.0
+        self.hop_ms = RollingStats()
+        self.mediapipe_ms = RollingStats()
+        self.gaps = GapCounter()
+        self._detected = RollingStats()
+        self._last_state = 'none'
+        self._intr = None
+        self._lock = threading.Lock()       # the detector is used from one thread at a time
+        self.capture_loop = None
+        if bool(p['capture']):
+            self._start_capture()
+        else:
+            self._start_subscriptions()
+        self.create_timer(1.0, self._update_diagnostics)
+        self.get_logger().info(
+            f"hand detector on {self.camera_id} ({'in-process capture' if self.capture_loop else 'subscribed'}), "
+            f"model {self.config.model}, hands {self.config.hands}, depth {'on' if p['use_depth'] else 'off'}")
+
+    # ------------------------------------------------------------------ subscribed mode
+    def _start_subscriptions(self) -> None:
+        cam = self.camera_id
+        qos = QOS_IMAGE
+        if self.p['image_qos'] == 'best_effort':
+            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=QOS_IMAGE.depth,
+                             reliability=ReliabilityPolicy.BEST_EFFORT)
+        self.create_subscription(Image, f'{cam}/color/image_raw', self._on_image, qos)
+        self.create_subscription(CameraInfo, f'{cam}/color/camera_info', self._on_camera_info, qos)
+        self.sync = None
+        if bool(self.p['use_depth']):
+            self.sync = ColorDepthSync(max_wait_ns=int(float(self.p['depth_wait_s']) * 1e9))
+            self.create_subscription(Image, f'{cam}/aligned_depth_to_color/image_raw', self._on_depth, qos)
+            self.create_timer(0.005, self._expire_pending)
+
+    def _on_camera_info(self, msg: CameraInfo) -> None:
+        try:
+            intr = camera_info_to_intrinsics(msg)
+        except FrameRejected as e:
+            self.diag.reject(e.reason, e.detail)
+            return
+        self._intr = intr
+
+    def _on_image(self, msg: Image) -> None:
+        t_recv = time.perf_counter()
+        stamp_ns = stamp_to_ns(msg.header.stamp)
+        self.hop_ms.add((self.get_clock().now().nanoseconds - stamp_ns) * 1e-6)
+        try:
+            rgb = image_to_rgb(msg)
+            if self._intr is None:
+                raise FrameRejected('no_camera_info', f'no CameraInfo on {self.camera_id}/color/camera_info yet')
+            check_sizes(rgb, self._intr, None)
+        except FrameRejected as e:
+            self.diag.reject(e.reason, e.detail)
+            return
+        self.gaps.add(stamp_ns)
+        if self.sync is None:
+            self._process(rgb, None, self._intr, msg.header, t_recv)
+            return
+        for _, (rgb_, header, t0), depth in self.sync.add_color(stamp_ns, time.monotonic_ns(),
+                                                                (rgb, msg.header, t_recv)):
+            self._process(rgb_, depth, self._intr, header, t0)
+
+    def _on_depth(self, msg: Image) -> None:
+        try:
+            raw, enc = image_to_depth(msg)
+            depth = depth_to_metres(raw, enc)
+        except FrameRejected as e:
+            self.diag.reject(e.reason, e.detail)
+            return
+        except ValueError as e:
+            self.diag.reject('depth_encoding', str(e))
+            return
+        for _, (rgb, header, t0), d in self.sync.add_depth(stamp_to_ns(msg.header.stamp), depth):
+            self._process(rgb, d, self._intr, header, t0)
+
+    def _expire_pending(self) -> None:
+        for _, (rgb, header, t0), _d in self.sync.expire(time.monotonic_ns()):
+            self._process(rgb, None, self._intr, header, t0)
+
+    # ------------------------------------------------------------------ capture mode
+    def _start_capture(self) -> None:
+        declare_source_parameters(self)
+        setup = capture_setup(self)
+        self._setup = setup
+        self.frame_id = optical_frame_id(self, self.camera_id, str(self.p['frame_id']))
+        self.source = make_source(setup.config)
+        self.source.open()
+        depth = setup.config.kind == 'realsense' and setup.config.enable_depth
+        self.images_out = CameraPublisher(self, self.camera_id, self.frame_id, depth) \
+            if bool(self.p['publish_images']) else None
+        self._mailbox: Frame | None = None
+        self._cv = threading.Condition()
+        self._running = True
+        self._busy = False
+        self.captured = 0
+        self.dropped = 0
+        self.capture_loop = CaptureLoop(self.source, self._on_captured, pace=setup.pace, rate_hz=setup.rate,
+                                        consumer_ready=self._mailbox_empty, resizer=setup.resizer,
+                                        on_error=self._on_capture_error, max_frames=setup.max_frames)
+        self._worker = threading.Thread(target=self._work, name='detector', daemon=True)
+        self._worker.start()
+        self.capture_loop.start()
+
+    def _mailbox_empty(self) -> bool:
+        return self._mailbox is None and not self._busy
+
+    def _on_captured(self, frame: Frame) -> None:
+        if self._intr is None:
+            h, w = frame.rgb.shape[:2]
+            self._intr = resolve_intrinsics(self.source, self._setup, self.source.size or (w, h))
+            if self.images_out is not None:
+                self.images_out.set_intrinsics(self._intr)
+            if self._intr.source == 'fov_guess':
+                self.get_logger().warning(f'no device or file intrinsics: GUESSING them from a '
+                                          f'{self._setup.fov_deg:.0f} deg horizontal field of view')
+        with self._cv:
+            if self._mailbox is not None:
+                self.dropped += 1
+            self._mailbox = frame
+            self.captured += 1
+            self._cv.notify()
+        if self.images_out is not None and self.images_out.subscribers() > 0:
+            self.images_out.publish(frame)
+
+    def _work(self) -> None:
+        while True:
+            with self._cv:
+                while self._running and self._mailbox is None:
+                    self._cv.wait(0.5)
+                if not self._running:
+                    return
+                frame, self._mailbox = self._mailbox, None
+                self._busy = True
+            try:
+                t0 = time.perf_counter()
+                header = Image().header
+                header.frame_id = self.frame_id
+                stamp_msg(header, frame.stamp_ns)
+                self.hop_ms.add((time.time_ns() - frame.stamp_ns) * 1e-6)
+                depth = frame.depth_mm.astype(np.float32) * np.float32(0.001) if frame.depth_mm is not None else None
+                if depth is not None:
+                    depth[frame.depth_mm == 0] = np.nan
+                self._process(frame.rgb, depth, self._intr, header, t0)
+            finally:
+                self._busy = False
+
+    def _on_capture_error(self, e: Exception) -> None:
+        self.get_logger().error(f'camera source failed: {type(e).__name__}: {e}')
+        self.diag.set_level(2, f'source failed: {e}')
+
+    # ------------------------------------------------------------------ shared
+    def _process(self, rgb: np.ndarray, depth_m, intr, header, t0: float) -> None:
+        try:
+            if depth_m is not None and depth_m.shape != rgb.shape[:2]:
+                self.diag.reject('depth_size_mismatch', f'depth is {depth_m.shape[1]}x{depth_m.shape[0]}, '
+                                                        f'colour is {rgb.shape[1]}x{rgb.shape[0]}: frame without depth')
+                depth_m = None
+            with self._lock:
+                results = self.detector.process(rgb, header.stamp.sec + header.stamp.nanosec * 1e-9, intr, depth_m)
+        except Exception as e:  # noqa: BLE001 - one bad frame must never kill the node
+            self.diag.reject('processing_error', f'{type(e).__name__}: {e}')
+            return
+        for r in results:
+            self.det_pub.publish(to_msg(r, header, self.camera_id))
+        self.mediapipe_ms.add(self.detector.last_mediapipe_ms)
+        self._detected.add(1.0 if any(r.detected for r in results) else 0.0)
+        self._last_state = ','.join(f'{r.handedness or "hand"}:{STATE_NAMES[r.state]}' for r in results)
+        self.diag.tick((time.perf_counter() - t0) * 1e3, header.stamp)
+        if self._preview_period is not None:
+            now = time.monotonic()
+            if now - self._last_preview >= self._preview_period and self.preview_pub.get_subscription_count() > 0:
+                self._last_preview = now
+                self._publish_preview(rgb, results, header)
+
+    def _publish_preview(self, rgb: np.ndarray, results: list[HandResult], header) -> None:
+        img = draw_preview(rgb, results, int(self.p['preview_max_width']), self.config.image_mirrored,
+                           label=self.camera_id)
+        msg = CompressedImage()
+        msg.header = header
+        msg.format = 'jpeg'
+        msg.data = encode_jpeg(img, int(self.p['preview_jpeg_quality']))
+        self.preview_pub.publish(msg)
+
+    def _update_diagnostics(self) -> None:
+        d = self.diag
+        hop = self.hop_ms.summary()
+        if hop['n']:
+            d.set('image_age_ms_median', hop['median'])
+            d.set('image_age_ms_p99', hop['p99'])
+        mp = self.mediapipe_ms.summary()
+        if mp['n']:
+            d.set('mediapipe_ms_median', mp['median'])
+        det = self._detected.summary()
+        if det['n']:
+            d.set('detected_fraction', det['mean'])
+        d.set('state', self._last_state)
+        for k in ('losses', 'reacquisitions', 'jumps'):
+            d.set(k, sum(tr.counts[k] for tr in self.detector.trackers.values()))
+        for k, v in self.detector.counts.items():
+            d.set(f'detector.{k}', v)
+        d.set('frames_skipped', self.gaps.skipped)
+        if self.capture_loop is not None:
+            d.set('capture_frames', self.captured)
+            d.set('capture_dropped', self.dropped)
+
+    def on_shutdown(self) -> None:
+        if self.capture_loop is not None:
+            self.capture_loop.stop()
+            with self._cv:
+                self._running = False
+                self._cv.notify()
+            self._worker.join(timeout=3)
+            self.source.close()
+        self.detector.close()
+
+
+def main(args=None) -> int:
+    image_transport.configure_fastdds()
+    return run_node(HandDetectorNode, args, executor_factory=make_executor)
