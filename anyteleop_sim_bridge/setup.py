@@ -18,7 +18,9 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-
+            'sim_bridge = anyteleop_sim_bridge.sim_node:main',
+            'real_bridge = anyteleop_sim_bridge.real_node:main',
+            'fake_ros2_control = anyteleop_sim_bridge.fake_controller_node:main',
         ],
     },
 )

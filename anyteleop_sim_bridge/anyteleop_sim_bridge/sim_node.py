@@ -1,0 +1,316 @@
+"""``anyteleop_sim_bridge sim_bridge``: the pybullet simulation of a task scene on ROS 2.
+
+For each robot ``<r>`` of the scene (names relative to the node's namespace,
+so ``/<r>/...`` when the node runs in ``/``):
+
+* subscribes ``<r>/joint_command`` (trajectory_msgs/JointTrajectory, the
+  motion node's output: joint names and one or more points; a subset of the
+  robot's joints is allowed). Malformed commands are rejected and counted
+  (``rejected.<reason>``: unknown_joint, duplicate_joint, wrong_length,
+  non_finite, bad_time, no_points, no_joints); out-of-limit positions are
+  clamped and counted (``clamped_total``). The header stamp places the
+  trajectory in time (0 = now), as ros2_control's JointTrajectoryController does.
+* publishes ``<r>/joint_states`` (sensor_msgs/JointState: position, velocity,
+  effort of every movable joint, URDF order) every ``round(physics_rate /
+  joint_states_rate)`` physics steps (240 / 2 = 120 Hz by default).
+
+Scene-wide (``scene/...``): ``scene/object_poses`` (anyteleop_msgs/ObjectPoses,
+frame ``world``), ``scene/task_state`` (anyteleop_msgs/TaskState, latched, at
+``task_state_rate`` and on every change), std_srvs/Trigger services
+``scene/reset``, ``scene/start_episode``, ``scene/stop_episode``, and with
+``camera_enabled`` a rendered ``scene/camera/color/image_raw`` (+ camera_info).
+
+Physics runs in its own thread, real-time paced (``real_time: true``) or as
+fast as it can (``real_time: false``); the executor thread only converts
+messages and calls the simulation under a lock.
+"""
+from __future__ import annotations
+
+import math
+import threading
+import time
+
+import numpy as np
+from geometry_msgs.msg import Pose
+from rclpy.node import Node
+from sensor_msgs.msg import CameraInfo, Image, JointState
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
+
+from anyteleop_bringup.node_common import (QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, run_node,
+                                           stamp_to_sec)
+from anyteleop_bringup.stats import RollingStats
+from anyteleop_msgs.msg import ObjectPoses, TaskState
+
+from anyteleop_sim_bridge.commands import Rejection, TrajectoryPoint
+from anyteleop_sim_bridge.episode import STATE_NAMES, EpisodeTracker
+from anyteleop_sim_bridge.scene_config import load_scene
+from anyteleop_sim_bridge.simulation import Simulation
+
+
+def trajectory_points(msg: JointTrajectory) -> list[TrajectoryPoint]:
+    return [TrajectoryPoint(p.time_from_start.sec + p.time_from_start.nanosec * 1e-9,
+                            list(p.positions), list(p.velocities)) for p in msg.points]
+
+
+class PacedClock:
+    """Maps simulation time to wall time for real-time pacing; re-anchors after a long stall."""
+
+    def __init__(self, sim_time: float, max_lag_s: float = 0.1) -> None:
+        self.max_lag_s = max_lag_s
+        self.overruns = 0
+        self.anchor(sim_time)
+
+    def anchor(self, sim_time: float) -> None:
+        self._wall0 = time.monotonic()
+        self._sim0 = sim_time
+
+    def wait(self, sim_time: float) -> None:
+        """Sleep until wall time catches up with ``sim_time``; count and re-anchor when far behind."""
+        due = self._wall0 + (sim_time - self._sim0)
+        now = time.monotonic()
+        if due > now:
+            time.sleep(due - now)
+        elif now - due > self.max_lag_s:
+            self.overruns += 1
+            self.anchor(sim_time)
+
+
+class SimBridgeNode(Node):
+    def __init__(self) -> None:
+        super().__init__('sim_bridge')
+        p = self.declare_parameter
+        scene = p('scene', 'relocate').value
+        self.seed = int(p('seed', 0).value)
+        self.real_time = bool(p('real_time', True).value)
+        js_rate = float(p('joint_states_rate', 120.0).value)
+        poses_rate = float(p('object_poses_rate', 60.0).value)
+        task_rate = float(p('task_state_rate', 10.0).value)
+        self.reset_randomize = bool(p('reset_randomize', True).value)
+        success_hold = float(p('success_hold_s', 0.5).value)
+        gui = bool(p('gui', False).value)
+        self.camera_enabled = bool(p('camera_enabled', False).value)
+        cam_rate = float(p('camera_rate', 10.0).value)
+        self.cam_size = (int(p('camera_width', 320).value), int(p('camera_height', 240).value))
+        self.cam_eye = [float(v) for v in p('camera_eye', [1.3, 0.0, 0.7]).value]
+        self.cam_target = [float(v) for v in p('camera_target', [0.4, 0.0, 0.1]).value]
+        self.cam_fov = float(p('camera_fov_deg', 60.0).value)
+        for name, v in (('joint_states_rate', js_rate), ('object_poses_rate', poses_rate),
+                        ('task_state_rate', task_rate), ('camera_rate', cam_rate)):
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f'parameter {name} must be a positive number, got {v}')
+
+        self.sim = Simulation(load_scene(scene), seed=self.seed, gui=gui)
+        self.lock = threading.Lock()
+        rate = self.sim.spec.physics.rate_hz
+        self.steps_per_tick = max(1, int(round(rate / js_rate)))
+        self.pose_every = max(1, int(round(js_rate / poses_rate)))
+        self.task_every = max(1, int(round(js_rate / task_rate)))
+        self.episode = EpisodeTracker(success_hold)
+        self.diag = DiagnosticsReporter(self, 'sim')
+        self.step_ms = RollingStats(1000)
+        self.clamped = 0
+
+        self.js_pubs = {}
+        self._js_msgs = {}
+        for name, robot in self.sim.robots.items():
+            self.js_pubs[name] = self.create_publisher(JointState, f'{name}/joint_states', QOS_STREAM)
+            msg = JointState()
+            msg.name = list(robot.joint_names)
+            self._js_msgs[name] = msg
+            self.create_subscription(JointTrajectory, f'{name}/joint_command',
+                                     lambda m, n=name: self.on_command(n, m), QOS_STREAM)
+        self.poses_pub = self.create_publisher(ObjectPoses, 'scene/object_poses', QOS_STREAM)
+        self.task_pub = self.create_publisher(TaskState, 'scene/task_state', QOS_LATCHED)
+        self.create_service(Trigger, 'scene/reset', self.on_reset)
+        self.create_service(Trigger, 'scene/start_episode', self.on_start)
+        self.create_service(Trigger, 'scene/stop_episode', self.on_stop)
+        if self.camera_enabled:
+            self.img_pub = self.create_publisher(Image, 'scene/camera/color/image_raw', QOS_STREAM)
+            self.info_pub = self.create_publisher(CameraInfo, 'scene/camera/color/camera_info', QOS_STREAM)
+            self.create_timer(1.0 / cam_rate, self.publish_camera)
+
+        self._last_task: tuple | None = None
+        self._rtf_window: list[tuple[float, float]] = []
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._physics_loop, name='physics', daemon=True)
+        self._thread.start()
+        self.get_logger().info(
+            f'scene {self.sim.spec.name!r}: robots {list(self.sim.robots)}, objects {list(self.sim.objects)}, '
+            f'task {self.sim.task.name}; physics {rate:.0f} Hz, joint_states every {self.steps_per_tick} steps '
+            f'({rate / self.steps_per_tick:.0f} Hz), {"real time" if self.real_time else "as fast as possible"}')
+
+    # ------------------------------------------------------------------ inputs
+    def on_command(self, robot: str, msg: JointTrajectory) -> None:
+        delay = 0.0
+        stamp = msg.header.stamp
+        if self.real_time and (stamp.sec or stamp.nanosec):
+            now = self.get_clock().now().nanoseconds * 1e-9
+            delay = min(max(stamp_to_sec(stamp) - now, -0.5), 1.0)
+        with self.lock:
+            res = self.sim.command(robot, list(msg.joint_names), trajectory_points(msg), start_delay=delay)
+        if isinstance(res, Rejection):
+            self.diag.reject(res.reason, f'{robot}/joint_command: {res.detail}')
+        elif res.clamped:
+            self.clamped += res.clamped
+            self.diag.set('clamped_total', self.clamped)
+
+    def on_reset(self, request, response):
+        with self.lock:
+            self.sim.reset(seed=None if self.reset_randomize else self.seed)
+            self.episode.reset()
+            self._anchor_pacing()
+        response.success = True
+        response.message = f'scene reset ({self.sim.evaluate().detail})'
+        self.publish_task_state(force=True)
+        return response
+
+    def on_start(self, request, response):
+        with self.lock:
+            response.success, response.message = self.episode.start(self.sim.time)
+        self.publish_task_state(force=True)
+        return response
+
+    def on_stop(self, request, response):
+        with self.lock:
+            response.success, response.message = self.episode.stop(self.sim.time)
+        self.publish_task_state(force=True)
+        return response
+
+    # ------------------------------------------------------------------ physics thread
+    def _anchor_pacing(self) -> None:
+        if getattr(self, "_pacer", None) is not None:
+            self._pacer.anchor(self.sim.time)
+
+    def _physics_loop(self) -> None:
+        self._pacer = PacedClock(self.sim.time)
+        tick = 0
+        try:
+            while not self._stop.is_set():
+                t0 = time.perf_counter()
+                with self.lock:
+                    self.sim.step(self.steps_per_tick)
+                    ms = (time.perf_counter() - t0) * 1e3 / self.steps_per_tick
+                    states = {n: r.state() for n, r in self.sim.robots.items()}
+                    poses = self.sim.object_poses() if tick % self.pose_every == 0 else None
+                    sim_time = self.sim.time
+                self.step_ms.add(ms)
+                stamp = self.get_clock().now().to_msg()
+                for name, (q, dq, tau) in states.items():
+                    msg = self._js_msgs[name]
+                    msg.header.stamp = stamp
+                    msg.position, msg.velocity, msg.effort = q.tolist(), dq.tolist(), tau.tolist()
+                    self.js_pubs[name].publish(msg)
+                self.diag.tick(proc_ms=(time.perf_counter() - t0) * 1e3)
+                if poses is not None:
+                    self.publish_poses(poses, stamp)
+                if tick % self.task_every == 0:
+                    self.publish_task_state()
+                else:
+                    self.publish_task_state(only_on_change=True)
+                self._update_rtf(sim_time)
+                tick += 1
+                if self.real_time:
+                    self._pacer.wait(sim_time)
+        except Exception as e:  # noqa: BLE001 - a physics failure must be visible, not silent
+            if self._stop.is_set() or not self.context.ok():
+                return          # shutting down: the context went away under a publish
+            self.get_logger().error(f'physics loop stopped: {type(e).__name__}: {e}')
+            raise
+
+    def _update_rtf(self, sim_time: float) -> None:
+        now = time.monotonic()
+        w = self._rtf_window
+        w.append((now, sim_time))
+        while len(w) > 2 and now - w[0][0] > 2.0:
+            w.pop(0)
+        if len(w) >= 2 and w[-1][0] > w[0][0] and len(w) % 20 == 0:
+            s = self.step_ms.summary()
+            self.diag.set('real_time_factor', (w[-1][1] - w[0][1]) / (w[-1][0] - w[0][0]))
+            self.diag.set('step_ms_median', s['median'])
+            self.diag.set('step_ms_p99', s['p99'])
+            self.diag.set('sim_time', sim_time)
+            self.diag.set('overruns', self._pacer.overruns)
+            self.diag.set('episode', self.episode.index)
+            self.diag.set('episode_state', STATE_NAMES[self.episode.state])
+
+    # ------------------------------------------------------------------ outputs
+    def publish_poses(self, poses, stamp) -> None:
+        msg = ObjectPoses()
+        msg.header.stamp = stamp
+        msg.header.frame_id = 'world'
+        for name, (p, q) in poses.items():
+            if not (np.all(np.isfinite(p)) and np.all(np.isfinite(q))):
+                continue
+            msg.names.append(name)
+            pose = Pose()
+            pose.position.x, pose.position.y, pose.position.z = (float(v) for v in p)
+            qn = np.asarray(q, dtype=float) / np.linalg.norm(q)
+            if qn[3] < 0:
+                qn = -qn
+            pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = (float(v) for v in qn)
+            msg.poses.append(pose)
+        self.poses_pub.publish(msg)
+
+    def publish_task_state(self, force: bool = False, only_on_change: bool = False) -> None:
+        with self.lock:
+            status = self.sim.evaluate()
+            now = self.sim.time
+            self.episode.update(now, bool(status.success))
+            key = (self.episode.index, self.episode.state, bool(status.success))
+            elapsed = self.episode.elapsed(now)
+        if only_on_change and not force and key == self._last_task:
+            return
+        self._last_task = key
+        msg = TaskState()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = 'world'
+        msg.task = self.sim.task.name
+        msg.episode = self.episode.index
+        msg.episode_state = self.episode.state
+        msg.success = bool(status.success)
+        msg.progress = float(status.progress)
+        msg.elapsed = float(elapsed)
+        msg.detail = status.detail
+        self.task_pub.publish(msg)
+
+    def publish_camera(self) -> None:
+        import pybullet as pb
+        w, h = self.cam_size
+        view = pb.computeViewMatrix(self.cam_eye, self.cam_target, [0, 0, 1])
+        proj = pb.computeProjectionMatrixFOV(self.cam_fov, w / h, 0.02, 5.0)
+        with self.lock:
+            img = pb.getCameraImage(w, h, view, proj, renderer=pb.ER_TINY_RENDERER,
+                                    physicsClientId=self.sim.client)[2]
+        rgb = np.reshape(np.asarray(img, dtype=np.uint8), (h, w, 4))[:, :, :3]
+        stamp = self.get_clock().now().to_msg()
+        msg = Image()
+        msg.header.stamp = stamp
+        msg.header.frame_id = 'scene/camera_optical_frame'
+        msg.height, msg.width, msg.encoding, msg.step = h, w, 'rgb8', 3 * w
+        msg.data = rgb.tobytes()
+        self.img_pub.publish(msg)
+        f = 0.5 * h / math.tan(math.radians(self.cam_fov) / 2)
+        info = CameraInfo()
+        info.header = msg.header
+        info.height, info.width = h, w
+        info.distortion_model = 'plumb_bob'
+        info.d = [0.0] * 5
+        info.k = [f, 0.0, w / 2, 0.0, f, h / 2, 0.0, 0.0, 1.0]
+        info.p = [f, 0.0, w / 2, 0.0, 0.0, f, h / 2, 0.0, 0.0, 0.0, 1.0, 0.0]
+        info.r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+        self.info_pub.publish(info)
+
+    def on_shutdown(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        with self.lock:
+            self.sim.close()
+
+
+def main(args=None) -> int:
+    return run_node(SimBridgeNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
