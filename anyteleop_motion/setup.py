@@ -18,7 +18,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-
+            'motion_node = anyteleop_motion.motion_node:main',
+            'joint_state_feeder = anyteleop_motion.joint_state_feeder:main',
         ],
     },
 )

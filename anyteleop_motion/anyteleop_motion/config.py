@@ -22,6 +22,10 @@ schema, with the defaults:
         damping: 0.001             # Tikhonov term on the step
         lm_damping: 0.05           # Levenberg-Marquardt term times the squared task error
         horizon_s: 0.25            # step bound: |dq_j| <= v_max_j * horizon_s
+        velocity_feedforward: true # stream towards the target with its estimated velocity (less lag)
+        feedforward_scale: 0.9     # feed-forward velocity at most this fraction of the joint velocity limits
+        prediction_s: 0.05         # the target is moved on by its velocity for at most this long
+        lead_s: 0.1                # with feed-forward, stream towards the target's position lead_s ahead
       collision:
         margin: 0.01               # minimum distance of every checked pair (m)
         qp_buffer: 0.01            # the IK keeps margin + qp_buffer
@@ -164,6 +168,10 @@ class IKConfig:
     damping: float = 1e-3
     lm_damping: float = 0.05
     horizon_s: float = 0.25
+    velocity_feedforward: bool = True
+    feedforward_scale: float = 0.9
+    prediction_s: float = 0.05
+    lead_s: float = 0.1
 
 
 @dataclass(frozen=True)
@@ -335,6 +343,10 @@ def parse_motion_config(section: dict | None, path: str | Path) -> MotionConfig:
     for key in ('position_cost', 'orientation_cost', 'posture_cost', 'hand_cost', 'damping', 'lm_damping'):
         setattr(ik, key, ir.number(key, getattr(ik, key), minimum=0.0))
     ik.horizon_s = ir.number('horizon_s', ik.horizon_s, positive=True)
+    ik.velocity_feedforward = ir.flag('velocity_feedforward', ik.velocity_feedforward)
+    ik.feedforward_scale = ir.number('feedforward_scale', ik.feedforward_scale, minimum=0.0, maximum=1.0)
+    ik.prediction_s = ir.number('prediction_s', ik.prediction_s, minimum=0.0, maximum=1.0)
+    ik.lead_s = ir.number('lead_s', ik.lead_s, minimum=0.0, maximum=1.0)
     ir.finish()
     mc.ik = ik
 

@@ -51,10 +51,15 @@ class Command:
 
 
 class MotionGenerator:
-    def __init__(self, robot: RobotConfig | str, motion: MotionConfig | None = None) -> None:
+    def __init__(self, robot: RobotConfig | str, motion: MotionConfig | None = None,
+                 rate_hz: float | None = None) -> None:
         cfg = load_robot_config(robot) if isinstance(robot, str) else robot
         self.robot = RobotModel(cfg, motion)
         self.motion = self.robot.motion
+        if rate_hz is not None:
+            if not rate_hz > 0:
+                raise ValueError(f'rate_hz must be > 0, got {rate_hz}')
+            self.motion.rate_hz = float(rate_hz)
         r, mc = self.robot, self.motion
         self.dt = mc.dt
         self.collision = CollisionModel(r, mc.collision)
@@ -84,6 +89,7 @@ class MotionGenerator:
         self.qp_failures = 0
         self.qp_relaxed = 0
         self.cycles = 0
+        self.last_min_distance = float('inf')
 
     # ------------------------------------------------------------------ inputs
     @property
@@ -133,6 +139,7 @@ class MotionGenerator:
         d0 = self.collision.distances_bounded(s0.q, self._refresh_below, conf.data)
         np.maximum(self.margin, np.minimum(self.motion.collision.margin, d0 - 1e-6), out=self.margin)
         min_d = float(d0.min()) if len(d0) else float('inf')
+        self.last_min_distance = min_d
 
         proposal, ik, followed = None, None, None
         if self.deviation.deviating:
@@ -140,14 +147,14 @@ class MotionGenerator:
         elif self.wrist_gate.fresh(now):
             self.mode = TRACKING
             followed = self.wrist_gate.last
-            proposal, ik = self._track(conf, d0, followed)
+            proposal, ik = self._track(conf, d0, followed, now)
         elif self.mode in (TRACKING, STOPPING) and (self.filter.braking or self.mode == TRACKING):
             self.mode = STOPPING
         else:
             self.mode = HOLDING
             arm = self.robot.arm_idx
             if self.hand_gate.target is not None and not np.any(s0.v[arm]) and not np.any(s0.a[arm]):
-                proposal, ik = self._track(conf, d0, None)
+                proposal, ik = self._track(conf, d0, None, now)
         new_state, accepted = self.filter.step(s0.q, d0, proposal)
         if self.mode == STOPPING and not self.filter.braking:
             self.mode = HOLDING
@@ -157,14 +164,19 @@ class MotionGenerator:
             self._last_followed = followed
         return Command(new_state, self.mode, accepted, followed, new_target, min_d, ik)
 
-    def _track(self, conf: Configuration, d0: np.ndarray, wrist: WristTarget | None):
+    def _track(self, conf: Configuration, d0: np.ndarray, wrist: WristTarget | None, now: float):
         r = self.robot
+        ikc = self.motion.ik
         tasks = []
         err_sq = 0.0
+        v_ff = None
         self.step_limit.frozen[:] = False
         if wrist is not None:
-            self.pose_task.set_target(wrist.T)
+            T = self.wrist_gate.predicted(now + self.dt, ikc.prediction_s) if ikc.velocity_feedforward else wrist.T
+            self.pose_task.set_target(T)
             Jw, ew = self.pose_task.compute(conf)
+            if ikc.velocity_feedforward and np.any(self.wrist_gate.twist):
+                v_ff = self._feedforward(conf)
             tasks.append((Jw, ew))
             err_sq = float(ew @ ew)
             if self.posture_task.cost > 0:
@@ -188,7 +200,26 @@ class MotionGenerator:
         elif ik.relaxed:
             self.qp_relaxed += 1
         q_target = self.state.q + ik.dq
-        traj = self.streamer.plan_to(self.state, q_target)
+        if v_ff is not None:
+            # a moving target: aim where it will be lead_s from now, arriving with its velocity
+            # (on a constant-velocity reference this plan is exactly the reference)
+            q_target = np.clip(q_target + v_ff * self.motion.ik.lead_s, r.lower_cmd, r.upper_cmd)
+        traj = self.streamer.plan_to(self.state, q_target, v_ff)
         if traj is None:
             return None, ik
         return traj.at(self.dt), ik
+
+    def _feedforward(self, conf: Configuration) -> np.ndarray:
+        """Arm joint velocities that move the hand root with the target's estimated twist (damped LS)."""
+        r = self.robot
+        J = conf.frame_jacobian(r.ee_frame)[:, r.arm_idx]
+        w = np.sqrt(np.array([self.motion.ik.position_cost] * 3 + [self.motion.ik.orientation_cost] * 3))
+        Jw = w[:, None] * J
+        qd = Jw.T @ np.linalg.solve(Jw @ Jw.T + 1e-3 * np.eye(6), w * self.wrist_gate.twist)
+        lim = self.motion.ik.feedforward_scale * r.v_max[r.arm_idx]
+        scale = float(np.max(np.abs(qd) / lim)) if np.any(qd) else 0.0
+        if scale > 1.0:
+            qd /= scale                 # keep the direction
+        v = np.zeros(r.nq)
+        v[r.arm_idx] = qd
+        return v

@@ -73,6 +73,15 @@ class CollisionLimit:
         self._lo = -self.gain * (d - (self.margin[self._active] + self.buffer))
         self._working = np.array([k in self._recent for k in self._active.tolist()], dtype=bool)
 
+    def limit_to_box(self, lb: np.ndarray, ub: np.ndarray, fraction: float = 0.5) -> None:
+        """A row asking a pair to move apart by more than ``fraction`` of what the box allows
+        alone is lowered to that (a pair inside the buffer whose joints sit at their limits
+        must not make the whole QP infeasible; it still may not approach)."""
+        if len(self._lo) == 0:
+            return
+        best = np.maximum(self._J * lb, self._J * ub).sum(axis=1)     # max of J dq over the box
+        self._lo = np.minimum(self._lo, np.maximum(fraction * best, 0.0))
+
     @property
     def n_active(self) -> int:
         return len(self._active)

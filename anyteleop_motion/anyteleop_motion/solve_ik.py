@@ -24,7 +24,7 @@ def solve_qp(H: np.ndarray, g: np.ndarray, lb: np.ndarray, ub: np.ndarray,
     qp = proxqp.dense.QP(n, 0, C.shape[0], True)
     qp.settings.eps_abs = eps
     qp.settings.eps_rel = 0.0
-    qp.settings.max_iter = 200
+    qp.settings.max_iter = 100
     qp.settings.verbose = False
     qp.init(H, g, None, None, C if C.shape[0] else None, l if C.shape[0] else None,
             u if C.shape[0] else None, lb, ub)
@@ -58,6 +58,8 @@ def solve_ik(tasks: list[tuple[np.ndarray, np.ndarray]], nq: int, lm_damping: fl
     lb = np.minimum(lb, 0.0)            # dq = 0 is always box-feasible
     ub = np.maximum(ub, 0.0)
     empty = (np.zeros((0, nq)), np.zeros(0), np.zeros(0))
+    if rows is not None and hasattr(rows, 'limit_to_box'):
+        rows.limit_to_box(lb, ub)
     iterations = 0
     n_rows = 0
     for relaxed in (False, True):

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from anyteleop_bringup.transforms import quat_to_matrix
+from anyteleop_bringup.transforms import quat_to_matrix, so3_exp, so3_log
 
 from anyteleop_motion.config import SafetyConfig, Workspace
 from anyteleop_motion.model import RobotModel
@@ -38,11 +38,21 @@ class WristTarget:
 
 
 class WristTargetGate:
-    def __init__(self, workspace: Workspace, safety: SafetyConfig) -> None:
+    """Validates wrist targets, clamps them into the workspace and estimates their velocity.
+
+    The twist (linear m/s, angular rad/s, base axes) is the finite difference of
+    consecutive accepted targets over their stamp difference, low-pass filtered
+    with ``smoothing`` (weight of the newest difference); gaps longer than the
+    target timeout reset it to zero.
+    """
+
+    def __init__(self, workspace: Workspace, safety: SafetyConfig, smoothing: float = 0.5) -> None:
         self.lo = np.array(workspace.min, dtype=float)
         self.hi = np.array(workspace.max, dtype=float)
         self.safety = safety
+        self.smoothing = smoothing
         self.last: WristTarget | None = None
+        self.twist = np.zeros(6)
         self.clamped_count = 0
 
     def accept(self, position, quat_xyzw, stamp: float, now: float) -> WristTarget:
@@ -67,8 +77,32 @@ class WristTargetGate:
         clamped = bool(np.any(pc != p))
         self.clamped_count += clamped
         T[:3, 3] = pc
+        prev = self.last
         self.last = WristTarget(T, stamp, now, clamped)
+        self._update_twist(prev, self.last)
         return self.last
+
+    def _update_twist(self, prev: WristTarget | None, cur: WristTarget) -> None:
+        if prev is None:
+            self.twist[:] = 0.0
+            return
+        dt = cur.stamp - prev.stamp if cur.stamp > 0 and prev.stamp > 0 else cur.received - prev.received
+        if not 1e-3 <= dt <= self.safety.target_timeout_s:
+            self.twist[:] = 0.0 if dt > self.safety.target_timeout_s else self.twist
+            return
+        raw = np.empty(6)
+        raw[:3] = (cur.T[:3, 3] - prev.T[:3, 3]) / dt
+        raw[3:] = so3_log(cur.T[:3, :3] @ prev.T[:3, :3].T) / dt
+        self.twist += self.smoothing * (raw - self.twist)
+
+    def predicted(self, now: float, max_horizon: float) -> np.ndarray:
+        """The last target moved on by its twist for (now - receipt), at most max_horizon s, clamped."""
+        T = self.last.T.copy()
+        h = min(max(now - self.last.received, 0.0), max_horizon)
+        if h > 0:
+            T[:3, 3] = np.clip(T[:3, 3] + self.twist[:3] * h, self.lo, self.hi)
+            T[:3, :3] = so3_exp(self.twist[3:] * h) @ T[:3, :3]
+        return T
 
     def fresh(self, now: float) -> bool:
         return self.last is not None and now - self.last.received <= self.safety.target_timeout_s

@@ -1,21 +1,21 @@
-# KUKA LBR iiwa (pybullet_data model) + Allegro right hand. The flange face is
-# 0.045 m out along link_7's z axis; the palm box extends 0.095 m behind
-# palm_link, so the hand is mounted 0.14 m out. The base stands on the table:
-# the table top is the plane z = 0 of the base frame (lbr_iiwa_link_0).
-# (The five-finger hand the issue asks for replaces the Allegro here once it is in robots/hands/.)
+# KUKA LBR iiwa (pybullet_data model) + the Inspire-style five-finger right hand
+# (robots/hands/inspire_right.urdf). The flange face is 0.045 m out along
+# link_7's z axis; the hand's base_link is its palm bottom (the palm extends
+# along +z from it), so it is mounted on the flange face. The base stands on
+# the table: the table top is the plane z = 0 of the base frame (lbr_iiwa_link_0).
 robot:
   arm: iiwa
-  hand: allegro_right
-  mount: {xyz: [0.0, 0.0, 0.14], rpy: [0.0, 0.0, 0.0]}
+  hand: inspire_right
+  mount: {xyz: [0.0, 0.0, 0.045], rpy: [0.0, 0.0, 0.0]}
   # palm 0.35 m above the table at x = 0.5, fingers pointing down, hand open
-  home: {lbr_iiwa_joint_1: 0.0, lbr_iiwa_joint_2: 0.35, lbr_iiwa_joint_3: 0.0, lbr_iiwa_joint_4: -1.7,
-         lbr_iiwa_joint_5: 0.0, lbr_iiwa_joint_6: 1.1, lbr_iiwa_joint_7: 0.0}
+  home: {lbr_iiwa_joint_1: 0.0, lbr_iiwa_joint_2: 0.48, lbr_iiwa_joint_3: 0.0, lbr_iiwa_joint_4: -1.79,
+         lbr_iiwa_joint_5: 0.0, lbr_iiwa_joint_6: 0.87, lbr_iiwa_joint_7: 0.0}
 motion:
   rate_hz: 120
   limits:
     velocity_scale: 0.6
     position_padding: 0.02
-    arm: {velocity: 1.5, acceleration: 6.0, jerk: 60.0}
+    arm: {velocity: 2.0, acceleration: 10.0, jerk: 150.0}
     hand: {velocity: 3.0, acceleration: 30.0, jerk: 600.0}
   collision:
     margin: 0.01

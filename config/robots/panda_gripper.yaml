@@ -13,7 +13,7 @@ motion:
   limits:
     velocity_scale: 0.6
     position_padding: 0.02
-    arm: {velocity: 1.5, acceleration: 6.0, jerk: 60.0}
+    arm: {velocity: 2.0, acceleration: 10.0, jerk: 150.0}
     hand: {velocity: 0.1, acceleration: 1.0, jerk: 20.0}       # prismatic fingers (m/s ...)
   collision:
     margin: 0.01

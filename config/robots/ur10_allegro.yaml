@@ -13,7 +13,7 @@ motion:
   limits:
     velocity_scale: 0.6
     position_padding: 0.02
-    arm: {velocity: 1.2, acceleration: 5.0, jerk: 50.0}     # a longer, heavier arm than the UR5
+    arm: {velocity: 1.5, acceleration: 8.0, jerk: 120.0}    # a longer, heavier arm than the UR5
     hand: {velocity: 3.0, acceleration: 30.0, jerk: 600.0}
   collision:
     margin: 0.01

@@ -12,7 +12,7 @@ motion:
   limits:
     velocity_scale: 0.6
     position_padding: 0.02
-    arm: {velocity: 1.5, acceleration: 6.0, jerk: 60.0}
+    arm: {velocity: 2.0, acceleration: 10.0, jerk: 150.0}
     hand: {velocity: 3.0, acceleration: 30.0, jerk: 600.0}
   collision:
     margin: 0.01

@@ -1,0 +1,144 @@
+"""The motion node in a real graph: a joint-state feeder process + motion_node over DDS.
+
+(The feeder stands in for the simulation bridge: it publishes joint_states and
+follows joint_command exactly.)
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory
+
+from anyteleop_bringup.node_common import matrix_to_pose, parse_diagnostic_values
+from anyteleop_bringup.testing import NodeProcess, TopicProbe, wait_for
+from anyteleop_motion.model import RobotModel
+from anyteleop_bringup.robots import load_robot_config
+
+pytestmark = pytest.mark.graph
+NS = '/robot0'
+
+
+def _diag(probe, key_prefix='/robot0/motion_node'):
+    for arr in reversed(probe.get('/diagnostics')):
+        for st in arr.status:
+            if st.name == key_prefix:
+                return parse_diagnostic_values(st)
+    return None
+
+
+def _pose_msg(T, stamp_s, frame='robot0/base_link'):
+    msg = PoseStamped()
+    msg.header.frame_id = frame
+    msg.header.stamp.sec = int(stamp_s)
+    msg.header.stamp.nanosec = int((stamp_s % 1) * 1e9)
+    matrix_to_pose(T, msg.pose)
+    return msg
+
+
+@pytest.fixture(scope='module')
+def model():
+    return RobotModel(load_robot_config('ur5_allegro'))
+
+
+def test_trajectory_output_rate_format_and_safety(model):
+    feeder = NodeProcess('anyteleop_motion', 'joint_state_feeder', name='feeder',
+                         ros_args=['-r', f'__ns:={NS}', '-p', 'robot:=ur5_allegro'])
+    motion = NodeProcess('anyteleop_motion', 'motion_node', name='motion',
+                         ros_args=['-r', f'__ns:={NS}', '-p', 'robot:=ur5_allegro'])
+    with feeder, motion, TopicProbe() as probe:
+        probe.subscribe(f'{NS}/joint_command', JointTrajectory)
+        probe.subscribe('/diagnostics', DiagnosticArray)
+        target_pub = probe.publisher(f'{NS}/wrist_target', PoseStamped)
+        hand_pub = probe.publisher(f'{NS}/hand_target', JointState)
+        # start-up: commands begin at the feeder's (home) joint state, no jump
+        wait_for(lambda: probe.count(f'{NS}/joint_command') >= 20, 40, 'first joint commands', feeder, motion)
+        first = probe.get(f'{NS}/joint_command')[0]
+        assert list(first.joint_names) == model.joint_names
+        assert len(first.points) == 1
+        assert np.allclose(first.points[0].positions, model.home, atol=1e-9)
+        probe.wait_for_subscribers(f'{NS}/wrist_target', 1)
+        # 30 Hz wrist targets on a circle + hand targets, for 3 s; then one NaN, one wrong frame
+        T0 = model.ee_pose(model.home)
+        t_start = time.time()
+        n0 = probe.count(f'{NS}/joint_command')
+        while time.time() - t_start < 3.0:
+            t = time.time() - t_start
+            T = T0.copy()
+            T[:3, 3] += [0.05 * math.sin(2 * t), 0.05 * (math.cos(2 * t) - 1), 0.0]
+            target_pub.publish(_pose_msg(T, time.time()))
+            hs = JointState(name=model.hand_joints, position=[0.3] * len(model.hand_joints))
+            hand_pub.publish(hs)
+            time.sleep(1 / 30)
+        bad = _pose_msg(T0, time.time())
+        bad.pose.position.x = float('nan')
+        target_pub.publish(bad)
+        target_pub.publish(_pose_msg(T0, time.time(), frame='world'))
+        elapsed = time.time() - t_start
+        msgs = probe.get(f'{NS}/joint_command')[n0:]
+        rate = len(msgs) / elapsed
+        assert 100 < rate < 140, f'command rate {rate:.1f} Hz'
+        Q = np.array([m.points[0].positions for m in msgs])
+        V = np.array([m.points[0].velocities for m in msgs])
+        assert np.all(np.isfinite(Q)) and np.all(np.isfinite(V))
+        assert np.all(Q >= model.lower - 1e-9) and np.all(Q <= model.upper + 1e-9)
+        assert np.all(np.abs(V) <= model.v_max * (1 + 1e-6))
+        # it tracked: the arm moved, the fingers closed to 0.3 rad (the thumb may stop short of it:
+        # at 0.3 rad its base would come closer to the wrist than margin + buffer)
+        assert np.ptp(Q[:, model.arm_idx], axis=0).max() > 0.02
+        fingers = [model.joint_index[f'joint_{i}.0'] for i in range(12)]
+        assert np.abs(Q[-1, fingers] - 0.3).max() < 1e-3
+        # stale target: the robot comes to rest within timeout + braking time and holds
+        time.sleep(1.0)
+        last = probe.last(f'{NS}/joint_command')
+        assert np.allclose(last.points[0].velocities, 0.0, atol=1e-9)
+        # diagnostics: rate, cycle time, target age, rejections by reason
+        wait_for(lambda: (_diag(probe) or {}).get('rejected.wrong_frame', 0) >= 1 and
+                 _diag(probe).get('mode') == 'holding', 10, 'diagnostics with the rejections, holding', motion)
+        d = _diag(probe)
+        assert d['rejected.non_finite'] >= 1
+        for key in ('rate_hz', 'proc_ms_median', 'proc_ms_p99', 'input_age_ms_median', 'target_to_command_ms_median',
+                    'target_wait_ms_median', 'mode', 'min_distance_m'):
+            assert key in d, key
+        assert d['mode'] == 'holding'
+        assert d['target_wait_ms_median'] < 100
+        assert motion.alive() and feeder.alive()
+
+
+def test_forward_position_output(model):
+    names = model.arm_joints
+    feeder = NodeProcess('anyteleop_motion', 'joint_state_feeder', name='feeder',
+                         ros_args=['-r', f'__ns:={NS}', '-p', 'robot:=ur5_allegro', '-p', 'tau_s:=0.02'])
+    motion = NodeProcess('anyteleop_motion', 'motion_node', name='motion',
+                         ros_args=['-r', f'__ns:={NS}', '-p', 'robot:=ur5_allegro',
+                                   '-p', 'output_format:=forward_position',
+                                   '-p', f'joint_names:=[{",".join(names)}]', '-p', 'rate_hz:=100.0'])
+    topic = f'{NS}/forward_position_controller/commands'
+    with feeder, motion, TopicProbe() as probe:
+        probe.subscribe(topic, Float64MultiArray)
+        wait_for(lambda: probe.count(topic) >= 50, 40, 'forward position commands', feeder, motion)
+        n0, t0 = probe.count(topic), time.monotonic()
+        time.sleep(2.0)
+        rate = (probe.count(topic) - n0) / (time.monotonic() - t0)
+        assert 85 < rate < 115, rate
+        msg = probe.last(topic)
+        assert len(msg.data) == len(names)
+        assert np.allclose(msg.data, model.home[model.arm_idx], atol=1e-9)
+
+
+def test_bad_parameters_exit_with_a_clear_error():
+    with NodeProcess('anyteleop_motion', 'motion_node', name='motion',
+                     ros_args=['-p', 'robot:=no_such_robot']) as proc:
+        code = proc.wait(30)
+        assert code == 2
+        assert 'no_such_robot' in proc.output()
+    with NodeProcess('anyteleop_motion', 'motion_node', name='motion',
+                     ros_args=['-p', 'output_format:=velocity']) as proc:
+        assert proc.wait(30) == 2
+        assert 'output_format' in proc.output()
