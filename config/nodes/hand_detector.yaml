@@ -1,0 +1,28 @@
+# Defaults of anyteleop_detection hand_detector (docs/detection.md).
+/**:
+  ros__parameters:
+    camera_id: cam0
+    model: full                   # full | lite (MediaPipe model complexity 1 / 0)
+    hands: right                  # right | left | both | any
+    max_num_hands: 0              # 0 = 1 (2 for both)
+    min_detection_confidence: 0.5
+    min_tracking_confidence: 0.5
+    image_mirrored: false         # true for a selfie-mirrored stream
+    use_depth: false              # subscribe <camera>/aligned_depth_to_color/image_raw
+    depth_wait_s: 0.05
+    depth_window_radius: 2
+    depth_min_m: 0.1
+    depth_max_m: 3.0
+    depth_tolerance_m: 0.02
+    depth_outlier_m: 0.015
+    pnp_refine: true
+    max_image_speed: 40.0         # palm lengths per second; faster = implausible jump -> re-acquired
+    max_speed_mps: 5.0            # RGB-D wrist speed; faster = implausible jump -> re-acquired
+    max_gap_s: 0.5                # frame gap that re-acquires
+    reacquire_frames: 1
+    image_qos: reliable           # reliable | best_effort (match an external driver's publisher)
+    preview_rate: 10.0            # Hz (0 = off); encoded only while someone subscribes
+    preview_max_width: 640
+    preview_jpeg_quality: 70
+    capture: false                # true: own the camera in-process (camera_driver source parameters)
+    publish_images: true          # capture mode: still publish <camera>/color/* for the viewer/recorder
