@@ -41,6 +41,12 @@ class TrajectoryPoint:
     velocities: Sequence[float] = ()
 
 
+def points_from_msg(msg) -> list[TrajectoryPoint]:
+    """The points of a ``trajectory_msgs/JointTrajectory`` (duck-typed: no ROS import here)."""
+    return [TrajectoryPoint(p.time_from_start.sec + p.time_from_start.nanosec * 1e-9,
+                            list(p.positions), list(p.velocities)) for p in msg.points]
+
+
 @dataclass
 class JointCommand:
     """A validated command over ``indices`` (into the robot's joint list), times relative to its start.

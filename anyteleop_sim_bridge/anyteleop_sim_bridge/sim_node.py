@@ -42,15 +42,10 @@ from anyteleop_bringup.node_common import (QOS_LATCHED, QOS_STREAM, DiagnosticsR
 from anyteleop_bringup.stats import RollingStats
 from anyteleop_msgs.msg import ObjectPoses, TaskState
 
-from anyteleop_sim_bridge.commands import Rejection, TrajectoryPoint
+from anyteleop_sim_bridge.commands import Rejection, points_from_msg
 from anyteleop_sim_bridge.episode import STATE_NAMES, EpisodeTracker
 from anyteleop_sim_bridge.scene_config import load_scene
 from anyteleop_sim_bridge.simulation import Simulation
-
-
-def trajectory_points(msg: JointTrajectory) -> list[TrajectoryPoint]:
-    return [TrajectoryPoint(p.time_from_start.sec + p.time_from_start.nanosec * 1e-9,
-                            list(p.positions), list(p.velocities)) for p in msg.points]
 
 
 class PacedClock:
@@ -148,7 +143,7 @@ class SimBridgeNode(Node):
             now = self.get_clock().now().nanoseconds * 1e-9
             delay = min(max(stamp_to_sec(stamp) - now, -0.5), 1.0)
         with self.lock:
-            res = self.sim.command(robot, list(msg.joint_names), trajectory_points(msg), start_delay=delay)
+            res = self.sim.command(robot, list(msg.joint_names), points_from_msg(msg), start_delay=delay)
         if isinstance(res, Rejection):
             self.diag.reject(res.reason, f'{robot}/joint_command: {res.detail}')
         elif res.clamped:

@@ -1,0 +1,132 @@
+"""``anyteleop_sim_bridge fake_ros2_control``: a stand-in ros2_control driver for tests and demos.
+
+It reads the driver side of a real bridge config (``config/real/<name>.yaml``:
+the controllers, their types and driver joint names) and behaves like the
+controller manager of a real robot would, over real DDS:
+
+* ``/<controller>/joint_trajectory`` (trajectory_msgs/JointTrajectory) for
+  ``joint_trajectory`` controllers: joint names must be the controller's (any
+  order, as JointTrajectoryController allows); the trajectory starts on
+  receipt (header stamp 0) and is interpolated from the current position; an
+  empty trajectory stops and holds;
+* ``/<controller>/commands`` (std_msgs/Float64MultiArray) for
+  ``forward_position`` controllers: exactly one value per controller joint, in
+  the controller's order, applied at once;
+* publishes ``/joint_states`` (or ``joint_states_topic``) at ``rate`` Hz in
+  ``joint_order`` (default: alphabetical, like ur_robot_driver's, so a bridge
+  must reorder), after ``start_delay_s``.
+
+Malformed commands are rejected and counted (diagnostics ``rejected.<reason>``),
+as the real controllers would refuse them.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory
+
+from anyteleop_bringup.node_common import QOS_STREAM, DiagnosticsReporter, run_node
+
+from anyteleop_sim_bridge.commands import points_from_msg
+from anyteleop_sim_bridge.real_bridge import load_real_config
+
+
+class FakeControllerNode(Node):
+    def __init__(self) -> None:
+        super().__init__('fake_ros2_control')
+        config = self.declare_parameter('config', 'ur5_allegro').value
+        rate = float(self.declare_parameter('rate', 100.0).value)
+        order = [s for s in self.declare_parameter('joint_order', ['']).value if s]
+        initial = list(self.declare_parameter('initial_positions', [0.0]).value)
+        self.start_delay = float(self.declare_parameter('start_delay_s', 0.0).value)
+        topic = self.declare_parameter('joint_states_topic', '/joint_states').value
+        if not rate > 0:
+            raise ValueError(f'parameter rate must be positive, got {rate}')
+        cfg = load_real_config(config)
+        all_joints = [j.driver for c in cfg.controllers for j in c.joints]
+        self.order = order or sorted(all_joints)
+        if sorted(self.order) != sorted(all_joints):
+            raise ValueError(f'joint_order {self.order} must list exactly the driver joints {all_joints}')
+        self.index = {n: i for i, n in enumerate(self.order)}
+        self.q = np.zeros(len(self.order))
+        if len(initial) == len(self.order):
+            self.q[:] = initial
+        elif initial not in ([0.0], []):
+            raise ValueError(f'initial_positions needs {len(self.order)} values (joint_order), got {len(initial)}')
+        self.diag = DiagnosticsReporter(self, 'fake_driver')
+        self.received: dict[str, int] = {c.name: 0 for c in cfg.controllers}
+        self._traj: dict[str, tuple] = {}
+        for c in cfg.controllers:
+            if c.type == 'joint_trajectory':
+                self.create_subscription(JointTrajectory, c.topic,
+                                         lambda m, c=c: self.on_trajectory(c, m), QOS_STREAM)
+            else:
+                self.create_subscription(Float64MultiArray, c.topic,
+                                         lambda m, c=c: self.on_forward(c, m), QOS_STREAM)
+        self.pub = self.create_publisher(JointState, topic, QOS_STREAM)
+        self._t0 = time.monotonic()
+        self.create_timer(1.0 / rate, self.tick)
+
+    def on_trajectory(self, c, msg: JointTrajectory) -> None:
+        names = list(msg.joint_names)
+        if not msg.points:
+            self._traj.pop(c.name, None)         # empty trajectory: stop, hold where we are
+            self.received[c.name] += 1
+            return
+        if sorted(names) != sorted(c.driver_names):
+            self.diag.reject('wrong_joints', f'{c.name}: got {names}, controller has {c.driver_names}')
+            return
+        pts = points_from_msg(msg)
+        if any(len(p.positions) != len(names) for p in pts):
+            self.diag.reject('wrong_length', f'{c.name}: positions do not match joint_names')
+            return
+        idx = np.array([self.index[n] for n in names])
+        times = np.array([p.time_from_start for p in pts])
+        pos = np.array([p.positions for p in pts])
+        self._traj[c.name] = (idx, time.monotonic(), self.q[idx].copy(), times, pos)
+        self.received[c.name] += 1
+
+    def on_forward(self, c, msg: Float64MultiArray) -> None:
+        if len(msg.data) != len(c.joints):
+            self.diag.reject('wrong_length', f'{c.name}: {len(msg.data)} values for {len(c.joints)} joints')
+            return
+        idx = np.array([self.index[n] for n in c.driver_names])
+        self.q[idx] = np.asarray(msg.data, dtype=float)
+        self.received[c.name] += 1
+
+    def tick(self) -> None:
+        now = time.monotonic()
+        for idx, t_start, q0, times, pos in self._traj.values():
+            t = now - t_start
+            if t >= times[-1]:
+                self.q[idx] = pos[-1]
+            elif t < times[0]:
+                a = t / times[0] if times[0] > 0 else 1.0
+                self.q[idx] = q0 + a * (pos[0] - q0)
+            else:
+                k = int(np.searchsorted(times, t, side='right')) - 1
+                a = (t - times[k]) / max(times[k + 1] - times[k], 1e-9)
+                self.q[idx] = pos[k] + a * (pos[k + 1] - pos[k])
+        if now - self._t0 < self.start_delay:
+            return
+        msg = JointState()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.name = list(self.order)
+        msg.position = self.q.tolist()
+        msg.velocity = [0.0] * len(self.order)
+        self.pub.publish(msg)
+        self.diag.tick()
+        for name, n in self.received.items():
+            self.diag.set(f'received.{name}', n)
+
+
+def main(args=None) -> int:
+    return run_node(FakeControllerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

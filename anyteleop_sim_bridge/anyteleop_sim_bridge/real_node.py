@@ -1,0 +1,170 @@
+"""``anyteleop_sim_bridge real_bridge``: the motion node's commands onto a real robot's ros2_control drivers.
+
+In the robot's namespace (``/<robot>``):
+
+* subscribes ``joint_command`` (trajectory_msgs/JointTrajectory, project joint
+  names) and the driver's joint states (``joint_states_topics`` of the config,
+  driver joint names, default ``/joint_states``);
+* publishes, per controller of the config, ``/<controller>/joint_trajectory``
+  (trajectory_msgs/JointTrajectory, driver names and order) or
+  ``/<controller>/commands`` (std_msgs/Float64MultiArray, driver order);
+* publishes ``joint_states`` (sensor_msgs/JointState, project names and units,
+  converted from the driver's) for the motion node;
+* publishes ``hold`` (std_msgs/Bool, latched): True while the bridge is not
+  forwarding (no or stale driver joint states, no or stale commands). The
+  robot then holds where it is; a motion node holds its output at the measured
+  joint state and keeps publishing, and forwarding resumes with its next fresh
+  command (refused while farther than ``max_deviation`` from the measured state).
+
+Every command is validated (names, lengths, NaN: rejected and counted),
+clamped to the limits (counted ``clamped_total``) and refused until the driver's
+joint states of every mapped joint have arrived (``rejected.no_driver_state``)
+or while they are stale (``rejected.stale_driver_state``). A command whose
+header stamp is older than ``command_timeout`` is dropped (``rejected.stale_command``).
+When commands go stale, each trajectory controller receives one empty
+JointTrajectory (ros2_control: stop and hold the current position).
+"""
+from __future__ import annotations
+
+import time
+
+from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from anyteleop_bringup.node_common import QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, run_node, stamp_to_sec
+
+from anyteleop_sim_bridge.commands import Rejection, points_from_msg
+from anyteleop_sim_bridge.real_bridge import CommandForwarder, DriverState, Watchdog, load_real_config
+
+
+def _duration(seconds: float) -> Duration:
+    ns = int(round(max(seconds, 0.0) * 1e9))
+    return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+class RealBridgeNode(Node):
+    def __init__(self) -> None:
+        super().__init__('real_bridge')
+        config = self.declare_parameter('config', 'ur5_allegro').value
+        robot = self.declare_parameter('robot', '').value
+        watchdog_rate = float(self.declare_parameter('watchdog_rate', 50.0).value)
+        if not watchdog_rate > 0:
+            raise ValueError(f'parameter watchdog_rate must be positive, got {watchdog_rate}')
+        self.cfg = load_real_config(config, robot_override=robot or None)
+        self.state = DriverState(self.cfg)
+        self.forwarder = CommandForwarder(self.cfg)
+        self.watchdog = Watchdog(self.cfg.command_timeout, self.cfg.state_timeout)
+        self.diag = DiagnosticsReporter(self, 'bridge')
+        self.pubs = {}
+        for c in self.cfg.controllers:
+            kind = JointTrajectory if c.type == 'joint_trajectory' else Float64MultiArray
+            self.pubs[c.name] = self.create_publisher(kind, c.topic, QOS_STREAM)
+        self.js_pub = self.create_publisher(JointState, 'joint_states', QOS_STREAM)
+        self.hold_pub = self.create_publisher(Bool, 'hold', QOS_LATCHED)
+        for topic in self.cfg.joint_states_topics:
+            self.create_subscription(JointState, topic, self.on_driver_state, QOS_STREAM)
+        self.create_subscription(JointTrajectory, 'joint_command', self.on_command, QOS_STREAM)
+        self.create_timer(1.0 / watchdog_rate, self.check)
+        self._holding: bool | None = None
+        self._forwarding = False
+        self.sent = 0
+        self.check()
+        self.get_logger().info(
+            f'robot {self.cfg.robot}: controllers '
+            + ', '.join(f'{c.name} ({c.type}, {len(c.joints)} joints -> {c.topic})' for c in self.cfg.controllers)
+            + f'; driver joint states from {self.cfg.joint_states_topics}')
+
+    # ------------------------------------------------------------------ driver side
+    def on_driver_state(self, msg: JointState) -> None:
+        reason = self.state.update(list(msg.name), list(msg.position), list(msg.velocity), time.monotonic())
+        if reason:
+            self.diag.reject(reason, f'driver joint state with {len(msg.name)} names, '
+                                     f'{len(msg.position)} positions')
+            return
+        names, pos, vel = self.forwarder.project_state(self.state)
+        out = JointState()
+        out.header.stamp = msg.header.stamp if (msg.header.stamp.sec or msg.header.stamp.nanosec) \
+            else self.get_clock().now().to_msg()
+        out.name, out.position, out.velocity = names, pos, vel
+        self.js_pub.publish(out)
+
+    # ------------------------------------------------------------------ commands
+    def on_command(self, msg: JointTrajectory) -> None:
+        t0 = time.perf_counter()
+        now = time.monotonic()
+        stamp = msg.header.stamp
+        if stamp.sec or stamp.nanosec:
+            age = self.get_clock().now().nanoseconds * 1e-9 - stamp_to_sec(stamp)
+            if age > self.cfg.command_timeout:
+                self.diag.reject('stale_command', f'command stamped {age:.3f} s ago')
+                return
+        if not self.state.complete():
+            self.diag.reject('no_driver_state', 'no joint states from the driver yet: not forwarding')
+            return
+        if self.state.age(now) > self.cfg.state_timeout:
+            self.diag.reject('stale_driver_state', f'driver joint states {self.state.age(now):.2f} s old')
+            return
+        res = self.forwarder.convert(list(msg.joint_names), points_from_msg(msg), self.state)
+        if isinstance(res, Rejection):
+            self.diag.reject(res.reason, res.detail)
+            return
+        for out in res:
+            c = out.controller
+            if c.type == 'joint_trajectory':
+                m = JointTrajectory()
+                m.joint_names = c.driver_names
+                for k in range(len(out.times)):
+                    pt = JointTrajectoryPoint()
+                    pt.positions = out.positions[k].tolist()
+                    if out.velocities is not None:
+                        pt.velocities = out.velocities[k].tolist()
+                    pt.time_from_start = _duration(out.times[k])
+                    m.points.append(pt)
+            else:
+                m = Float64MultiArray()
+                m.data = out.positions[0].tolist()
+            self.pubs[c.name].publish(m)
+        self.sent += 1
+        self.watchdog.command_received(now)
+        self.diag.set('clamped_total', self.forwarder.clamped_total)
+        self.diag.set('forwarded_total', self.sent)
+        self.diag.tick(proc_ms=(time.perf_counter() - t0) * 1e3, input_stamp=stamp if stamp.sec else None)
+        if self._holding:
+            self.check()
+
+    # ------------------------------------------------------------------ watchdog
+    def check(self) -> None:
+        reason = self.watchdog.reason_to_hold(time.monotonic(), self.state)
+        holding = reason is not None
+        if holding and self._forwarding:
+            # commands (or driver states) went stale while forwarding: stop trajectory controllers
+            for c in self.cfg.controllers:
+                if c.type == 'joint_trajectory':
+                    m = JointTrajectory()
+                    m.joint_names = c.driver_names
+                    self.pubs[c.name].publish(m)
+            self._forwarding = False
+            self.get_logger().warning(f'holding: {reason}')
+        elif not holding:
+            self._forwarding = True
+        if holding != self._holding:
+            self._holding = holding
+            self.hold_pub.publish(Bool(data=holding))
+        self.diag.set('hold', str(holding).lower())
+        self.diag.set('hold_reason', reason or '')
+        if holding:
+            self.diag.set_level(DiagnosticStatus.WARN, f'holding: {reason}')
+        else:
+            self.diag.set_level(DiagnosticStatus.OK, 'forwarding')
+
+
+def main(args=None) -> int:
+    return run_node(RealBridgeNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
