@@ -46,13 +46,15 @@ class FilterStats:
 
 class SafetyFilter:
     def __init__(self, collision: CollisionModel, streamer: JointStreamer, lower: np.ndarray,
-                 upper: np.ndarray, margin: np.ndarray, sample_budget: int = 800) -> None:
+                 upper: np.ndarray, margin: np.ndarray, sample_budget: int = 800,
+                 distance_tolerance: float = 2e-5) -> None:
         self.collision = collision
         self.streamer = streamer
         self.lower = np.asarray(lower, dtype=float)
         self.upper = np.asarray(upper, dtype=float)
         self.margin = margin                  # per-pair effective margin (shared array)
         self.sample_budget = sample_budget
+        self.tolerance = distance_tolerance   # GJK distances are accurate to ~1e-6 m: keep clear of that
         self.dt = streamer.dt
         self.stats = FilterStats()
         self.fallback: PlannedTrajectory | None = None
@@ -77,14 +79,14 @@ class SafetyFilter:
             return 'position_limit'
         P = self.collision.pair_bound
         D = np.abs(Q - q0).max(axis=0)
-        slack = d0 - P @ D - self.margin
+        slack = d0 - P @ D - (self.margin + self.tolerance)
         unsure = np.flatnonzero(slack < 0.0)
         if len(unsure) == 0:
             return None
         # conservative advancement along the samples: a pair's distance evaluated at sample r
         # certifies every later sample s with d_r - P_k |q_s - q_r| >= margin_k
         Pu = P[unsure]
-        margin = self.margin[unsure]
+        margin = self.margin[unsure] + self.tolerance
         d_ref = d0[unsure].copy()
         q_ref = np.broadcast_to(q0, (len(unsure), len(q0))).copy()
         evaluations = 0
