@@ -48,8 +48,37 @@ class Visual:
     triangles: int
 
 
-def _visual_geometry(gobj) -> tuple[object, int]:
-    """pinocchio GeometryObject -> (meshcat geometry, triangle count)."""
+def simplify_mesh(vertices: np.ndarray, faces: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarray]:
+    """Vertex clustering: merge the vertices of each ``cell``-sized grid cube into their mean.
+
+    Triangles that collapse (two corners in one cell) and duplicates are
+    dropped; the winding of the others is kept. Every output vertex is within
+    ``cell * sqrt(3)`` of the input vertices it replaces, so the shape moves by
+    less than that. ``cell <= 0`` returns the mesh unchanged.
+    """
+    v = np.asarray(vertices, dtype=float)
+    f = np.asarray(faces, dtype=np.int64)
+    if cell <= 0 or len(f) == 0:
+        return v, f
+    keys = np.floor(v / cell).astype(np.int64)
+    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.reshape(-1)
+    merged = np.zeros((counts.size, 3))
+    np.add.at(merged, inverse, v)
+    merged /= counts[:, None]
+    nf = inverse[f]
+    keep = (nf[:, 0] != nf[:, 1]) & (nf[:, 1] != nf[:, 2]) & (nf[:, 0] != nf[:, 2])
+    nf = nf[keep]
+    _, first = np.unique(np.sort(nf, axis=1), axis=0, return_index=True)
+    nf = nf[np.sort(first)]
+    used = np.unique(nf)
+    remap = np.full(counts.size, -1, dtype=np.int64)
+    remap[used] = np.arange(used.size)
+    return merged[used], remap[nf]
+
+
+def _visual_geometry(gobj, cell: float = 0.0) -> tuple[object, int]:
+    """pinocchio GeometryObject -> (meshcat geometry, triangle count), meshes simplified to ``cell`` (m)."""
     import coal
     geo = gobj.geometry
     if isinstance(geo, coal.Box):
@@ -65,7 +94,11 @@ def _visual_geometry(gobj) -> tuple[object, int]:
         for i in range(n):
             t = geo.tri_indices(i)
             faces[i] = (t[0], t[1], t[2])
-        return meshcat_codec.triangle_mesh(verts, faces), n
+        verts, faces = simplify_mesh(verts, faces, cell)
+        if len(faces) == 0:                       # a tiny part below the cell size: keep it as it was
+            verts, faces = np.asarray(geo.vertices(), dtype=np.float32), np.array(
+                [[geo.tri_indices(i)[k] for k in range(3)] for i in range(n)], dtype=np.uint32)
+        return meshcat_codec.triangle_mesh(verts, faces), len(faces)
     raise ValueError(f'visual {gobj.name!r}: unsupported geometry type {type(geo).__name__}')
 
 
@@ -89,7 +122,7 @@ class RobotVisualModel:
                 visual_model = pin.buildGeomFromUrdfString(model, urdf_text, pin.GeometryType.VISUAL)
             except (ValueError, RuntimeError) as e:
                 raise ValueError(f'robot {name!r}: URDF could not be loaded by pinocchio: {e}') from e
-            shared = self._shared[key] = [model, visual_model, None]
+            shared = self._shared[key] = [model, visual_model, {}]
         self._shared_entry = shared
         self.model, self.visual_model = shared[0], shared[1]
         self.data = self.model.createData()
@@ -157,18 +190,22 @@ class RobotVisualModel:
         return applied, unknown, bad
 
     # ------------------------------------------------------------------ geometry
-    def visuals(self) -> list[Visual]:
-        """The meshcat geometry of every visual (meshes read once per URDF; slow-ish: call at startup)."""
-        if self._shared_entry[2] is not None:
-            return self._shared_entry[2]
+    def visuals(self, simplify_m: float = 0.0) -> list[Visual]:
+        """The meshcat geometry of every visual (built once per URDF and cell; slow-ish: call at startup).
+
+        ``simplify_m`` > 0 merges mesh vertices on a grid of that size (see :func:`simplify_mesh`).
+        """
+        cache = self._shared_entry[2]
+        if simplify_m in cache:
+            return cache[simplify_m]
         out = []
         for g in self.visual_model.geometryObjects:
-            geom, ntri = _visual_geometry(g)
+            geom, ntri = _visual_geometry(g, simplify_m)
             rgba = tuple(float(c) for c in g.meshColor) if g.meshColor is not None else DEFAULT_RGBA
             if len(rgba) != 4:
                 rgba = DEFAULT_RGBA
             out.append(Visual(g.name, geom, rgba, ntri))  # type: ignore[arg-type]
-        self._shared_entry[2] = out
+        cache[simplify_m] = out
         return out
 
     def placements(self) -> dict[str, np.ndarray]:

@@ -119,8 +119,18 @@ class SceneModel:
             return True
 
     def set_transforms(self, items: Iterable[tuple[str, np.ndarray]]) -> int:
-        """Several transforms under one lock; returns how many changed."""
-        prepared = [(self._check(p), matrix_to_meshcat(T)) for p, T in items]
+        """Several transforms under one lock (converted in one numpy pass); returns how many changed."""
+        items = list(items)
+        if not items:
+            return 0
+        paths = [self._check(p) for p, _ in items]
+        M = np.asarray([T for _, T in items], dtype=float)
+        if M.ndim != 3 or M.shape[1:] != (4, 4):
+            raise ValueError(f'transforms must be 4x4, got shape {M.shape[1:]}')
+        if not np.all(np.isfinite(M)):
+            raise ValueError('transform has non-finite entries')
+        rows = np.round(M.transpose(0, 2, 1).reshape(len(items), 16), TRANSFORM_DECIMALS).tolist()
+        prepared = [(p, tuple(r)) for p, r in zip(paths, rows)]
         changed = 0
         with self._lock:
             for p, m in prepared:

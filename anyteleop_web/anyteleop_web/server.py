@@ -55,6 +55,9 @@ ACTION_HEADER = 'X-Anyteleop-Action'
 EPISODE_ACTIONS = ('start', 'stop', 'reset')
 #: a browser whose socket accepts nothing for this long is dropped
 WRITE_TIMEOUT_S = 20.0
+#: scene updates sent to a browser (that acknowledges them) before its first unacknowledged one is
+#: drawn: a browser that draws slower than the updates come gets fewer, fresher updates instead of a queue
+MAX_UNACKED = 2
 
 
 def meshcat_static_dir() -> Path:
@@ -87,6 +90,9 @@ class _Client:
         self.batches = 0
         self.opened = time.monotonic()
         self.peer = handler.request.remote_ip
+        self.flow = False            # the page acknowledges drawn updates (our page does; raw clients need not)
+        self.unacked = 0
+        self.acked = asyncio.Event()
 
 
 # --------------------------------------------------------------------------- handlers
@@ -270,6 +276,7 @@ class WebServer:
         self._stamps_lock = threading.Lock()
         self._mjpeg_clients = 0
         self._stopping = False
+        self._kick_pending = False
         self.bound: list[tuple[str, int]] = []
         self.allowed_hosts: set[str] = set()
         self.browser_latency = RollingStats(600)
@@ -396,13 +403,16 @@ class WebServer:
             with self._stamps_lock:
                 self._stamps.update(stamps)
         loop = self._loop
-        if loop is not None and not self._stopping:
-            try:
-                loop.call_soon_threadsafe(self._kick)
-            except RuntimeError:
-                pass
+        if loop is None or self._stopping or not self._clients or self._kick_pending:
+            return                    # nobody to tell, or a wake-up is on its way already
+        self._kick_pending = True
+        try:
+            loop.call_soon_threadsafe(self._kick)
+        except RuntimeError:
+            self._kick_pending = False
 
     def _kick(self) -> None:
+        self._kick_pending = False
         for c in list(self._clients.values()):
             if not c.busy:
                 c.busy = True
@@ -411,6 +421,14 @@ class WebServer:
     async def _pump(self, c: _Client) -> None:
         try:
             while c.id in self._clients and c.seq < self.scene.seq:
+                while c.flow and c.unacked >= MAX_UNACKED and c.id in self._clients:
+                    c.acked.clear()
+                    try:
+                        await asyncio.wait_for(c.acked.wait(), 1.0)
+                    except asyncio.TimeoutError:
+                        pass                 # a hidden tab draws nothing; wait (updates coalesce meanwhile)
+                if c.id not in self._clients:
+                    break
                 delta = self.scene.changes_since(c.seq)
                 with self._stamps_lock:
                     stamps = {k: v for k, v in self._stamps.items() if c.stamps.get(k) != v}
@@ -429,6 +447,7 @@ class WebServer:
                 await self._write(ws, meshcat_codec.encode_batch(
                     cmds, seq=delta.seq, stamps=stamps, sent_ms=time.time() * 1e3))
                 c.seq = delta.seq
+                c.unacked += 1
                 c.batches += 1
                 self.batches_sent += 1
                 self.batch_rate.tick()
@@ -468,7 +487,14 @@ class WebServer:
     def _client_message(self, c: _Client, message: str | bytes) -> None:
         try:
             msg = json.loads(message)
-            if msg.get('type') == 'client_stats':
+            kind = msg.get('type')
+            if kind == 'ack':
+                c.flow = True
+                c.unacked = max(0, c.unacked - 1)
+                c.acked.set()
+            elif kind == 'flow':
+                c.flow = True
+            elif kind == 'client_stats':
                 for v in msg.get('latency_ms', [])[:1000]:
                     if isinstance(v, (int, float)):
                         self.browser_latency.add(float(v))

@@ -72,10 +72,11 @@ class ViewerScene:
     # ------------------------------------------------------------------ construction
     def add_robot(self, name: str, model: RobotVisualModel, base_pose: np.ndarray | None = None,
                   workspace: tuple[np.ndarray, np.ndarray] | None = None, home: dict[str, float] | None = None,
-                  obstacles: Sequence[SceneObject] = ()) -> int:
+                  obstacles: Sequence[SceneObject] = (), simplify_m: float = 0.0) -> int:
         """Send a robot's meshes once (posed at ``home`` until joint states arrive); returns the triangle count.
 
-        ``workspace`` (center, size) and ``obstacles`` are in the robot base frame.
+        ``workspace`` (center, size) and ``obstacles`` are in the robot base frame; ``simplify_m``
+        > 0 sends meshes simplified on a grid of that size (fewer triangles for slow browsers).
         """
         if name in self.robots:
             raise ValueError(f'robot {name!r} added twice')
@@ -86,7 +87,7 @@ class ViewerScene:
         r = _Robot(name, model, np.eye(4) if base_pose is None else np.asarray(base_pose, float))
         base = f'{ROOT}/robots/{name}'
         tris = 0
-        for v in model.visuals():
+        for v in model.visuals(simplify_m):
             path = f'{base}/links/{v.name}'
             r.link_paths[v.name] = path
             self.scene.set_object(path, meshcat_codec.encode_set_object(path, v.geometry,

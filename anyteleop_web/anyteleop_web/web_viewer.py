@@ -21,6 +21,7 @@ it uses), the status logic in :mod:`anyteleop_web.status`, the server in
 from __future__ import annotations
 
 import concurrent.futures
+import os
 import re
 import time
 from pathlib import Path
@@ -49,6 +50,21 @@ _NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
 EPISODE_SERVICES = {'start': 'start_episode', 'stop': 'stop_episode', 'reset': 'reset'}
 
 
+def renice_process(increment: int) -> None:
+    """Raise the niceness of every thread of this process (the DDS threads exist already; a plain
+    ``os.nice`` changes the calling thread only on Linux), and of the threads started later."""
+    base = os.getpriority(os.PRIO_PROCESS, 0)
+    try:
+        tids = [int(t) for t in os.listdir('/proc/self/task')]
+    except OSError:
+        tids = [0]
+    for tid in tids:
+        try:
+            os.setpriority(os.PRIO_PROCESS, tid, min(19, max(base, os.getpriority(os.PRIO_PROCESS, tid)) + increment))
+        except OSError:
+            pass
+
+
 def _level(v) -> int:
     return v[0] if isinstance(v, (bytes, bytearray)) and v else int(v) if not isinstance(v, bytes) else 0
 
@@ -57,6 +73,8 @@ class WebViewerNode(Node):
     def __init__(self) -> None:
         super().__init__('web_viewer')
         p = self._declare_parameters()
+        if p['nice'] > 0:
+            renice_process(int(p['nice']))
         self.diag = DiagnosticsReporter(self, 'web')
         self.scene = ViewerScene()
         self.modules = ModuleBoard(stale_s=p['module_stale_s'])
@@ -145,6 +163,11 @@ class WebViewerNode(Node):
             'camera_position': dp('camera_position', [0.0], 'initial browser camera position (world), [] = auto'),
             'camera_target': dp('camera_target', [0.0], 'initial browser camera target (world), [] = auto'),
             'hide_axes': dp('hide_axes', False, 'hide meshcat\'s world axes'),
+            'mesh_simplify_m': dp('mesh_simplify_m', 0.003,
+                                  'merge robot mesh vertices on a grid of this size (m) before sending; 0 = full '
+                                  'meshes (3 mm: UR5 + Allegro 123k -> 40k triangles)'),
+            'nice': dp('nice', 10, 'raise this process\'s niceness by this much (the viewer yields the CPU to '
+                                   'the control loop); 0 = unchanged'),
             'show_workspaces': dp('show_workspaces', True, 'draw each robot config\'s motion.workspace box'),
             'show_robot_obstacles': dp('show_robot_obstacles', True,
                                        'draw robot configs\' motion.collision.obstacles (when no scene table)'),
@@ -155,6 +178,8 @@ class WebViewerNode(Node):
             p[key] = list(p[key]) if len(p[key]) == 3 else []
         if p['update_rate_hz'] <= 0 or p['preview_rate_hz'] <= 0:
             raise ValueError('update_rate_hz and preview_rate_hz must be positive')
+        if p['mesh_simplify_m'] < 0 or not 0 <= p['nice'] <= 19:
+            raise ValueError('mesh_simplify_m must be >= 0 and nice in 0..19')
         if not 0 <= int(p['port']) <= 65535:
             raise ValueError(f'port {p["port"]} out of range')
         for op in p['operators']:
@@ -202,7 +227,7 @@ class WebViewerNode(Node):
             # the robot config's collision obstacles (its table) unless the scene file draws the table
             obstacles = scene_config.robot_obstacles(rcfg.sections, str(rcfg.path)) \
                 if p['show_robot_obstacles'] and not (scene_file and scene_file.table) else []
-            tris = self.scene.add_robot(name, model, base, ws, home, obstacles)
+            tris = self.scene.add_robot(name, model, base, ws, home, obstacles, p['mesh_simplify_m'])
             self.robot_board.add(name, rcfg.name)
             self.get_logger().info(f'{name}: {rcfg.name}, {len(model.joint_names)} joints, '
                                    f'{tris} triangles, loaded in {time.perf_counter() - t0:.2f} s')

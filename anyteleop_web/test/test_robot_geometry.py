@@ -129,3 +129,27 @@ def test_encoded_visual_is_a_meshcat_set_object(ur5):
     cmd = meshcat_codec.decode(data)
     assert cmd['type'] == 'set_object' and cmd['path'] == '/meshcat/robots/r/links/x'
     assert cmd['object']['geometries'][0]['type'] == 'BufferGeometry'
+
+
+def test_simplify_mesh_properties(ur5):
+    from anyteleop_web.robot_geometry import simplify_mesh
+    g = {v.name: v for v in ur5.visuals()}['upper_arm_link_0'].geometry
+    v0, f0 = g.vertices.astype(float), g.faces.astype(np.int64)
+    same_v, same_f = simplify_mesh(v0, f0, 0.0)
+    assert same_v is v0 or np.array_equal(same_v, v0)
+    cell = 0.003
+    v, f = simplify_mesh(v0, f0, cell)
+    assert len(f) < len(f0) / 2 and f.max() < len(v) and f.min() >= 0
+    assert np.all((f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2]))      # no degenerate faces
+    assert len(np.unique(np.sort(f, axis=1), axis=0)) == len(f)                          # no duplicates
+    # every output vertex is the mean of input vertices of one cell: within a cell diagonal of the input
+    from scipy.spatial import cKDTree
+    d, _ = cKDTree(v0).query(v)
+    assert d.max() <= cell * np.sqrt(3) + 1e-9
+    # most input vertices stay close to an output vertex, and the extents hold to two cells
+    d_in, _ = cKDTree(v).query(v0)
+    assert np.percentile(d_in, 95) <= cell * np.sqrt(3)
+    assert np.allclose(v.min(0), v0.min(0), atol=2 * cell) and np.allclose(v.max(0), v0.max(0), atol=2 * cell)
+    # the default visuals of the viewer (3 mm) are a third of the triangles
+    total = sum(x.triangles for x in ur5.visuals(0.003))
+    assert total < 0.5 * sum(x.triangles for x in ur5.visuals())

@@ -270,3 +270,32 @@ def test_port_in_use_is_a_clear_error(served):
     other = WebServer(SceneModel(), PreviewStore(), port=srv.port, log=lambda *a: None)
     with pytest.raises(RuntimeError, match=f'cannot serve on 127.0.0.1:{srv.port}'):
         other.start()
+
+
+def test_a_page_that_acknowledges_gets_at_most_two_unacknowledged_updates(served):
+    srv, scene, _, _ = served
+    ws = ws_connect(srv)
+    try:
+        ws.recv()
+        ws.send('{"type":"flow"}')
+        recv_until_batch(ws)                      # the scene (1 unacknowledged)
+        for k in range(1, 50):
+            scene.set_transform('/meshcat/box', T(k))
+            srv.notify_scene({'r': float(k)})
+            time.sleep(0.002)
+        ws.settimeout(0.5)
+        got = []
+        try:
+            while True:
+                _, msg = recv_until_batch(ws)
+                got.append(transforms_of(msg)['/meshcat/box'][12])
+        except websocket.WebSocketTimeoutException:
+            pass
+        assert len(got) == 1                      # 2 unacknowledged now: the server waits
+        ws.settimeout(5)
+        ws.send('{"type":"ack"}')
+        ws.send('{"type":"ack"}')
+        _, msg = recv_until_batch(ws)             # the latest state, coalesced
+        assert transforms_of(msg)['/meshcat/box'][12] == 49.0
+    finally:
+        ws.close()

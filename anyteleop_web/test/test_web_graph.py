@@ -399,7 +399,7 @@ def test_robot_disappears_and_browser_disconnects_mid_stream(graph, browser):
                  20, 'robot1 reported stale', viewer.proc)
         wait_page(pg, "anyteleop.viewer.scene_tree.children.meshcat.children.robots.children.robot1"
                       ".children.stale.object.visible === true", 20, "robot1's stale marker shown")
-        assert viewer.log_has('robot1: no joint states for')
+        wait_for(lambda: viewer.log_has('robot1: no joint states for'), 10, 'the stale robot logged', viewer.proc)
         # browsers that go away mid-stream: one drops the TCP connection in the middle of the
         # scene snapshot, one opens a socket and never reads, one MJPEG reader hangs up
         port = viewer.port
@@ -424,7 +424,7 @@ def test_robot_disappears_and_browser_disconnects_mid_stream(graph, browser):
         assert pg.evaluate('anyteleop.batches') > before
         wait_for(lambda: viewer.log_has('gone: connection lost mid-stream') or viewer.log_has('gone: closed'), 20,
                  'the viewer logging the dropped browser', viewer.proc)
-        wait_for(lambda: viewer.log_has('preview stream operator0/cam0') , 20, 'the dropped MJPEG logged',
+        wait_for(lambda: viewer.log_has('preview stream operator0/cam0'), 20, 'the dropped MJPEG logged',
                  viewer.proc)
         stalled.sock.close()
         # robot1 comes back: marker hidden again

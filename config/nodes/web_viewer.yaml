@@ -17,5 +17,7 @@
     module_stale_s: 3.0           # module row greyed after this long without /diagnostics
     discover: true                # find operators and preview cameras from the topic list
     hide_axes: false
+    mesh_simplify_m: 0.003        # robot meshes merged on a 3 mm grid (123k -> 40k triangles for UR5 + Allegro); 0 = full
+    nice: 10                      # the viewer yields the CPU to the control loop (0 = normal priority)
     show_workspaces: true         # robot config motion.workspace as a translucent box
     show_robot_obstacles: true    # robot config motion.collision.obstacles (the table) when no scene_file table

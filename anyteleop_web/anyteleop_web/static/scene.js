@@ -6,7 +6,7 @@
   'use strict';
   const state = {
     connected: false, client: null, seq: 0, batches: 0, objects: 0, resets: 0, errors: 0,
-    lastBatchMs: 0, latencies: [], rendered: 0, renderedSeq: 0, config: null,
+    lastBatchMs: 0, latencies: [], rendered: 0, renderedSeq: 0, frames: 0, config: null,
   };
   window.anyteleop = state;
   const pane = document.getElementById('meshcat-pane');
@@ -14,6 +14,7 @@
   const viewer = new MeshCat.Viewer(pane);
   state.viewer = viewer;
   const pendingLatency = [];   // latencies measured since the last report to the server
+  let lastFrameTime = -1;      // frames drawn with new scene state: state.frames
 
   // Pose of a scene path as 16 numbers (column-major, world frame z up), or null if absent.
   // Walks the tree without creating nodes (SceneNode.find would create them).
@@ -107,10 +108,16 @@
     state.lastBatchMs = Date.now();
     const seq = msg.seq;
     const stamps = Object.values(msg.stamps);
+    const ws = state.ws;
+    const ack = () => { if (ws.readyState === WebSocket.OPEN) { ws.send('{"type":"ack"}'); } };
+    if (document.hidden) { ack(); }      // no frames in a hidden tab: acknowledge on receipt
     // meshcat renders in its requestAnimationFrame loop (registered before this one):
-    // the update is on screen when this callback runs.
-    requestAnimationFrame(() => {
+    // the update is on screen when this callback runs; acknowledging it then paces the
+    // server to what this browser can draw.
+    requestAnimationFrame((frameTime) => {
+      if (!document.hidden) { ack(); }
       const now = Date.now();
+      if (frameTime !== lastFrameTime) { state.frames += 1; lastFrameTime = frameTime; }
       for (const s of stamps) {
         const l = now - s;
         state.latencies.push(l); pendingLatency.push(l);
@@ -127,7 +134,7 @@
     const ws = new WebSocket(`${proto}//${location.host}/ws`);
     ws.binaryType = 'arraybuffer';
     state.ws = ws;
-    ws.onopen = () => { state.connected = true; backoff = 500; };
+    ws.onopen = () => { state.connected = true; backoff = 500; ws.send('{"type":"flow"}'); };
     ws.onmessage = (ev) => {
       if (typeof ev.data === 'string') {
         let msg;
