@@ -55,12 +55,12 @@ class FusionConfig:
     calibration_outlier_k: float = 2.5
     shape_min_scale: float = 0.03
     shape_scale_k: float = 3.0
-    switch_margin: float = 0.1
-    switch_hold_frames: int = 3
-    switch_immediate_margin: float = 0.3
+    switch_margin: float = 0.2
+    switch_hold_frames: int = 5
+    switch_immediate_margin: float = 0.4
     min_confidence: float = 0.0
-    orientation_gain: float = 0.02
-    position_gain: float = 0.02
+    orientation_gain: float = 0.05
+    position_gain: float = 0.05
 
 
 @dataclass
@@ -143,9 +143,9 @@ class Fuser:
                     R1, p1 = self._prev[motion_camera]
                     o2 = group[motion_camera]
                     self.motion.apply_delta(cal.extrinsics[motion_camera].R, R1, p1, o2.R, o2.p)
-                if sel == self.reference:
+                if sel == self.reference or E.method == 'keypoints':     # absolute pose trusted
                     self.motion.pull_orientation(R_abs)
-                    self.motion.pull_position(obs.p)
+                    self.motion.pull_position(E.R @ obs.p + E.t)
                 state = STATE_TRACKING
             self._keypoints = obs.keypoints_wrist
             self._handedness = obs.handedness

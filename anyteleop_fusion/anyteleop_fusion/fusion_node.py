@@ -63,12 +63,12 @@ PARAMETERS = {
     'calibration_outlier_k': (2.5, 'outlier cut at k times the median residual'),
     'shape_min_scale': (0.03, 'smallest shape-error scale of the confidence (fraction of the palm length)'),
     'shape_scale_k': (3.0, 'shape-error scale = k times the median shape error of the calibration frames'),
-    'switch_margin': (0.1, 'confidence margin another camera needs for switch_hold_frames frames to take over'),
-    'switch_hold_frames': (3, 'frames the margin must hold before switching'),
-    'switch_immediate_margin': (0.3, 'confidence margin that switches at once'),
+    'switch_margin': (0.2, 'confidence margin another camera needs for switch_hold_frames frames to take over'),
+    'switch_hold_frames': (5, 'frames the margin must hold before switching'),
+    'switch_immediate_margin': (0.4, 'confidence margin that switches at once'),
     'min_confidence': (0.0, 'cameras below this confidence are not selected'),
-    'orientation_gain': (0.02, 'per-frame pull of the fused orientation to the reference camera while selected'),
-    'position_gain': (0.02, 'per-frame pull of the fused position to the reference camera while selected'),
+    'orientation_gain': (0.05, 'per-frame pull of the fused orientation to a trusted selected camera (0 = none)'),
+    'position_gain': (0.05, 'per-frame pull of the fused position to a trusted selected camera (0 = none)'),
 }
 _CONFIG_FIELDS = set(FusionConfig.__dataclass_fields__)
 

@@ -12,17 +12,18 @@ calibrated rotation),
 and the fused pose becomes ``R <- dR R``, ``p <- p + dp``. Within one camera
 the increments telescope (the fused pose follows that camera exactly, noise
 does not accumulate); at a camera switch the pose is continuous by
-construction. While the reference camera is selected (the operator frame
-is defined by it), two slow pulls remove the drift that switches left: the
+construction. While a camera whose absolute pose is trusted is selected
+(the reference camera, whose frame defines the operator frame, or a camera
+calibrated from depth-measured keypoints, whose rotation and translation are
+both measured), two slow pulls remove the drift that switches left: the
 orientation towards its absolute orientation (a fraction
 ``orientation_gain`` of the difference per frame) and the position towards
-its absolute position (``position_gain``). Not towards the other cameras'
-absolute poses: a detector's wrist orientation has view-dependent errors
-(tens of degrees between two views on rendered hands), which the relative
-motion does not carry over but an absolute pull would.
+its absolute position (``position_gain``). Not towards an RGB-only camera
+calibrated from wrist orientations: its translation is off by centimetres
+and its rotation may carry the view-dependent wrist-orientation error.
 
 A per-frame pull of g moves at most g times the offset per frame: with the
-default 0.02 a 2 cm offset moves 0.4 mm per frame, never a jump.
+default 0.05 a 2 cm offset moves 1 mm per frame, never a jump.
 """
 from __future__ import annotations
 

@@ -16,9 +16,9 @@
     calibration_outlier_k: 2.5
     shape_min_scale: 0.03
     shape_scale_k: 3.0
-    switch_margin: 0.1
-    switch_hold_frames: 3
-    switch_immediate_margin: 0.3
+    switch_margin: 0.2
+    switch_hold_frames: 5
+    switch_immediate_margin: 0.4
     min_confidence: 0.0
-    orientation_gain: 0.02
-    position_gain: 0.02
+    orientation_gain: 0.05
+    position_gain: 0.05

@@ -18,7 +18,13 @@ Measures, in one run:
   single camera's, on occlusion sequences (cam0 degraded for 5 s), mean over
   the sequence after calibration; side by side with the naive baseline that
   switches between the cameras' absolute poses (mapped with the same
-  self-calibration), and the largest step error at a camera switch for both.
+  self-calibration), and the largest step error at a camera switch for both;
+* ``calibration_error_deg_real_detector`` (unless ``--no-rendered``, and only
+  where anyteleop_detection's synthetic operator is installed): the same
+  self-calibration on rendered images of the synthetic operator's
+  ``calibration`` motion (3 s) through the real MediaPipe detector, stereo and
+  triple rigs, RGB-D and RGB-only; ``--demo`` adds the whole ``teleop_demo``
+  motion (27 s, stereo RGB-D: fused vs single-camera errors; slow).
 """
 from __future__ import annotations
 
@@ -169,11 +175,98 @@ def occlusion(keypoints, n_cameras: int, seed: int, n: int = 600, start: int = 5
     }
 
 
+# ----------------------------------------------------------------------------- rendered + real detector
+
+def _rendered_runs(rig: str, motion: str, seconds: float, modes=('rgbd', 'rgb')):
+    """Render the synthetic operator once per frame; one real detector per camera and mode.
+
+    Returns {mode: [(truth, {camera: Observation})...]}, the operator's cameras."""
+    from std_msgs.msg import Header
+
+    from anyteleop_detection.camera_model import CameraIntrinsics
+    from anyteleop_detection.detector import DetectorConfig, HandDetector
+    from anyteleop_detection.messages import to_msg
+    from anyteleop_detection.synthetic import SyntheticOperator
+    out = {m: [] for m in modes}
+    with SyntheticOperator(motion=motion, rig=rig) as op:
+        cams = dict(op.cameras)
+        dets = {(m, c): HandDetector(DetectorConfig(model='full', hands='right')) for m in modes for c in cams}
+        intr = {c: CameraIntrinsics(width=v.intrinsics.width, height=v.intrinsics.height, fx=v.intrinsics.fx,
+                                    fy=v.intrinsics.fy, cx=v.intrinsics.cx, cy=v.intrinsics.cy)
+                for c, v in cams.items()}
+        try:
+            for fr in op.frames(fps=30, end=seconds):
+                stamp = 10**12 + int(round(fr.truth.t * 1e9))
+                h = Header()
+                h.stamp.sec, h.stamp.nanosec = divmod(stamp, 1_000_000_000)
+                for m in modes:
+                    group = {}
+                    for c, v in fr.views.items():
+                        depth = v.depth.astype(float) if m == 'rgbd' else None
+                        r = dets[(m, c)].process(v.rgb, stamp * 1e-9, intr[c], depth)[0]
+                        group[c] = observation_from_msg(to_msg(r, h, c), c, stamp)
+                    out[m].append((fr.truth, group))
+        finally:
+            for d in dets.values():
+                d.close()
+    return out, cams
+
+
+def rendered_calibration(rig: str) -> dict:
+    runs, cams = _rendered_runs(rig, 'calibration', 3.0)
+    names = list(cams)
+    R_ref = cams[names[0]].T_world_camera[:3, :3]
+    res = {}
+    for mode, frames in runs.items():
+        fuser = Fuser(names)
+        for _, group in frames:
+            fuser.step(group)
+            if fuser.calibration.done:
+                break
+        cal = fuser.calibration
+        res[f'{rig}_{mode}'] = {
+            c: ({'error_deg': rotation_angle_deg(cal.extrinsics[c].R, R_ref.T @ cams[c].T_world_camera[:3, :3]),
+                 'method': cal.extrinsics[c].method, 'residual_deg': cal.extrinsics[c].residual_deg,
+                 'frames': cal.extrinsics[c].frames}
+                if c in cal.extrinsics else {'error_deg': None, 'method': 'not calibrated'})
+            for c in names[1:]}
+    return res
+
+
+def rendered_demo() -> dict:
+    from anyteleop_bringup.transforms import invert_transform
+    runs, cams = _rendered_runs('stereo', 'teleop_demo', 1e9, modes=('rgbd',))
+    names = list(cams)
+    T0 = invert_transform(cams[names[0]].T_world_camera)
+    frames = runs['rgbd']
+    fuser = Fuser(names)
+    outs = [fuser.step(g) for _, g in frames]
+    start = next(i for i, o in enumerate(outs) if o.calibration_state != 1)
+    G = np.array([(T0 @ t.T_world_wrist)[:3, 3] for t, _ in frames])
+    ok = [i for i in range(start, len(outs)) if outs[i].state != 0]
+    res = {'frames': len(outs) - start, 'fused_frames': len(ok),
+           'fused_mm': float(aligned_position_errors(np.array([outs[i].p for i in ok]), G[ok]).mean() * 1e3),
+           'switches': fuser.selector.switches, 'single': {}}
+    for c in names:
+        Tc = T0 @ cams[c].T_world_camera
+        P, seen, last = [], 0, None
+        for i in range(start, len(outs)):
+            o = frames[i][1][c]
+            if o.has_pose:
+                last, seen = Tc[:3, :3] @ o.p + Tc[:3, 3], seen + 1
+            P.append(last if last is not None else G[i])
+        res['single'][c] = {'seen_frames': seen,
+                            'mm': float(aligned_position_errors(np.array(P), G[start:]).mean() * 1e3)}
+    return res
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--json', type=Path, help='write the results as one JSON object')
     ap.add_argument('--seeds', type=int, default=10, help='seeds for the calibration error (default 10)')
     ap.add_argument('--quick', action='store_true', help='fewer frames and seeds (smoke run)')
+    ap.add_argument('--no-rendered', action='store_true', help='skip the synthetic operator + real detector part')
+    ap.add_argument('--demo', action='store_true', help='also run the 27 s teleop_demo motion (slow)')
     args = ap.parse_args()
     npz = SHARED_DATA / 'human_joint_right.npz'
     if not npz.exists():
@@ -191,6 +284,16 @@ def main() -> int:
     calib = {f'{n}_cameras{"_outliers" if o else ""}': calibration_errors(keypoints, n, o, seeds)
              for n in (2, 3) for o in (False, True)}
     occ = {f'{n}_cameras_seed{s}': occlusion(keypoints, n, s) for n in (2, 3) for s in range(3 if args.quick else 5)}
+    rendered, demo = None, None
+    if not args.no_rendered:
+        try:
+            import anyteleop_detection.synthetic  # noqa: F401
+            rendered = {}
+            for rig in ('stereo', 'triple'):
+                rendered.update(rendered_calibration(rig))
+            demo = rendered_demo() if args.demo else None
+        except ImportError as e:
+            print(f'(synthetic operator not available: {e}; rendered part skipped)')
 
     # ---- table
     print(f'anyteleop_fusion benchmark ({platform.processor() or platform.machine()}, {os.cpu_count()} cpus)\n')
@@ -211,6 +314,17 @@ def main() -> int:
               f'{v["switch_jump_mm"]:5.1f} / {v["naive_switch_jump_mm"]:5.1f}      {v["switches"]:3d}     '
               f'{v["occluded_frames_on_other_camera"]:.0%}')
 
+    if rendered:
+        print('\nrendered synthetic operator + real detector, calibration error after 50 frames (deg)')
+        for k, v in rendered.items():
+            print(f'  {k:14s} ' + '  '.join(
+                f'{c}: {e["error_deg"]:.2f} ({e["method"]})' if e['error_deg'] is not None else f'{c}: -'
+                for c, e in v.items()))
+    if demo:
+        print(f'\nteleop_demo, stereo RGB-D, real detector: fused {demo["fused_mm"]:.1f} mm '
+              f'({demo["fused_frames"]}/{demo["frames"]} frames, {demo["switches"]} switches); alone: ' + ', '.join(
+                  f'{c} {v["mm"]:.1f} mm (seen {v["seen_frames"]})' for c, v in demo['single'].items()))
+
     diffs = {n: [v['fused_mm'] - v['best_single_mm'] for k, v in occ.items() if k.startswith(n)]
              for n in ('2_cameras', '3_cameras')}
     result = {
@@ -225,6 +339,12 @@ def main() -> int:
         'occlusion_detail': occ,
         'switch_jump_mm_max': max(v['switch_jump_mm'] for v in occ.values()),
         'naive_switch_jump_mm_max': max(v['naive_switch_jump_mm'] for v in occ.values()),
+        'calibration_error_deg_real_detector': (
+            {k: max((e['error_deg'] for e in v.values() if e['error_deg'] is not None), default=None)
+             for k, v in rendered.items()}
+            if rendered else None),
+        'calibration_real_detector_detail': rendered,
+        'teleop_demo_real_detector': demo,
         'machine': machine(),
         'seconds': time.perf_counter() - t_start,
     }
