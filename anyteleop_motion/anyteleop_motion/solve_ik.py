@@ -24,6 +24,9 @@ def solve_qp(H: np.ndarray, g: np.ndarray, lb: np.ndarray, ub: np.ndarray,
     qp = proxqp.dense.QP(n, 0, C.shape[0], True)
     qp.settings.eps_abs = eps
     qp.settings.eps_rel = 0.0
+    qp.settings.check_duality_gap = True
+    qp.settings.eps_duality_gap_abs = eps
+    qp.settings.eps_duality_gap_rel = 0.0
     qp.settings.max_iter = 100
     qp.settings.verbose = False
     qp.init(H, g, None, None, C if C.shape[0] else None, l if C.shape[0] else None,
