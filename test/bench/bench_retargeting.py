@@ -200,16 +200,19 @@ def per_hand(kp: np.ndarray) -> dict:
     out = {}
     for path in sorted((REPO / 'config' / 'retargeting').glob('*.yaml')):
         rt = Retargeter.from_file(path)
-        times, errors, iters = [], [], []
+        times, cpu, errors, iters = [], [], [], []
         for frame in kp:
+            c0 = time.thread_time_ns()
             t0 = time.perf_counter()
             o = rt.retarget(frame)
             times.append((time.perf_counter() - t0) * 1e3)
+            cpu.append((time.thread_time_ns() - c0) * 1e-6)
             errors.append(o.error_m)
             iters.append(o.iterations)
         s = summarize_ms(times)
         out[path.stem] = {'type': rt.config.type, 'dof': rt.hand.dof, 'variables': rt.joint_map.nx,
                           'median_ms': s['median'], 'p99_ms': s['p99'], 'time_ms': s,
+                          'cpu_time_ms': summarize_ms(cpu),
                           'mean_error_m': float(np.mean(errors)), 'max_error_m': float(np.max(errors)),
                           'iterations_median': float(np.median(iters)), 'iterations_max': int(np.max(iters))}
     return out
@@ -301,10 +304,11 @@ def print_table(r: dict) -> None:
                   f"{c['frames_ours_lower_objective_pct']:.1f} %, median speed-up {c['speedup_median']:.1f}x")
     if r['peer_note']:
         print(f"peer: {r['peer_note']}")
-    print(f"\n{'hand config':<28} {'type':<9} {'dof':>4} {'median ms':>10} {'p99 ms':>8} {'mean err m':>11} "
-          f"{'iters':>6}")
+    print(f"\n{'hand config':<28} {'type':<9} {'dof':>4} {'median ms':>10} {'p99 ms':>8} {'cpu med':>8} "
+          f"{'cpu p99':>8} {'mean err m':>11} {'iters':>6}")
     for name, h in r['per_hand'].items():
         print(f"{name:<28} {h['type']:<9} {h['dof']:>4} {h['median_ms']:>10.3f} {h['p99_ms']:>8.3f} "
+              f"{h['cpu_time_ms']['median']:>8.3f} {h['cpu_time_ms']['p99']:>8.3f} "
               f"{h['mean_error_m']:>11.5f} {h['iterations_median']:>6.0f}")
 
 
