@@ -126,7 +126,7 @@ def test_two_cameras_calibrate_select_reject_timeout_recalibrate_reload(probe, h
             # --- bad input: rejected and counted, the node keeps running
             bad_pub = streams.pubs['cam1']
             now = probe.node.get_clock().now().nanoseconds
-            good = streams.sent[-1][2]
+            good = next(m for c, _, m in reversed(list(streams.sent)) if c == 'cam1')
             nan = to_msg(rig.frame(5).observations['cam1'], now)
             nan.keypoints_wrist[7] = float('nan')
             bad_pub.publish(nan)
