@@ -1,0 +1,350 @@
+"""The motion generator end to end (no ROS): limits, collisions, tracking, smoothing, safety behaviour.
+
+Commands are checked where they matter, on the command stream itself:
+positions within the URDF limits, velocities/accelerations within the
+configured limits both as reported and as finite differences of the
+positions (which also bounds the jerk), the hull distance of every checked
+pair >= the margin at every command, and an independent full-mesh check
+(pybullet kinematics + coal on the URDF meshes, anyteleop_motion.verify) on a
+subsample of the commands.
+"""
+from __future__ import annotations
+
+import zlib
+
+import numpy as np
+import pytest
+
+from anyteleop_bringup.transforms import matrix_to_quat, so3_exp
+from anyteleop_motion.generator import DEVIATION, HOLDING, STOPPING, TRACKING, MotionGenerator
+from anyteleop_motion.targets import TargetRejected
+from anyteleop_motion.verify import MeshCollisionChecker
+
+ROBOTS = ['ur5_allegro', 'ur10_allegro', 'xarm7_allegro', 'panda_gripper', 'iiwa_inspire', 'floating_allegro']
+
+
+class Run:
+    """Drives a generator cycle by cycle on a virtual clock and records the command stream."""
+
+    def __init__(self, gen: MotionGenerator, q0=None, t0: float = 1000.0) -> None:
+        self.g = gen
+        self.now = t0
+        gen.start(gen.robot.home if q0 is None else q0)
+        self.Q, self.V, self.A, self.modes, self.accepted = [], [], [], [], []
+        self.rejections = 0
+
+    def wrist(self, T, stamp=None) -> None:
+        try:
+            self.g.set_wrist_target(T[:3, 3], matrix_to_quat(T[:3, :3]), self.now if stamp is None else stamp,
+                                    self.now)
+        except TargetRejected:
+            self.rejections += 1
+
+    def hand(self, q) -> None:
+        r = self.g.robot
+        self.g.set_hand_target([r.joint_names[i] for i in r.hand_idx], q, self.now)
+
+    def step(self):
+        self.now += self.g.dt
+        c = self.g.step(self.now)
+        self.Q.append(c.state.q.copy())
+        self.V.append(c.state.v.copy())
+        self.A.append(c.state.a.copy())
+        self.modes.append(c.mode)
+        self.accepted.append(c.accepted)
+        return c
+
+    def arrays(self):
+        return np.array(self.Q), np.array(self.V), np.array(self.A)
+
+
+def check_limits(run: Run) -> None:
+    r, dt = run.g.robot, run.g.dt
+    Q, V, A = run.arrays()
+    assert np.all(np.isfinite(Q)) and np.all(np.isfinite(V)) and np.all(np.isfinite(A)), 'NaN in the commands'
+    assert np.all(Q >= r.lower - 1e-9) and np.all(Q <= r.upper + 1e-9), 'position limit'
+    assert np.all(np.abs(V) <= r.v_max * (1 + 1e-9) + 1e-12), 'velocity limit'
+    assert np.all(np.abs(A) <= r.a_max * (1 + 1e-9) + 1e-12), 'acceleration limit'
+    # finite differences of the positions are averages of v, a, j over the cycles
+    assert np.all(np.abs(np.diff(Q, axis=0)) / dt <= r.v_max * (1 + 1e-6) + 1e-9), 'velocity (finite differences)'
+    assert np.all(np.abs(np.diff(Q, 2, axis=0)) / dt ** 2 <= r.a_max * (1 + 1e-6) + 1e-6), 'acceleration (f.d.)'
+    assert np.all(np.abs(np.diff(Q, 3, axis=0)) / dt ** 3 <= r.j_max * (1 + 1e-6) + 1e-3), 'jerk (f.d.)'
+
+
+def hull_min_distances(gen: MotionGenerator, Q: np.ndarray) -> np.ndarray:
+    out = np.empty(len(Q))
+    for k, q in enumerate(Q):
+        gen.collision.update(q)
+        out[k] = gen.collision.distances().min()
+    return out
+
+
+def check_collisions(run: Run, every: int = 6, closest: int = 25) -> None:
+    g = run.g
+    Q, _, _ = run.arrays()
+    margin = g.motion.collision.margin
+    hull = hull_min_distances(g, Q)
+    assert hull.min() >= margin, f'hull distance {hull.min():.5f} < margin {margin}'
+    # independent full-mesh check: every `every`-th command and the closest ones
+    pick = sorted(set(range(0, len(Q), every)) | set(np.argsort(hull)[:closest].tolist()))
+    links = sorted(set(g.collision.pair_names()))
+    chk = MeshCollisionChecker(g.robot.urdf_path, g.collision.obstacles, g.robot.cfg.base_link)
+    try:
+        worst = np.inf
+        for k in pick:
+            d = chk.distances(dict(zip(g.robot.joint_names, Q[k])), links, exact_below=margin + 0.005)
+            worst = min(worst, float(d.min()))
+        assert worst >= margin, f'full-mesh distance {worst:.5f} < margin {margin}'
+    finally:
+        chk.close()
+
+
+def adversarial(run: Run, n: int, seed: int) -> None:
+    """Random targets jumping every cycle: in a big box, inside the table, inside the robot, far
+    outside the reach, NaN; random hand targets beyond the hand limits."""
+    r = run.g.robot
+    rng = np.random.default_rng(seed)
+    T0 = r.ee_pose(r.home)
+    for k in range(n):
+        phase = (k // 150) % 5
+        T = np.eye(4)
+        T[:3, :3] = so3_exp(rng.normal(0, 1.5, 3)) @ T0[:3, :3]
+        if phase == 0:
+            T[:3, 3] = rng.uniform([-1, -1, -0.3], [1.2, 1, 1.2])
+        elif phase == 1:                                   # inside the table
+            T[:3, 3] = T0[:3, 3] + rng.normal(0, 0.1, 3)
+            T[2, 3] = rng.uniform(-0.2, 0.0)
+        elif phase == 2:                                   # inside the robot (its base, its own links)
+            T[:3, 3] = rng.normal(0, 0.05, 3) + [0, 0, rng.uniform(0.0, 0.4)]
+        elif phase == 3:                                   # far outside the reach
+            p = rng.normal(0, 1, 3)
+            T[:3, 3] = p / np.linalg.norm(p) * 3
+        else:                                              # malformed inputs between valid ones
+            T[:3, 3] = T0[:3, 3] + rng.normal(0, 0.1, 3)
+            if k % 2:
+                T[0, 3] = np.nan
+        run.wrist(T)
+        if len(r.hand_idx) and k % 4 == 0:
+            run.hand(rng.uniform(r.lower[r.hand_idx] - 0.3, r.upper[r.hand_idx] + 0.3))
+        run.step()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('robot', ROBOTS)
+def test_adversarial_targets_never_violate_limits_or_margin(robot):
+    run = Run(MotionGenerator(robot))
+    adversarial(run, 1500, seed=zlib.crc32(robot.encode()))
+    assert run.rejections > 50                              # the NaN targets were refused, not followed
+    check_limits(run)
+    check_collisions(run)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('robot', ['ur5_allegro', 'xarm7_allegro', 'floating_allegro'])
+def test_safety_filter_alone_keeps_the_margin(robot):
+    """Without the IK's collision rows the targets drive into the table and the robot itself;
+    only the braking-trajectory verification stands between them and a collision."""
+    gen = MotionGenerator(robot)
+    gen.collision_limit.influence = -1.0                   # no collision rows in the QP
+    run = Run(gen)
+    adversarial(run, 1200, seed=7)
+    assert gen.filter.stats.rejected['collision'] > 0       # the filter had work to do
+    check_limits(run)
+    check_collisions(run)
+
+
+def circle(T0, t, radius=0.1, freq=0.25):
+    T = T0.copy()
+    w = 2 * np.pi * freq
+    T[:3, 3] = T0[:3, 3] + radius * np.array([np.sin(w * t), np.cos(w * t) - 1, 0.0])
+    T[:3, :3] = so3_exp([0, 0, 0.3 * np.sin(w * t)]) @ T0[:3, :3]
+    return T
+
+
+@pytest.mark.parametrize('robot', ['ur5_allegro', 'xarm7_allegro'])
+def test_tracking_a_smooth_reference(robot):
+    """A 0.1 m circle at 0.157 m/s with a +-0.3 rad wrist rotation, sampled at 30 Hz.
+    Measured (docs/motion.md): median error about 2-3 mm, p95 about 4 mm, lag under 20 ms."""
+    gen = MotionGenerator(robot)
+    run = Run(gen)
+    T0 = gen.robot.ee_pose(gen.robot.home)
+    t0 = run.now
+    errors, pos, ref = [], [], []
+    next_input = 0.0
+    for _ in range(int(10 / gen.dt)):
+        t = run.now - t0
+        if t >= next_input:
+            run.wrist(circle(T0, t))
+            next_input += 1 / 30
+        c = run.step()
+        if t > 3.0:
+            T = gen.robot.ee_pose(c.state.q)
+            R = circle(T0, run.now - t0)
+            errors.append(np.linalg.norm(T[:3, 3] - R[:3, 3]))
+            pos.append(T[:3, 3])
+            ref.append(R[:3, 3])
+    errors = np.array(errors)
+    assert np.median(errors) < 0.005 and np.percentile(errors, 95) < 0.010, \
+        (np.median(errors), np.percentile(errors, 95))
+    P, Rf = np.array(pos), np.array(ref)
+    lags = range(-12, 13)
+    cost = [np.mean(np.linalg.norm(P[max(k, 0):len(P) + min(k, 0)] - Rf[max(-k, 0):len(Rf) - max(k, 0)], axis=1))
+            for k in lags]
+    lag_s = list(lags)[int(np.argmin(cost))] * gen.dt
+    assert abs(lag_s) <= 0.05, lag_s
+    check_limits(run)
+
+
+def test_jittery_25hz_input_gives_a_smooth_120hz_output():
+    gen = MotionGenerator('ur5_allegro')
+    run = Run(gen)
+    rng = np.random.default_rng(2)
+    T0 = gen.robot.ee_pose(gen.robot.home)
+    t0 = run.now
+    next_input = 0.0
+    inputs, outputs = [], []
+    for _ in range(int(6 / gen.dt)):
+        t = run.now - t0
+        if t >= next_input:
+            T = circle(T0, t, radius=0.08, freq=0.3)
+            T[:3, 3] += rng.normal(0, 0.002, 3)                 # 2 mm detection noise
+            run.wrist(T, stamp=run.now - rng.uniform(0.0, 0.015))   # and stamp jitter
+            inputs.append(T[:3, 3])
+            next_input += 1 / 25 + rng.uniform(-0.012, 0.012)  # 25 Hz +- 12 ms
+        c = run.step()
+        outputs.append(gen.robot.ee_pose(c.state.q)[:3, 3])
+    check_limits(run)                                           # jerk within the limit, at 120 Hz
+    assert run.modes.count(TRACKING) > 0.95 * len(run.modes)
+    # smoother than the input: the hand root's mean acceleration (second differences) is below the
+    # one of the noisy input stream (measured: about 2.6 vs 5 m/s^2; the circle itself needs 0.23)
+    out = np.array(outputs)
+    inp = np.array(inputs)
+    acc_out = np.linalg.norm(np.diff(out, 2, axis=0), axis=1).mean() / gen.dt ** 2
+    acc_in = np.linalg.norm(np.diff(inp, 2, axis=0), axis=1).mean() * 25 ** 2
+    assert acc_out < 0.8 * acc_in, (acc_out, acc_in)
+
+
+def test_stale_target_stops_within_timeout_plus_braking_and_resumes():
+    gen = MotionGenerator('ur5_allegro')
+    run = Run(gen)
+    T0 = gen.robot.ee_pose(gen.robot.home)
+    t0 = run.now
+    for k in range(int(2 / gen.dt)):
+        if k % 4 == 0:
+            run.wrist(circle(T0, run.now - t0, radius=0.1, freq=0.5))
+        run.step()
+    last_target = gen.wrist_gate.last.received
+    assert np.abs(run.V[-1]).max() > 0.05                          # moving when the targets stop
+    brake = None
+    stop_time = None
+    for _ in range(int(1.5 / gen.dt)):
+        c = run.step()
+        if c.mode == STOPPING and brake is None:
+            brake = gen.filter.fallback.duration
+        if stop_time is None and not np.any(c.state.v) and not np.any(c.state.a):
+            stop_time = run.now
+    assert brake is not None and stop_time is not None
+    timeout = gen.motion.safety.target_timeout_s
+    assert stop_time - last_target <= timeout + brake + 2 * gen.dt, (stop_time - last_target, brake)
+    assert stop_time - last_target >= timeout                       # it kept going until the timeout
+    assert run.modes[-1] == HOLDING
+    hold = run.Q[-1].copy()
+    for _ in range(30):
+        run.step()
+    assert np.array_equal(run.Q[-1], hold)                          # holds still
+    # resume smoothly
+    t1 = run.now
+    for k in range(int(1.5 / gen.dt)):
+        if k % 4 == 0:
+            T = circle(T0, run.now - t1)
+            run.wrist(T)
+        run.step()
+    assert run.modes[-1] == TRACKING
+    assert np.abs(np.array(run.Q[-1]) - hold).max() > 1e-3
+    check_limits(run)                                               # across stop and resume
+
+
+def test_startup_from_the_measured_state_without_a_jump():
+    gen = MotionGenerator('xarm7_allegro')
+    q0 = gen.robot.clip(gen.robot.home + 0.1)
+    run = Run(gen, q0=q0)
+    run.wrist(gen.robot.ee_pose(gen.robot.home))
+    c = run.step()
+    assert np.abs(c.state.q - q0).max() < gen.robot.v_max.max() * gen.dt
+    check_limits(run)
+    with pytest.raises(RuntimeError, match='start'):
+        MotionGenerator('xarm7_allegro').step(0.0)
+
+
+def test_far_joint_state_holds_and_reports_then_resumes():
+    gen = MotionGenerator('ur5_allegro')
+    run = Run(gen)
+    T0 = gen.robot.ee_pose(gen.robot.home)
+    t0 = run.now
+    for k in range(120):
+        if k % 4 == 0:
+            run.wrist(circle(T0, run.now - t0, freq=0.5))
+        run.step()
+    measured = run.Q[-1].copy()
+    measured[1] += 0.4                                              # the shoulder is somewhere else
+    assert gen.set_measured(measured)
+    for k in range(120):
+        if k % 4 == 0:
+            run.wrist(circle(T0, run.now - t0, freq=0.5))
+        run.step()
+    assert run.modes[-1] == DEVIATION
+    assert not np.any(run.V[-1])                                    # braked to a stop and holds
+    assert not gen.set_measured(run.Q[-1])                          # back near the command
+    for k in range(60):
+        if k % 4 == 0:
+            run.wrist(circle(T0, run.now - t0, freq=0.5))
+        run.step()
+    assert run.modes[-1] == TRACKING
+    check_limits(run)
+
+
+def test_unreachable_targets_go_to_the_closest_feasible_pose():
+    gen = MotionGenerator('ur5_allegro')
+    run = Run(gen)
+    T0 = gen.robot.ee_pose(gen.robot.home)
+    # inside the table: the hand goes down as far as the margins allow, above the target's x, y
+    T = T0.copy()
+    T[:3, 3] = [T0[0, 3], T0[1, 3], -0.2]
+    for k in range(int(4 / gen.dt)):
+        if k % 4 == 0:
+            run.wrist(T)
+        run.step()
+    q = run.Q[-1]
+    ee = gen.robot.ee_pose(q)[:3, 3]
+    assert np.linalg.norm(ee[:2] - T[:2, 3]) < 0.03
+    gen.collision.update(q)
+    d = gen.collision.distances()
+    table = np.array([p.link2 == 'table' for p in gen.collision.pairs])
+    c = gen.motion.collision
+    assert c.margin <= d[table].min() <= c.margin + c.qp_buffer + 0.01
+    # far outside the workspace: clamped into the box, the hand ends at the closest box point it reaches
+    far = T0.copy()
+    far[:3, 3] = [5.0, 0.0, 0.3]
+    for k in range(int(4 / gen.dt)):
+        if k % 4 == 0:
+            run.wrist(far)
+        run.step()
+    ee = gen.robot.ee_pose(run.Q[-1])[:3, 3]
+    assert gen.wrist_gate.last.clamped
+    assert abs(ee[0] - gen.motion.workspace.max[0]) < 0.05
+    check_limits(run)
+    check_collisions(run, every=20)
+
+
+def test_nan_targets_are_rejected_and_leave_the_state_alone():
+    gen = MotionGenerator('panda_gripper')
+    run = Run(gen)
+    before = gen.wrist_gate.last
+    with pytest.raises(TargetRejected, match='non_finite'):
+        gen.set_wrist_target([np.nan, 0, 0], [0, 0, 0, 1], run.now, run.now)
+    with pytest.raises(TargetRejected, match='non_finite'):
+        gen.set_hand_target(['panda_finger_joint1'], [np.inf], run.now)
+    assert gen.wrist_gate.last is before
+    for _ in range(10):
+        run.step()
+    assert run.modes[-1] == HOLDING and np.allclose(run.Q[-1], gen.robot.home)
