@@ -30,9 +30,17 @@ SOURCE_PARAMETERS = {
 }
 
 
+#: numeric-looking strings ("0", a RealSense serial) arrive as integers from the command line or YAML
+_STRING_OR_NUMBER = ('device', 'serial')
+
+
 def declare_source_parameters(node: Node) -> None:
+    from rcl_interfaces.msg import ParameterDescriptor
     for name, default in SOURCE_PARAMETERS.items():
-        node.declare_parameter(name, default)
+        if name in _STRING_OR_NUMBER:
+            node.declare_parameter(name, default, ParameterDescriptor(dynamic_typing=True))
+        else:
+            node.declare_parameter(name, default)
 
 
 @dataclass
