@@ -17,7 +17,12 @@ pose). Measured against the exact ground truth:
 * ``wrist_position_mm`` / ``wrist_rotation_deg`` per source ``rgb`` (PnP) and
   ``rgbd`` (depth fit): the detector's wrist pose vs the true wrist frame;
 * ``render_ms``: render + read-back time of one 640x480 frame (Mesa llvmpipe
-  via EGL), 1 camera, and per frame of the 3-camera rig.
+  via EGL), 1 camera, and per frame of the 3-camera rig;
+* ``graph``: the real graph (``synthetic_camera`` and ``hand_detector`` in
+  separate processes over DDS, cached playback at 30 Hz and live rendering):
+  camera and detector rates, the detection rate over the core segments
+  matched to the ground truth by stamp, and the age of a detection at
+  arrival (``--no-graph`` skips it).
 
 Default runs (6): right/left x plain/office, each hand at 0.30-0.50 m
 (rig front_near), 0.41-0.60 m (front) and 0.64-0.80 m (front_far)
@@ -94,6 +99,55 @@ def render_timing(n: int = 60) -> tuple[dict, dict, str]:
     return summarize_ms(one), summarize_ms(three), info
 
 
+def graph_run(mode: str, seconds: float = 20.0) -> dict:
+    """synthetic_camera -> hand_detector as processes; rates and detection rate seen by a probe."""
+    import random
+    os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 200)))
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    from anyteleop_msgs.msg import HandDetection, HandGroundTruth
+    from sensor_msgs.msg import Image
+
+    from anyteleop_bringup.node_common import stamp_to_ns
+    from anyteleop_bringup.testing import NodeProcess, TopicProbe, wait_for
+    from anyteleop_detection.synthetic.cache import FrameCache
+    build_s = 0.0
+    if mode == 'cached':   # the node would build the same cache (same key) on its first run
+        op = SyntheticOperator('teleop_demo', 'right', rig='front', cameras=['cam0'], background='plain')
+        build_s = FrameCache(op, 30.0).build(progress=sys.stderr.isatty())
+        op.close()
+    ns = '/operator0'
+    cam_args = ['-r', f'__ns:={ns}', '-p', 'cameras:=[cam0]', '-p', f'mode:={mode}', '-p', 'rate:=30.0']
+    det_args = ['-r', f'__ns:={ns}', '-p', 'camera_id:=cam0', '-p', 'use_depth:=true']
+    topics = {'image': (f'{ns}/cam0/color/image_raw', Image), 'truth': (f'{ns}/cam0/ground_truth', HandGroundTruth),
+              'detection': (f'{ns}/cam0/hand_detection', HandDetection)}
+    with TopicProbe('bench_synthetic') as probe, \
+            NodeProcess('anyteleop_detection', 'hand_detector', ros_args=det_args, name='detector') as det, \
+            NodeProcess('anyteleop_detection', 'synthetic_camera', ros_args=cam_args, name='camera') as cam:
+        for topic, typ in topics.values():
+            probe.subscribe(topic, typ)
+        wait_for(lambda: probe.count(topics['detection'][0]) >= 30, 180, 'detections', cam, det)
+        n0 = {k: probe.count(t) for k, (t, _) in topics.items()}
+        t0 = time.monotonic()
+        time.sleep(seconds)
+        span = time.monotonic() - t0
+        n1 = {k: probe.count(t) for k, (t, _) in topics.items()}
+        truths = {stamp_to_ns(m.header.stamp): m for m in probe.get(topics['truth'][0])}
+        dets = probe.get(topics['detection'][0])[n0['detection']:]
+        arrival = probe.stamps[topics['detection'][0]][n0['detection']:]
+    wall_minus_mono = time.time() - time.monotonic()
+    matched = [(d, truths.get(stamp_to_ns(d.header.stamp))) for d in dets]
+    core = [d for d, g in matched if g is not None and g.motion_segment not in ('fast', 'edge_on')]
+    ages = [(a + wall_minus_mono - stamp_to_ns(d.header.stamp) * 1e-9) * 1e3 for d, a in zip(dets, arrival)]
+    return {
+        'mode': mode, 'seconds': span, 'cache_build_s': build_s,
+        'camera_rate_hz': (n1['image'] - n0['image']) / span,
+        'detector_rate_hz': (n1['detection'] - n0['detection']) / span,
+        'detection_rate': float(np.mean([d.state != HandDetection.STATE_LOST for d in core])) if core else None,
+        'detections_matched_to_truth': sum(g is not None for _, g in matched), 'detections': len(dets),
+        'detection_age_ms': summarize_ms(ages),
+    }
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--json', type=Path, help='write the results as one JSON object')
@@ -101,6 +155,9 @@ def main(argv=None) -> int:
     ap.add_argument('--motion', default='teleop_demo')
     ap.add_argument('--full', action='store_true', help='all 12 hand x background x distance runs')
     ap.add_argument('--quick', action='store_true', help='4 runs at 5 fps')
+    ap.add_argument('--no-graph', action='store_true', help='skip the real-graph measurement')
+    ap.add_argument('--scale-sweep', action='store_true',
+                    help='also: wrist errors vs the operator\'s hand size (right/plain/front, first 14 s, 5 fps)')
     args = ap.parse_args(argv)
     runs = FULL_RUNS if args.full else QUICK_RUNS if args.quick else DEFAULT_RUNS
     fps = 5.0 if args.quick else args.fps
@@ -127,6 +184,28 @@ def main(argv=None) -> int:
               f' %)  2D {s["keypoint_2d_px"]["median"]:.1f} px  wrist rgbd '
               f'{s["wrist_position_mm"]["rgbd"]["median"]:.1f} mm  rgb {s["wrist_position_mm"]["rgb"]["median"]:.1f}'
               f' mm  ({s["seconds"]:.0f} s)', flush=True)
+    graph = {}
+    if not args.no_graph:
+        for mode in ('cached', 'live'):
+            g = graph_run(mode, 10.0 if args.quick else 20.0)
+            graph[mode] = g
+            print(f'graph {mode:6s}: camera {g["camera_rate_hz"]:.1f} Hz, detector {g["detector_rate_hz"]:.1f} Hz, '
+                  f'detected {100 * (g["detection_rate"] or 0):.1f} %, detection age '
+                  f'{g["detection_age_ms"]["median"]:.0f} ms median', flush=True)
+    sweep = {}
+    if args.scale_sweep:
+        for scale in (0.9, 1.0, 1.15, 1.3):
+            op = SyntheticOperator(args.motion, 'right', hand_scale=scale, rig='front', background='plain')
+            try:
+                ss = summarize(evaluate(op, fps=5.0, end=14.0))
+            finally:
+                op.close()
+            sweep[f'{scale:g}'] = {'wrist_position_mm': ss['wrist_position_mm'], 'wrist_bias_camera_mm':
+                                   ss['wrist_bias_camera_mm'], 'detection_rate': ss['detection_rate'],
+                                   'keypoints_wrist_mm': ss['keypoints_wrist_mm']}
+            print(f'hand_scale {scale:4.2f}: wrist rgbd {ss["wrist_position_mm"]["rgbd"]["median"]:.1f} mm, rgb '
+                  f'{ss["wrist_position_mm"]["rgb"]["median"]:.1f} mm, bias rgbd {ss["wrist_bias_camera_mm"]["rgbd"]}'
+                  f' rgb {ss["wrist_bias_camera_mm"]["rgb"]}', flush=True)
     total = summarize(all_results)
     by_hand = {h: summarize([r for r, lab in zip(all_results, labels) if lab[0] == h]) for h in ('right', 'left')}
     by_bg = {b: summarize([r for r, lab in zip(all_results, labels) if lab[1] == b]) for b in ('plain', 'office')}
@@ -147,6 +226,8 @@ def main(argv=None) -> int:
         'keypoints_wrist_mm': total['keypoints_wrist_mm'],
         'render_ms': r1,
         'render_ms_3_cameras': r3,
+        'graph': graph,
+        'hand_scale_sweep': sweep,
         'per_segment_detection_rate': {s: float(np.mean(v)) for s, v in seg_rates.items()},
         'distance_m': total['distance_m'],
         'runs': per_run,
