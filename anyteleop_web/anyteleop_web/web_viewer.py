@@ -310,6 +310,8 @@ class WebViewerNode(Node):
         if not all_finite(T):
             self.diag.reject('non_finite_target', f'{robot}: wrist target has NaN/inf')
             return
+        if msg.header.frame_id.strip('/') == 'world':           # the contract says base frame; accept world too
+            T = np.linalg.inv(self.scene.robots[robot].base) @ T
         self.scene.update_target(robot, T)
         self._target_seen[robot] = time.monotonic()
 

@@ -23,9 +23,12 @@ Measures, in one run:
   runs niced by 10 (``with_viewer_and_browser_niced``: it stands in for the
   operator's own computer) or at normal priority (``with_viewer_and_browser``:
   everything on this 2-core machine, the worst case).
-  Conditions alternate (A B C A B C) so the shared machine's drift hits all
-  alike; the rate is the motion node's own ``rate_hz`` (diagnostics, 2 s
-  window), averaged, and the ``joint_command`` messages counted by a probe.
+  The viewer and the page start once, then the conditions alternate (A B C,
+  ``--rounds`` times) by pausing (SIGSTOP = "without") and resuming them, so
+  start-up work stays out of the windows and the shared machine's drift hits
+  every condition alike; the rate is the motion node's own ``rate_hz``
+  (diagnostics, 2 s window) averaged over the window, and the
+  ``joint_command`` messages counted by a probe.
 
 Every process is a real node over DDS; the browser is Debian's Chromium
 (headless, software WebGL) driven by Playwright.
@@ -279,7 +282,36 @@ def measure_updates(browser, n_robots: int, window: float, tmp: Path) -> dict:
         viewer.stop()
 
 
+def browser_pids() -> list[int]:
+    import psutil
+    out = []
+    for p in psutil.Process().children(recursive=True):
+        try:
+            if 'chrom' in p.name().lower() or 'headless' in p.name().lower():
+                out.append(p.pid)
+        except psutil.NoSuchProcess:
+            pass
+    return out
+
+
+def signal_all(pids: list[int], sig: int) -> None:
+    for pid in pids:
+        try:
+            os.kill(pid, sig)
+        except ProcessLookupError:
+            pass
+
+
 def measure_control(browser, window: float, rounds: int, tmp: Path) -> dict:
+    """The motion node's rate while the viewer + a browser run, are paused, or run with the browser niced.
+
+    The viewer and the page start once; the conditions then alternate by pausing (SIGSTOP) and
+    resuming (SIGCONT) the viewer and browser processes, so start-up work stays out of the windows
+    and the machine's drift hits every condition alike. A paused viewer uses no CPU (its DDS reader
+    stays matched, so the publishers' work is the same as with a running one).
+    """
+    import signal
+
     from diagnostic_msgs.msg import DiagnosticArray
     from trajectory_msgs.msg import JointTrajectory
 
@@ -291,11 +323,14 @@ def measure_control(browser, window: float, rounds: int, tmp: Path) -> dict:
     motion = NodeProcess('anyteleop_motion', 'motion_node', name='motion',
                          ros_args=['--params-file', str(REPO / 'config/nodes/motion_node.yaml'), *ns])
     probe = TopicProbe('bench_web')
-    probe.subscribe('/robot0/joint_command', JointTrajectory, keep=200000)
+    probe.subscribe('/robot0/joint_command', JointTrajectory, keep=400000)
     probe.subscribe('/diagnostics', DiagnosticArray)
-    targets = child('--publish-targets', str(rounds * 3 * (window + 40) + 60))
-    out: dict[str, list] = {'without_viewer': [], 'with_viewer_and_browser_niced': [], 'with_viewer_and_browser': []}
-    counted: dict[str, list] = {k: [] for k in out}
+    conds = ('without_viewer', 'with_viewer_and_browser_niced', 'with_viewer_and_browser')
+    targets = child('--publish-targets', str(rounds * len(conds) * (window + 5) + 200))
+    out: dict[str, list] = {k: [] for k in conds}
+    counted: dict[str, list] = {k: [] for k in conds}
+    viewer_cpu: list[float] = []
+    browser_cpu: list[float] = []
 
     def motion_rates(t_from: float, t_to: float) -> list[float]:
         vals = []
@@ -308,40 +343,54 @@ def measure_control(browser, window: float, rounds: int, tmp: Path) -> dict:
                             vals.append(v)
         return vals
 
+    viewer = ctx = None
     try:
         wait_for(lambda: probe.count('/robot0/joint_command') > 200, 60, 'motion commands', feeder, motion)
+        viewer, url = start_viewer(['robot0'], tmp)
+        ctx, page, _ = open_page(browser, url)
+        time.sleep(3.0)
+        vpids = [viewer.proc.pid]
         for _ in range(rounds):
-            for cond in out:
-                viewer = ctx = None
-                if cond != 'without_viewer':
-                    viewer, url = start_viewer(['robot0'], tmp)
-                    ctx, page, _ = open_page(browser, url)
+            for cond in conds:
+                bpids = browser_pids()
+                if cond == 'without_viewer':
+                    signal_all(vpids + bpids, signal.SIGSTOP)
+                else:
                     set_browser_nice(10 if cond.endswith('_niced') else 0)
-                time.sleep(5.0)                                     # start-up CPU over, the 2 s rate window fills
+                    signal_all(vpids + bpids, signal.SIGCONT)
+                time.sleep(2.5)                                    # the motion node's 2 s rate window
                 t0 = time.monotonic()
                 n0 = probe.count('/robot0/joint_command')
-                time.sleep(window)
+                if cond == 'with_viewer_and_browser':
+                    browser_cpu.append(cpu_percent(bpids, window / 2))
+                    viewer_cpu.append(cpu_percent(vpids, window / 2))
+                else:
+                    time.sleep(window)
                 t1 = time.monotonic()
                 n1 = probe.count('/robot0/joint_command')
-                time.sleep(1.2)                                     # the last diagnostics of the window
+                time.sleep(1.2)                                    # the diagnostics covering the window end
                 rates = motion_rates(t0 + 2.0, t1 + 1.0)
                 out[cond].append(sum(rates) / len(rates) if rates else float('nan'))
                 counted[cond].append((n1 - n0) / (t1 - t0))
-                if ctx is not None:
-                    ctx.close()
-                if viewer is not None:
-                    viewer.stop()
-                print(f'  control loop {cond:25s} motion rate_hz {out[cond][-1]:7.2f}   '
-                      f'commands counted {counted[cond][-1]:7.2f} Hz', flush=True)
+                print(f'  control loop {cond:30s} motion rate_hz {out[cond][-1]:7.2f}   '
+                      f'commands counted {counted[cond][-1]:7.2f} Hz   load {os.getloadavg()[0]:.1f}', flush=True)
+        signal_all(vpids + browser_pids(), signal.SIGCONT)
     finally:
+        if viewer is not None:
+            signal_all([viewer.proc.pid] + browser_pids(), signal.SIGCONT)
+        if ctx is not None:
+            ctx.close()
+        if viewer is not None:
+            viewer.stop()
         stop(targets, timeout=3)
         motion.stop()
         feeder.stop()
         probe.close()
-    mean = {k: sum(v) / len(v) for k, v in out.items()}
-    return {'control_rate_hz_with_viewer': mean,
+    return {'control_rate_hz_with_viewer': {k: sum(v) / len(v) for k, v in out.items()},
             'control_rate_rounds_hz': out,
-            'control_commands_counted_hz': {k: sum(v) / len(v) for k, v in counted.items()}}
+            'control_commands_counted_hz': {k: sum(v) / len(v) for k, v in counted.items()},
+            'viewer_cpu_percent_with_motion': sum(viewer_cpu) / max(len(viewer_cpu), 1),
+            'browser_cpu_percent_with_motion': sum(browser_cpu) / max(len(browser_cpu), 1)}
 
 
 # ----------------------------------------------------------------------------- report
@@ -376,7 +425,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--json', type=Path, help='write the results as one JSON object here')
     ap.add_argument('--window', type=float, default=10.0, help='seconds measured per condition')
-    ap.add_argument('--rounds', type=int, default=2, help='rounds of the control-rate conditions')
+    ap.add_argument('--rounds', type=int, default=4, help='rounds of the control-rate conditions')
     ap.add_argument('--quick', action='store_true', help='short windows, one control round (smoke run)')
     a = ap.parse_args()
     window, rounds = (4.0, 1) if a.quick else (a.window, a.rounds)
@@ -413,6 +462,8 @@ def main() -> int:
         'control_rate_hz_with_viewer': {k: round(v, 2) for k, v in control['control_rate_hz_with_viewer'].items()},
         'control_rate_rounds_hz': control['control_rate_rounds_hz'],
         'control_commands_counted_hz': {k: round(v, 2) for k, v in control['control_commands_counted_hz'].items()},
+        'control_viewer_cpu_percent': round(control['viewer_cpu_percent_with_motion'], 1),
+        'control_browser_cpu_percent': round(control['browser_cpu_percent_with_motion'], 1),
         'control_loop': 'anyteleop_motion motion_node (120 Hz) on anyteleop_motion joint_state_feeder, '
                         'moving wrist target at 30 Hz',
         'settings': {'joint_states_rate_hz': 100, 'viewer_update_rate_hz': 60, 'window_s': window,
