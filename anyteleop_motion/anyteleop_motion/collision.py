@@ -294,10 +294,9 @@ class CollisionModel:
         P2 = np.array([r.getNearestPoint2() for r in results])
         j1 = self.joint_of[self._g1[idx]]
         j2 = self.joint_of[self._g2[idx]]
-        joints = np.union1d(j1, j2)
         Jall = np.zeros((self.robot.model.njoints, 6, self.robot.nq))
         origin = np.zeros((self.robot.model.njoints, 3))
-        for j in joints.tolist():
+        for j in set(j1.tolist()) | set(j2.tolist()):
             if j:
                 Jall[j] = pin.getJointJacobian(self.robot.model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
                 origin[j] = data.oMi[j].translation

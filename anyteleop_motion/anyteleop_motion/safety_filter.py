@@ -90,10 +90,16 @@ class SafetyFilter:
         d_ref = d0[unsure].copy()
         q_ref = np.broadcast_to(q0, (len(unsure), len(q0))).copy()
         evaluations = 0
-        for s in range(len(Q)):
-            need = np.flatnonzero(d_ref - np.einsum('kj,kj->k', Pu, np.abs(Q[s] - q_ref)) < margin)
-            if len(need) == 0:
-                continue
+        s = 0
+        while s < len(Q):
+            # for the remaining samples at once: which (sample, pair) the references do not certify
+            lower = d_ref[None, :] - np.einsum('kj,skj->sk', Pu, np.abs(Q[s:, None, :] - q_ref[None, :, :]))
+            bad = lower < margin[None, :]
+            rows = np.flatnonzero(bad.any(axis=1))
+            if len(rows) == 0:
+                break
+            s += int(rows[0])
+            need = np.flatnonzero(bad[rows[0]])
             evaluations += len(need)
             if evaluations > self.sample_budget:
                 self.stats.sampled_pairs += evaluations
@@ -105,6 +111,7 @@ class SafetyFilter:
                 return 'collision'
             d_ref[need] = d
             q_ref[need] = Q[s]
+            s += 1
         self.stats.sampled_pairs += evaluations
         return None
 
