@@ -220,9 +220,13 @@ class SyntheticCameraNode(Node):
             self._current_stamp = stamp_ns
             self._answered = set()
             self._answer.clear()
+            if self._stop.is_set() or not self.context.ok():
+                return
             try:
                 ms = self._produce(t_motion, index, stamp_ns)
             except Exception as e:  # noqa: BLE001 - a render failure is reported, the node keeps going
+                if self._stop.is_set() or not self.context.ok():
+                    return        # shutting down: publishers are gone
                 self.diag.reject('render_failed', repr(e))
                 ms = float('nan')
             self.frames += 1
