@@ -5,7 +5,8 @@ Topics (relative, inside the operator namespace; docs/interfaces.md):
 and for a RealSense with depth ``<camera_id>/aligned_depth_to_color/image_raw``
 (16UC1, mm) and its ``camera_info``. The header stamp is the capture time.
 Parameters: ``capture_params.SOURCE_PARAMETERS`` plus ``camera_id``,
-``frame_id``, ``exit_at_end``.
+``frame_id``, ``exit_at_end`` and ``wait_for_subscribers`` (start capturing
+only once that many readers subscribe to the colour image; 0 = at once).
 """
 from __future__ import annotations
 
@@ -74,6 +75,7 @@ class CameraDriver(Node):
         self.declare_parameter('camera_id', 'cam0')
         self.declare_parameter('frame_id', '')
         self.declare_parameter('exit_at_end', False)
+        self.declare_parameter('wait_for_subscribers', 0)
         declare_source_parameters(self)
         self.camera_id = str(self.get_parameter('camera_id').value)
         if not self.camera_id:
@@ -100,7 +102,18 @@ class CameraDriver(Node):
                                f' at {self.source.nominal_fps:.1f} Hz nominal), publishing '
                                f'{self.camera_id}/color/image_raw, pace {self.setup.pace}'
                                if self.source.size else f'{self.setup.config.kind} source open')
-        self.loop.start()
+        self._wait_subs = int(self.get_parameter('wait_for_subscribers').value)
+        if self._wait_subs > 0:
+            self._wait_timer = self.create_timer(0.05, self._start_when_subscribed)
+        else:
+            self.loop.start()
+
+    def _start_when_subscribed(self) -> None:
+        """Offline/benchmark use: no frame is published before ``wait_for_subscribers`` readers exist."""
+        if self.out.color.get_subscription_count() >= self._wait_subs:
+            self._wait_timer.cancel()
+            self.get_logger().info(f'{self._wait_subs} subscriber(s) present: starting the capture')
+            self.loop.start()
 
     def _on_detection(self, msg: HandDetection) -> None:
         if stamp_to_ns(msg.header.stamp) >= self._last_stamp_ns:

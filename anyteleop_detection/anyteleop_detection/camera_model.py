@@ -49,6 +49,9 @@ class CameraIntrinsics:
             raise ValueError(f'focal lengths must be positive, got fx={self.fx} fy={self.fy}')
         if self.width <= 0 or self.height <= 0:
             raise ValueError(f'image size must be positive, got {self.width}x{self.height}')
+        object.__setattr__(self, '_K', np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]]))
+        object.__setattr__(self, '_D', np.asarray(self.distortion, dtype=float))
+        object.__setattr__(self, '_has_distortion', bool(np.any(self._D != 0.0)))
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -74,15 +77,15 @@ class CameraIntrinsics:
     # ------------------------------------------------------------------ properties
     @property
     def K(self) -> np.ndarray:
-        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
+        return self._K.copy()
 
     @property
     def D(self) -> np.ndarray:
-        return np.asarray(self.distortion, dtype=float)
+        return self._D.copy()
 
     @property
     def has_distortion(self) -> bool:
-        return bool(np.any(self.D != 0.0))
+        return self._has_distortion
 
     @property
     def hfov_deg(self) -> float:

@@ -120,15 +120,22 @@ class DetectorConfig:
 class ShapeReference:
     """The operator's hand shape over recent tracked frames (median descriptor) and a consistency score."""
 
-    def __init__(self, sigma: float = 0.15, window: int = 90, min_samples: int = 5) -> None:
+    def __init__(self, sigma: float = 0.15, window: int = 90, min_samples: int = 5, refresh: int = 10) -> None:
         self.sigma = sigma
         self.min_samples = min_samples
+        self.refresh = refresh
+        self._ref: np.ndarray | None = None
+        self._since = 0
         self._buf: collections.deque[np.ndarray] = collections.deque(maxlen=window)
 
     def reference(self) -> np.ndarray | None:
+        """Median descriptor, recomputed every ``refresh`` additions (it changes slowly)."""
         if len(self._buf) < self.min_samples:
             return None
-        return np.median(np.stack(self._buf), axis=0)
+        if self._ref is None or self._since >= self.refresh:
+            self._ref = np.median(np.stack(self._buf), axis=0)
+            self._since = 0
+        return self._ref
 
     def score(self, descriptor: np.ndarray) -> float:
         """exp(-0.5 (e / sigma)^2), e the RMS relative deviation from the reference; 1 without a reference."""
@@ -140,6 +147,7 @@ class ShapeReference:
 
     def add(self, descriptor: np.ndarray) -> None:
         self._buf.append(np.asarray(descriptor, dtype=float))
+        self._since += 1
 
 
 def visible_fraction(uv: np.ndarray, width: int, height: int) -> float:

@@ -67,6 +67,7 @@ PARAMETERS = {
     'preview_jpeg_quality': 70,
     'capture': False,                # own the camera in-process (camera_driver source parameters)
     'publish_images': True,          # capture mode: also publish the image topics
+    'wait_for_subscribers': 0,       # capture mode: start once this many readers take hand_detection
 }
 
 
@@ -201,7 +202,16 @@ class HandDetectorNode(Node):
                                         on_error=self._on_capture_error, max_frames=setup.max_frames)
         self._worker = threading.Thread(target=self._work, name='detector', daemon=True)
         self._worker.start()
-        self.capture_loop.start()
+        self._wait_subs = int(self.p['wait_for_subscribers'])
+        if self._wait_subs > 0:
+            self._wait_timer = self.create_timer(0.05, self._start_when_subscribed)
+        else:
+            self.capture_loop.start()
+
+    def _start_when_subscribed(self) -> None:
+        if self.det_pub.get_subscription_count() >= self._wait_subs:
+            self._wait_timer.cancel()
+            self.capture_loop.start()
 
     def _mailbox_empty(self) -> bool:
         return self._mailbox is None and not self._busy

@@ -112,7 +112,7 @@ class RgbdWristPose:
             return None
         T = rigid_fit(kw[inl], P[inl])
         if self.refine:
-            T = refine_rgbd(T, kw, uv, z, inl, intrinsics, self.sigma_px, self.sigma_depth_m)
+            T, _ = refine_pose(T, kw, uv, intrinsics, self.sigma_px, z, inl, self.sigma_depth_m)
         fitted = kw @ T[:3, :3].T + T[:3, 3]
         res = np.linalg.norm(fitted - P, axis=1)
         pts = np.where(inl[:, None], P, fitted)
@@ -120,40 +120,41 @@ class RgbdWristPose:
                          reprojection_rms(T, kw, uv, intrinsics), float(inl.mean()))
 
 
-def refine_rgbd(T0: np.ndarray, kw: np.ndarray, uv: np.ndarray, z: np.ndarray, inliers: np.ndarray,
-                intrinsics: CameraIntrinsics, sigma_px: float, sigma_depth_m: float,
-                iterations: int = 6) -> np.ndarray:
-    """Gauss-Newton on the reprojection error of all keypoints plus the depth error of the inliers.
+def refine_pose(T0: np.ndarray, kw: np.ndarray, uv: np.ndarray, intrinsics: CameraIntrinsics,
+                sigma_px: float, z: np.ndarray | None = None, inliers: np.ndarray | None = None,
+                sigma_depth_m: float = 0.006, iterations: int = 8) -> tuple[np.ndarray, bool]:
+    """Levenberg-Marquardt on the reprojection error of all keypoints (and, with ``z``, the depth error
+    of the ``inliers``), each residual divided by its noise (``sigma_px``, ``sigma_depth_m``).
 
-    The rigid fit weighs lateral and depth errors alike although the image
-    keypoints are far more precise laterally than a depth camera is along
-    its axis; this joint refinement weighs each by its own noise. Returns
-    T0 unchanged if the refinement does not lower the cost or leaves z > 0.
+    With depth: the rigid fit weighs lateral and depth errors alike although
+    image keypoints are far more precise laterally than a depth camera is
+    along its axis; this joint refinement weighs each by its own noise.
+    Returns ``(T, improved)``; T0 unchanged when the cost does not drop or a
+    point would end up behind the camera.
     """
     import cv2
     obj = kw.reshape(-1, 1, 3).astype(np.float64)
     img = (uv - PIXEL_CENTER_OFFSET).reshape(-1).astype(np.float64)
     K = intrinsics.K
     D = intrinsics.D if intrinsics.has_distortion else np.zeros(0)
-    idx = np.flatnonzero(inliers)
+    idx = np.flatnonzero(inliers) if z is not None else np.zeros(0, dtype=int)
 
     def residuals(rvec, tvec, with_jac):
         proj, jac = cv2.projectPoints(obj, rvec, tvec, K, D)
         r_img = (proj.reshape(-1) - img) / sigma_px
+        if not len(idx):
+            return r_img, (jac[:, :6] / sigma_px if with_jac else None)
         R, jR = cv2.Rodrigues(rvec)
-        zc = kw[idx] @ R[2] + tvec[2]
-        r_z = (zc - z[idx]) / sigma_depth_m
+        r_z = (kw[idx] @ R[2] + tvec[2] - z[idx]) / sigma_depth_m
         if not with_jac:
             return np.concatenate([r_img, r_z]), None
-        J_img = jac[:, :6] / sigma_px
         J_z = np.zeros((len(idx), 6))
         J_z[:, :3] = kw[idx] @ jR[:, 6:9].T
         J_z[:, 5] = 1.0
-        return np.concatenate([r_img, r_z]), np.vstack([J_img, J_z / sigma_depth_m])
+        return np.concatenate([r_img, r_z]), np.vstack([jac[:, :6] / sigma_px, J_z / sigma_depth_m])
 
-    rvec, _ = cv2.Rodrigues(T0[:3, :3])
-    rvec = rvec.reshape(3)
-    tvec = T0[:3, 3].copy()
+    rvec = cv2.Rodrigues(T0[:3, :3])[0].reshape(3)
+    tvec = T0[:3, 3].astype(np.float64).copy()
     r, J = residuals(rvec, tvec, True)
     cost0 = cost = float(r @ r)
     lam = 1e-3
@@ -168,17 +169,18 @@ def refine_rgbd(T0: np.ndarray, kw: np.ndarray, uv: np.ndarray, z: np.ndarray, i
         r2, _ = residuals(rv2, tv2, False)
         c2 = float(r2 @ r2)
         if c2 < cost:
+            converged = cost - c2 < 1e-6 * cost
             rvec, tvec, cost, lam = rv2, tv2, c2, lam * 0.3
-            r, J = residuals(rvec, tvec, True)
-            if np.linalg.norm(step) < 1e-7:
+            if converged:
                 break
+            r, J = residuals(rvec, tvec, True)
         else:
             lam *= 10
-    R, _ = cv2.Rodrigues(rvec)
+    R = cv2.Rodrigues(rvec)[0]
     if not (cost < cost0 and np.all(np.isfinite(R)) and np.all(np.isfinite(tvec))
             and np.all(kw @ R[2] + tvec[2] > 0)):
-        return T0
-    return make_transform(R, tvec)
+        return T0, False
+    return make_transform(R, tvec), True
 
 
 def translation_given_rotation(R: np.ndarray, keypoints_wrist: np.ndarray, xn: np.ndarray,
@@ -201,8 +203,8 @@ def translation_given_rotation(R: np.ndarray, keypoints_wrist: np.ndarray, xn: n
     if weights is not None:
         w = np.repeat(np.sqrt(np.asarray(weights, dtype=float)), 2)
         A, b = A * w[:, None], b * w
-    t, *_ = np.linalg.lstsq(A, b, rcond=None)
-    return t, float(np.linalg.cond(A))
+    t, _, _, sv = np.linalg.lstsq(A, b, rcond=None)
+    return t, float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
 
 
 def weak_perspective(R: np.ndarray, keypoints_wrist: np.ndarray, uv: np.ndarray,
@@ -267,21 +269,9 @@ class RgbWristPose:
 
     def _refine(self, T0: np.ndarray, kw: np.ndarray, uv: np.ndarray,
                 intrinsics: CameraIntrinsics) -> WristPose | None:
-        import cv2
-        rvec, _ = cv2.Rodrigues(T0[:3, :3])
-        tvec = T0[:3, 3].reshape(3, 1).copy()
-        img = (uv - PIXEL_CENTER_OFFSET).reshape(-1, 1, 2).astype(np.float64)
-        try:
-            rvec, tvec = cv2.solvePnPRefineLM(kw.reshape(-1, 1, 3).astype(np.float64), img, intrinsics.K,
-                                              intrinsics.D if intrinsics.has_distortion else None,
-                                              rvec.astype(np.float64), tvec.astype(np.float64))
-        except cv2.error:
+        T, improved = refine_pose(T0, kw, uv, intrinsics, sigma_px=1.0)
+        if not improved or not self.min_depth < T[2, 3] < self.max_depth:
             return None
-        R, _ = cv2.Rodrigues(rvec)
-        t = tvec.reshape(3)
-        if not (np.all(np.isfinite(R)) and np.all(np.isfinite(t)) and self.min_depth < t[2] < self.max_depth):
+        if rotation_angle_deg(T[:3, :3], T0[:3, :3]) > self.max_refine_deg:
             return None
-        if rotation_angle_deg(R, T0[:3, :3]) > self.max_refine_deg:
-            return None
-        T = make_transform(R, t)
         return WristPose(T, 'pnp', reprojection_px=reprojection_rms(T, kw, uv, intrinsics))

@@ -26,3 +26,4 @@
     preview_jpeg_quality: 70
     capture: false                # true: own the camera in-process (camera_driver source parameters)
     publish_images: true          # capture mode: still publish <camera>/color/* for the viewer/recorder
+    wait_for_subscribers: 0       # capture mode: start once this many readers take hand_detection
