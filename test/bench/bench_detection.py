@@ -83,7 +83,8 @@ def bench_detector(n_frames: int) -> dict:
 
     from anyteleop_detection.camera_model import CameraIntrinsics
     from anyteleop_detection.detector import DetectorConfig, HandDetector
-    out = {'detector_ms': {}, 'raw_mediapipe_ms': {}, 'detector_overhead_ms': {}, 'detected_fraction': {}}
+    out = {'detector_ms': {}, 'raw_mediapipe_ms': {}, 'detector_overhead_ms': {}, 'detected_fraction': {},
+           'detector_cpu_ms': {}, 'raw_mediapipe_cpu_ms': {}, 'detector_overhead_cpu_ms': {}}
     for size in ((640, 480), (1280, 720)):
         frames = load_frames(n_frames, size if size != (1280, 720) else None)
         intr = CameraIntrinsics.from_fov(size[0], size[1], 60.0)
@@ -92,15 +93,17 @@ def bench_detector(n_frames: int) -> dict:
             raw = mp_hands.Hands(static_image_mode=False, max_num_hands=1, model_complexity=complexity,
                                  min_detection_confidence=0.5, min_tracking_confidence=0.5)
             det = HandDetector(DetectorConfig(model=model, hands='right'))
-            t_raw, t_det, found = [], [], 0
+            t_raw, t_det, c_raw, c_det, found = [], [], [], [], 0
             for i, rgb in enumerate(frames):
-                t0 = time.perf_counter()
+                c0, t0 = time.process_time(), time.perf_counter()
                 raw.process(rgb)
-                t1 = time.perf_counter()
+                c1, t1 = time.process_time(), time.perf_counter()
                 r = det.process(rgb, i / 30.0, intr)[0]
-                t2 = time.perf_counter()
+                c2, t2 = time.process_time(), time.perf_counter()
                 t_raw.append((t1 - t0) * 1e3)
                 t_det.append((t2 - t1) * 1e3)
+                c_raw.append((c1 - c0) * 1e3)
+                c_det.append((c2 - c1) * 1e3)
                 found += r.state != 0
             raw.close()
             det.close()
@@ -109,7 +112,12 @@ def bench_detector(n_frames: int) -> dict:
             out['detector_ms'][key] = summarize_ms(t_det[skip:])
             out['detector_overhead_ms'][key] = summarize_ms(np.subtract(t_det[skip:], t_raw[skip:]))
             out['detected_fraction'][key] = found / len(frames)
-            print(f'  {key}: raw {np.median(t_raw[skip:]):.2f} ms, detector {np.median(t_det[skip:]):.2f} ms, '
+            # CPU time of the whole process (MediaPipe's worker threads included): robust to other load
+            out['raw_mediapipe_cpu_ms'][key] = summarize_ms(c_raw[skip:])
+            out['detector_cpu_ms'][key] = summarize_ms(c_det[skip:])
+            out['detector_overhead_cpu_ms'][key] = summarize_ms(np.subtract(c_det[skip:], c_raw[skip:]))
+            print(f'  {key}: raw {np.median(t_raw[skip:]):.2f} ms, detector {np.median(t_det[skip:]):.2f} ms '
+                  f'(CPU {np.median(c_raw[skip:]):.2f} / {np.median(c_det[skip:]):.2f} ms), '
                   f'detected {found}/{len(frames)}', flush=True)
     return out
 
@@ -340,10 +348,12 @@ def main() -> int:
 
     print('\nsummary')
     if 'detector' in parts:
-        print(f"{'variant':<16}{'raw MP median':>14}{'detector median':>17}{'overhead median':>17}{'detector p99':>14}")
+        print(f"{'variant':<16}{'raw MP median':>14}{'detector median':>17}{'overhead median':>17}{'detector p99':>14}"
+              f"{'overhead CPU':>14}")
         for k in res['detector_ms']:
             print(f"{k:<16}{res['raw_mediapipe_ms'][k]['median']:>14.2f}{res['detector_ms'][k]['median']:>17.2f}"
-                  f"{res['detector_overhead_ms'][k]['median']:>17.2f}{res['detector_ms'][k]['p99']:>14.2f}")
+                  f"{res['detector_overhead_ms'][k]['median']:>17.2f}{res['detector_ms'][k]['p99']:>14.2f}"
+                  f"{res['detector_overhead_cpu_ms'][k]['median']:>14.2f}")
     if 'hop' in parts:
         print(f"{'hop variant':<38}{'median ms':>10}{'p99 ms':>10}{'lost':>6}")
         for k, v in res['image_hop_variants'].items():
