@@ -16,6 +16,19 @@ def _stamp(m):
     return stamp_to_ns(m.header.stamp)
 
 
+def _settled(probe, topics, quiet_s=0.5, timeout=10.0):
+    """Wait (after the publisher stopped) until no more messages arrive on the topics."""
+    import time
+    state = {'counts': None, 'since': time.monotonic()}
+
+    def quiet():
+        counts = [probe.count(t) for t in topics]
+        if counts != state['counts']:
+            state['counts'], state['since'] = counts, time.monotonic()
+        return time.monotonic() - state['since'] >= quiet_s
+    wait_for(quiet, timeout, 'in-flight messages')
+
+
 @pytest.fixture
 def probe():
     p = TopicProbe()
@@ -37,10 +50,11 @@ def test_synthetic_camera_feeds_the_hand_detector(probe):
     with NodeProcess('anyteleop_detection', 'hand_detector', ros_args=det_args, name='detector') as det, \
             NodeProcess('anyteleop_detection', 'synthetic_camera', ros_args=cam_args, name='synthetic') as cam:
         wait_for(lambda: probe.count(det_topic) >= 45, 240, '45 hand detections', cam, det)
-        gts = {_stamp(m): m for m in probe.get(gt_topic)}
-        dets = probe.get(det_topic)
-        info = probe.last(f'{NS}/cam0/color/camera_info')
-        depth = probe.last(f'{NS}/cam0/aligned_depth_to_color/image_raw')
+    _settled(probe, [gt_topic, det_topic])
+    gts = {_stamp(m): m for m in probe.get(gt_topic)}
+    dets = probe.get(det_topic)
+    info = probe.last(f'{NS}/cam0/color/camera_info')
+    depth = probe.last(f'{NS}/cam0/aligned_depth_to_color/image_raw')
     # what a camera driver publishes
     K = np.array(info.k).reshape(3, 3)
     np.testing.assert_allclose(K, [[600, 0, 319.5], [0, 600, 239.5], [0, 0, 1]])
@@ -78,9 +92,10 @@ def test_one_node_serves_a_consistent_multi_camera_rig(probe):
     with NodeProcess('anyteleop_detection', 'synthetic_camera', ros_args=args, name='synthetic') as cam:
         wait_for(lambda: min(probe.count(f'{NS}/{c}/ground_truth') for c in ('cam0', 'cam1')) >= 8, 180,
                  'ground truth of both cameras', cam)
-        g0 = {_stamp(m): m for m in probe.get(f'{NS}/cam0/ground_truth')}
-        g1 = {_stamp(m): m for m in probe.get(f'{NS}/cam1/ground_truth')}
-        images = {c: {_stamp(m) for m in probe.get(f'{NS}/{c}/color/image_raw')} for c in ('cam0', 'cam1')}
+    _settled(probe, [f'{NS}/{c}/{t}' for c in ('cam0', 'cam1') for t in ('ground_truth', 'color/image_raw')])
+    g0 = {_stamp(m): m for m in probe.get(f'{NS}/cam0/ground_truth')}
+    g1 = {_stamp(m): m for m in probe.get(f'{NS}/cam1/ground_truth')}
+    images = {c: {_stamp(m) for m in probe.get(f'{NS}/{c}/color/image_raw')} for c in ('cam0', 'cam1')}
     common = sorted(set(g0) & set(g1))
     assert len(common) >= 6
     cams = rig('stereo')
