@@ -9,7 +9,8 @@
   (SRDF-like) pairs of links connected through at most one moving joint
   ("adjacent"), pairs of two world-fixed bodies, the arm SRDF's
   ``disable_collisions``, ``allowed_pairs`` and ``ignore_links`` of the
-  config, hand-internal pairs unless ``finger_collision``, self pairs unless
+  config, hand-internal pairs (with ``finger_collision``, pairs between
+  links of two different fingers are kept), self pairs unless
   ``self_collision``, and (``auto_allow_home``) pairs already closer than the
   margin at the home posture (the palm and the Allegro thumb base overlap).
 * ``pair_bound`` holds, per pair and joint, an upper bound of how fast the
@@ -41,6 +42,7 @@ class Pair:
     link1: str
     link2: str
     scene: bool
+    fingers: bool = False        # between two different fingers of the hand (finger_margin applies)
 
 
 def obstacle_geometry(ob: Obstacle) -> coal.CollisionGeometry:
@@ -126,6 +128,9 @@ class CollisionModel:
         self.n_pairs = len(self.pairs)
         self.pair_bound = self._pair_bounds()
         self.is_scene = np.array([p.scene for p in self.pairs], dtype=bool)
+        #: the minimum distance of each pair (margin, or finger_margin between fingers)
+        self.pair_margin = np.array([self.config.finger_margin if p.fingers else self.config.margin
+                                     for p in self.pairs], dtype=float)
         self._g1 = np.array([p.g1 for p in self.pairs], dtype=int)
         self._g2 = np.array([p.g2 for p in self.pairs], dtype=int)
         self._d_last: np.ndarray | None = None
@@ -148,6 +153,15 @@ class CollisionModel:
                     break
                 k = parent
         return below
+
+    def _finger_of(self, g: int) -> int | None:
+        """The first joint below the hand root on geometry g's chain (its finger), None on the palm."""
+        m = self.robot.model
+        root_joint = m.frames[self.robot.ee_frame].parentJoint
+        j, child = int(self.joint_of[g]), None
+        while j > 0 and j != root_joint:
+            j, child = m.parents[j], j
+        return child if j == root_joint else None
 
     def _moving_joint_sets(self) -> list[frozenset[int]]:
         """For every geometry, the set of (1-DOF) joints between it and the world."""
@@ -192,16 +206,19 @@ class CollisionModel:
                         continue                   # adjacent links
                     if frozenset((l1, l2)) in disabled:
                         continue
-                    if l1 in self._hand_links and l2 in self._hand_links and not cfg.finger_collision:
-                        continue
+                    if l1 in self._hand_links and l2 in self._hand_links:
+                        f1, f2 = self._finger_of(g1), self._finger_of(g2)
+                        if not cfg.finger_collision or f1 is None or f2 is None or f1 == f2:
+                            continue           # hand-internal: only finger vs other finger, on request
                 if cfg.allowed(l1, l2):
                     continue
-                candidates.append(Pair(g1, g2, l1, l2, scene))
+                fingers = (not scene and l1 in self._hand_links and l2 in self._hand_links)
+                candidates.append(Pair(g1, g2, l1, l2, scene, fingers))
         if cfg.auto_allow_home and candidates:
             d = self.distances_at(self.robot.home, candidates)
             keep = []
             for p, di in zip(candidates, d):
-                if di < cfg.margin:
+                if di < (cfg.finger_margin if p.fingers else cfg.margin):
                     self.auto_allowed.append((p.link1, p.link2))
                 else:
                     keep.append(p)
@@ -301,9 +318,15 @@ class CollisionModel:
                 Jall[j] = pin.getJointJacobian(self.robot.model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
                 origin[j] = data.oMi[j].translation
         # d' = n . (v_p2 - v_p1) with v_p = v_o + w x (p - o), and n . (w x l) = w . (l x n)
+        nx, ny, nz = N[:, 0:1], N[:, 1:2], N[:, 2:3]
         for sign, jj, P in ((1.0, j2, P2), (-1.0, j1, P1)):
-            C = np.cross(P - origin[jj], N)
-            J += sign * (np.einsum('ki,kin->kn', N, Jall[jj, :3]) + np.einsum('ki,kin->kn', C, Jall[jj, 3:]))
+            L = P - origin[jj]
+            lx, ly, lz = L[:, 0:1], L[:, 1:2], L[:, 2:3]
+            Jj = Jall[jj]
+            # n . v + (l x n) . w, written out (np.cross is slow on small arrays)
+            J += sign * (nx * Jj[:, 0] + ny * Jj[:, 1] + nz * Jj[:, 2]
+                         + (ly * nz - lz * ny) * Jj[:, 3] + (lz * nx - lx * nz) * Jj[:, 4]
+                         + (lx * ny - ly * nx) * Jj[:, 5])
         return J
 
     # ------------------------------------------------------------------ cached lower bounds

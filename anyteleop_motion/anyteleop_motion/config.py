@@ -32,7 +32,8 @@ schema, with the defaults:
         influence_distance: 0.08   # pairs closer than this constrain the IK
         damper_gain: 0.5           # velocity damper: the IK closes this fraction of the gap per step
         self_collision: true
-        finger_collision: false    # pairs between links of the hand
+        finger_collision: false    # also check pairs between links of two different fingers
+        finger_margin: 0.003       # the margin of those finger-finger pairs
         auto_allow_home: true      # allow pairs closer than the margin at robot.home
         allowed_pairs: [[palm_link, "link_13.0"]]   # link-name fnmatch patterns (SRDF-like)
         ignore_links: []           # link-name patterns without collision checks
@@ -193,6 +194,7 @@ class CollisionConfig:
     damper_gain: float = 0.5
     self_collision: bool = True
     finger_collision: bool = False
+    finger_margin: float = 0.003
     auto_allow_home: bool = True
     allowed_pairs: list[tuple[str, str]] = field(default_factory=list)
     ignore_links: list[str] = field(default_factory=list)
@@ -358,6 +360,7 @@ def parse_motion_config(section: dict | None, path: str | Path) -> MotionConfig:
     col.damper_gain = cr.number('damper_gain', col.damper_gain, positive=True, maximum=1.0)
     col.self_collision = cr.flag('self_collision', col.self_collision)
     col.finger_collision = cr.flag('finger_collision', col.finger_collision)
+    col.finger_margin = cr.number('finger_margin', col.finger_margin, minimum=0.0)
     col.auto_allow_home = cr.flag('auto_allow_home', col.auto_allow_home)
     col.allowed_pairs = _pairs(cr.raw('allowed_pairs'), 'motion.collision.allowed_pairs', path)
     col.ignore_links = _names(cr.raw('ignore_links'), 'motion.collision.ignore_links', path)

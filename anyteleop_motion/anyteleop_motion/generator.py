@@ -64,7 +64,7 @@ class MotionGenerator:
         self.dt = mc.dt
         self.collision = CollisionModel(r, mc.collision)
         check_links_exist(self.collision)
-        self.margin = np.full(self.collision.n_pairs, mc.collision.margin)
+        self.margin = self.collision.pair_margin.copy()       # per pair; lowered for pairs that start inside
         self.streamer = JointStreamer(r.v_max, r.a_max, r.j_max, self.dt)
         self.filter = SafetyFilter(self.collision, self.streamer, r.lower, r.upper, self.margin)
         ik = mc.ik
@@ -111,7 +111,7 @@ class MotionGenerator:
         self.collision.update(q)
         d = self.collision.distances()
         # a pair that starts inside the margin may not get closer (and regains the margin when it can)
-        self.margin[:] = np.minimum(self.motion.collision.margin, d - 1e-6)
+        self.margin[:] = np.minimum(self.collision.pair_margin, d - 1e-6)
         self.mode = HOLDING
 
     def set_wrist_target(self, position, quat_xyzw, stamp: float, now: float) -> WristTarget:
@@ -137,7 +137,7 @@ class MotionGenerator:
         conf = Configuration(self.robot, s0.q, self._data)
         # lower bounds of all pair distances, exact within the influence distance (+ 5 cm)
         d0 = self.collision.distances_bounded(s0.q, self._refresh_below, conf.data)
-        np.maximum(self.margin, np.minimum(self.motion.collision.margin, d0 - 1e-6), out=self.margin)
+        np.maximum(self.margin, np.minimum(self.collision.pair_margin, d0 - 1e-6), out=self.margin)
         min_d = float(d0.min()) if len(d0) else float('inf')
         self.last_min_distance = min_d
 

@@ -348,3 +348,31 @@ def test_nan_targets_are_rejected_and_leave_the_state_alone():
     for _ in range(10):
         run.step()
     assert run.modes[-1] == HOLDING and np.allclose(run.Q[-1], gen.robot.home)
+
+
+@pytest.mark.parametrize('robot', ['ur5_allegro', 'iiwa_inspire'])
+def test_finger_collision_option_keeps_the_fingers_apart(robot):
+    from anyteleop_bringup.robots import load_robot_config
+    from anyteleop_motion.config import load_motion_config
+    cfg = load_robot_config(robot)
+    mc = load_motion_config(cfg)
+    mc.collision.finger_collision = True
+    gen = MotionGenerator(cfg, mc)
+    fingers = np.array([p.fingers for p in gen.collision.pairs])
+    assert fingers.sum() > 50
+    assert np.all(gen.collision.pair_margin[fingers] == mc.collision.finger_margin)
+    run = Run(gen)
+    r = gen.robot
+    rng = np.random.default_rng(11)
+    for k in range(600):
+        if k % 3 == 0:                                   # fingers jumping between extremes
+            run.hand(np.where(rng.random(len(r.hand_idx)) < 0.5, r.lower[r.hand_idx], r.upper[r.hand_idx]))
+        run.step()
+    check_limits(run)
+    Q, _, _ = run.arrays()
+    for q in Q[::3]:
+        gen.collision.update(q)
+        d = gen.collision.distances()
+        assert np.all(d >= gen.margin - 1e-9)            # per pair (finger pairs: finger_margin)
+    # the fingers did move (they are not frozen by the constraint)
+    assert np.ptp(Q[:, r.hand_idx], axis=0).max() > 0.5
