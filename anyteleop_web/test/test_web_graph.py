@@ -1,7 +1,8 @@
 """The web viewer as a real process on real DDS, watched by real headless Chromium sessions.
 
-One viewer process shows two UR5 + Allegro robots (``robot0`` at the origin,
-``robot1`` at y = 1 m) and ``operator0``; the test process publishes their
+One viewer process shows the handover scene (config/scenes/handover.yaml: two
+UR5 + Allegro robots, ``robot0`` at the origin, ``robot1`` at y = 0.8 m, a
+table and a baton) and ``operator0``; the test process publishes their
 joint states, an operator hand, a JPEG preview and diagnostics from a
 TopicProbe (real publishers), and reads what the browsers show (the three.js
 scene state and screenshots, saved under ``$ANYTELEOP_ARTIFACTS/web``).
@@ -20,15 +21,17 @@ import cv2
 import numpy as np
 import psutil
 import pytest
-from anyteleop_msgs.msg import OperatorHand
+from anyteleop_msgs.msg import ObjectPoses, OperatorHand
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Pose, PoseStamped
 from PIL import Image
 from sensor_msgs.msg import CompressedImage, JointState
 from std_srvs.srv import Trigger
 
-from anyteleop_bringup.node_common import QOS_PREVIEW, parse_diagnostic_values
+from anyteleop_bringup.node_common import QOS_PREVIEW, matrix_to_pose, parse_diagnostic_values
 from anyteleop_bringup.robots import compose_urdf, load_robot_config
 from anyteleop_bringup.testing import TopicProbe, wait_for
+from anyteleop_bringup.transforms import make_transform, rpy_to_matrix
 from anyteleop_web import hand_skeleton
 
 pytestmark = [pytest.mark.graph, pytest.mark.browser]
@@ -119,12 +122,12 @@ class Feeder:
 
 
 @pytest.fixture(scope='module')
-def graph(tmp_path_factory, viewer_factory):
+def graph(tmp_path_factory, viewer_factory, artifacts):
     tmp = tmp_path_factory.mktemp('web')
     probe = TopicProbe('web_test')
     probe.subscribe('/diagnostics', DiagnosticArray)
-    viewer = viewer_factory(tmp, {'robots': ['robot0:ur5_allegro', 'robot1:ur5_allegro'],
-                                'base_poses': ['robot1: 0 1.0 0 0 0 0'], 'operators': ['operator0'],
+    # robots, base poses (robot1 at y = 0.8 m), table and the baton from the handover scene file
+    viewer = viewer_factory(tmp, {'scene_file': 'config/scenes/handover.yaml', 'operators': ['operator0'],
                                 'stale_timeout_s': 1.5, 'hide_axes': True})
     feeder = Feeder(probe, ['robot0', 'robot1'])
     try:
@@ -134,6 +137,7 @@ def graph(tmp_path_factory, viewer_factory):
         for t in feeder.timers:
             t.cancel()
         viewer.proc.stop()
+        (artifacts / 'web_viewer.log').write_text('\n'.join(viewer.proc.lines()) + '\n')
         probe.close()
 
 
@@ -311,6 +315,54 @@ def test_status_page_shows_camera_image_rates_tracking_and_hand(graph, browser, 
         assert status['previews']['operator0/cam0']['rate_hz'] > 0
     finally:
         ctx.close()
+
+
+# ----------------------------------------------------------------------------- objects and targets
+
+def test_objects_and_wrist_target_follow_their_topics(graph, browser, artifacts):
+    viewer, probe, _ = graph
+    objects = probe.publisher('/scene/object_poses', ObjectPoses)
+    target = probe.publisher('/robot1/wrist_target', PoseStamped)
+    ctx, pg = open_viewer(browser, viewer.url)
+    try:
+        assert pg.evaluate("anyteleop.hasObject('/meshcat/table') && anyteleop.hasObject('/meshcat/objects/baton')")
+        T_baton = make_transform(rpy_to_matrix(0.3, 0.0, 0.5), [0.45, 0.35, 0.2])
+        T_goal = make_transform(None, [0.45, 0.62, 0.3])
+        T_wrist = make_transform(rpy_to_matrix(0.0, 1.0, 0.0), [0.4, -0.1, 0.3])     # robot1 base frame
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            msg = ObjectPoses(names=['baton', 'target'], poses=[matrix_to_pose(T_baton, Pose()),
+                                                                matrix_to_pose(T_goal, Pose())])
+            msg.header.frame_id = 'world'
+            objects.publish(msg)
+            ps = PoseStamped()
+            ps.header.frame_id = 'robot1/base_link'
+            ps.header.stamp = probe.node.get_clock().now().to_msg()
+            matrix_to_pose(T_wrist, ps.pose)
+            target.publish(ps)
+            seen = pg.evaluate("""(() => { const a = anyteleop, b = a.worldMatrix('/meshcat/objects/baton'),
+                t = a.worldMatrix('/meshcat/robots/robot1/target');
+                const n = a.viewer.scene_tree.children.meshcat.children.robots.children.robot1.children.target;
+                return {b, t, visible: n.object.visible, marker: a.hasObject('/meshcat/objects/target')}; })()""")
+            if seen['b'] is not None and np.allclose(seen['b'][12:15], T_baton[:3, 3], atol=1e-4) and \
+                    seen['t'] is not None and np.allclose(seen['t'][12:15], T_wrist[:3, 3] + [0, 0.8, 0], atol=1e-4) \
+                    and seen['visible'] and seen['marker']:
+                next_frames(pg)
+                pg.screenshot(path=str(artifacts / 'objects_and_target.png'))
+                break
+            time.sleep(0.1)
+        assert seen['b'] is not None and seen['t'] is not None, seen
+        m = np.array(seen['b']).reshape(4, 4).T
+        assert np.allclose(m, T_baton, atol=1e-4), 'the baton is not where /scene/object_poses puts it'
+        t = np.array(seen['t']).reshape(4, 4).T
+        assert np.allclose(t[:3, :3], T_wrist[:3, :3], atol=1e-4)
+        assert np.allclose(t[:3, 3], T_wrist[:3, 3] + [0, 0.8, 0], atol=1e-4)
+        assert seen['visible'], 'the wrist target triad is hidden'
+        assert seen['marker'], 'the unknown "target" pose got no marker'
+    finally:
+        ctx.close()
+        probe.node.destroy_publisher(objects)
+        probe.node.destroy_publisher(target)
 
 
 # ----------------------------------------------------------------------------- episode buttons
