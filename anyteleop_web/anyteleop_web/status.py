@@ -251,7 +251,7 @@ class RobotState:
     last_seen: float | None = None
     unknown_joints: set[str] = field(default_factory=set)
     rejected: collections.Counter = field(default_factory=collections.Counter)
-    stale_reported: bool = False
+    stale_reported: bool = True          # stale until the first joint state (the scene starts so too)
 
 
 class RobotBoard:

@@ -91,6 +91,8 @@ class WebViewerNode(Node):
         self._last_stamp = None
 
         self._build_scene(p)
+        for robot in self.scene.robots:
+            self.get_logger().info(f'{robot}: no joint states yet (red marker until they arrive)')
         self._camera = self._camera_config(p)
         self.hide_axes = p['hide_axes']
 
@@ -384,15 +386,13 @@ class WebViewerNode(Node):
                 self.diag.tick((time.perf_counter() - t0) * 1e3, self._last_stamp)
 
     def _on_watch(self) -> None:
-        for robot, stale, seen in self.robot_board.transitions():
+        for robot, stale, _ in self.robot_board.transitions():
             self.scene.set_robot_stale(robot, stale)
-            if stale and not seen:
-                self.get_logger().info(f'{robot}: no joint states yet (red marker until they arrive)')
-            elif stale:
+            if stale:
                 self.get_logger().warning(f'{robot}: no joint states for {self.robot_board.stale_s:.1f} s '
                                           '(publisher gone?); showing its last pose with a red marker')
             else:
-                self.get_logger().info(f'{robot}: joint states are back')
+                self.get_logger().info(f'{robot}: receiving joint states')
         now = time.monotonic()
         for op, t in list(self._hand_seen.items()):
             if now - t > self.hand_timeout_s:

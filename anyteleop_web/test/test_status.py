@@ -83,8 +83,8 @@ def test_robot_board_transitions():
     c = Clock()
     b = st.RobotBoard(stale_s=2.0, clock=c)
     b.add('robot0', 'ur5_allegro')
-    assert b.transitions() == [('robot0', True, False)]         # no joint states yet
-    assert b.transitions() == []
+    assert b.transitions() == []                                # stale from the start: no change yet
+    assert b.snapshot()[0]['stale']
     b.joint_state('robot0')
     assert b.transitions() == [('robot0', False, True)]
     c.t += 2.5

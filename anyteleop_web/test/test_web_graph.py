@@ -208,6 +208,9 @@ def test_robot_is_rendered(graph, browser, artifacts):
     viewer, _, _ = graph
     ctx, pg = open_viewer(browser, viewer.url)
     try:
+        for r in ('robot0', 'robot1'):          # joint states arrive: no "stale" marker
+            wait_page(pg, f"anyteleop.viewer.scene_tree.children.meshcat.children.robots.children.{r}"
+                          ".children.stale.object.visible === false", 20, f'{r} not marked stale')
         next_frames(pg)
         shot = artifacts / 'robot_rendered.png'
         pg.screenshot(path=str(shot))
