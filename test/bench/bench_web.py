@@ -9,7 +9,8 @@ Measures, in one run:
   client that reads everything (what the viewer sustains), with one and with
   two UR5 + Allegro robots whose joint states (all 22 joints moving) arrive
   at 100 Hz from a publisher process; the viewer runs with its default
-  ``update_rate_hz`` (60). At the same time a headless Chromium page shows
+  ``update_rate_hz`` (60) and its default ``nice`` (10); ``update_hz_viewer_not_niced``
+  repeats the two-robot case at nice 0. At the same time a headless Chromium page shows
   the scene: ``browser_update_hz`` (updates it applied; it acknowledges each
   drawn update, so it gets what it can draw), ``frames_hz`` (frames drawn
   with new state), ``server_update_hz`` (all batches the viewer sent).
@@ -137,13 +138,15 @@ def child(mode: str, *args: str):
                  env=dict(os.environ, PYTHONUNBUFFERED='1'))
 
 
-def start_viewer(robots: list[str], tmp: Path):
+def start_viewer(robots: list[str], tmp: Path, nice: int | None = None):
     import yaml
 
     from anyteleop_bringup.testing import NodeProcess, wait_for
     params = {'port': 0, 'robots': [f'{r}:ur5_allegro' for r in robots],
               'base_poses': [f'{r}: 0 {0.9 * i} 0 0 0 0' for i, r in enumerate(robots)],
               'operators': ['operator0'], 'discover': False}
+    if nice is not None:
+        params['nice'] = nice
     pfile = tmp / 'bench_web_viewer.yaml'
     pfile.write_text(yaml.safe_dump({'/**': {'ros__parameters': params}}))
     proc = NodeProcess('anyteleop_web', 'web_viewer', name='web_viewer',
@@ -246,13 +249,13 @@ def cpu_percent(pids: list[int], window: float) -> float:
     return total
 
 
-def measure_updates(browser, n_robots: int, window: float, tmp: Path) -> dict:
+def measure_updates(browser, n_robots: int, window: float, tmp: Path, nice: int | None = None) -> dict:
     import urllib.request
 
     from anyteleop_bringup.process import stop
     from anyteleop_bringup.stats import summarize_ms
     robots = [f'robot{i}' for i in range(n_robots)]
-    viewer, url = start_viewer(robots, tmp)
+    viewer, url = start_viewer(robots, tmp, nice)
     pub = child('--publish-joint-states', ','.join(robots), '100', str(window + 120))
     try:
         ctx, page, load_s = open_page(browser, url)
@@ -425,7 +428,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--json', type=Path, help='write the results as one JSON object here')
     ap.add_argument('--window', type=float, default=10.0, help='seconds measured per condition')
-    ap.add_argument('--rounds', type=int, default=4, help='rounds of the control-rate conditions')
+    ap.add_argument('--rounds', type=int, default=3, help='rounds of the control-rate conditions')
     ap.add_argument('--quick', action='store_true', help='short windows, one control round (smoke run)')
     a = ap.parse_args()
     window, rounds = (4.0, 1) if a.quick else (a.window, a.rounds)
@@ -446,11 +449,17 @@ def main() -> int:
                 print(f'  {key:10s} update {u["update_hz"]:6.1f} Hz (browser {u["browser_update_hz"]:5.1f}, frames '
                       f'{u["frames_hz"]:5.1f}), latency p50 scene {u["scene_latency_ms"]["median"]:.1f} ms, '
                       f'browser {u["browser_latency_ms"]["median"]:.1f} ms', flush=True)
+            # the same with the viewer at normal priority (nice 0): what it sustains when it does not yield
+            upd0 = measure_updates(browser, 2, window, tmp, nice=0)
+            print(f'  two robots, viewer not niced: update {upd0["update_hz"]:6.1f} Hz, latency p50 scene '
+                  f'{upd0["scene_latency_ms"]["median"]:.1f} ms', flush=True)
             control = measure_control(browser, window, rounds, tmp)
         finally:
             browser.close()
     results = {
         'update_hz': {k: round(v['update_hz'], 2) for k, v in upd.items()},
+        'update_hz_viewer_not_niced': {'two_robots': round(upd0['update_hz'], 2)},
+        'scene_latency_ms_viewer_not_niced': {'two_robots': upd0['scene_latency_ms']},
         'browser_update_hz': {k: round(v['browser_update_hz'], 2) for k, v in upd.items()},
         'scene_latency_ms': {k: v['scene_latency_ms'] for k, v in upd.items()},
         'server_update_hz': {k: round(v['server_update_hz'], 2) for k, v in upd.items()},
@@ -466,7 +475,7 @@ def main() -> int:
         'control_browser_cpu_percent': round(control['browser_cpu_percent_with_motion'], 1),
         'control_loop': 'anyteleop_motion motion_node (120 Hz) on anyteleop_motion joint_state_feeder, '
                         'moving wrist target at 30 Hz',
-        'settings': {'joint_states_rate_hz': 100, 'viewer_update_rate_hz': 60, 'window_s': window,
+        'settings': {'joint_states_rate_hz': 100, 'viewer_update_rate_hz': 60, 'viewer_nice': 10, 'window_s': window,
                      'rounds': rounds, 'browser': 'headless Chromium, software WebGL (SwiftShader), same machine'},
         'machine': {'processor': platform.processor(), 'machine': platform.machine(), 'cpu_count': os.cpu_count(),
                     'load_avg_at_end': os.getloadavg()},
