@@ -35,8 +35,8 @@ class Group:
 
 
 class TimePairer:
-    def __init__(self, cameras: Iterable[str], tolerance_s: float = 0.02, max_wait_s: float = 0.05,
-                 timeout_s: float = 0.5, max_pending: int = 30) -> None:
+    def __init__(self, cameras: Iterable[str], tolerance_s: float = 0.02, max_wait_s: float = 0.1,
+                 timeout_s: float = 1.0, max_pending: int = 30) -> None:
         self.cameras = tuple(cameras)
         self.tolerance_ns = int(tolerance_s * 1e9)
         self.max_wait_ns = int(max_wait_s * 1e9)
