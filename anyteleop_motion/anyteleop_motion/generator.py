@@ -30,7 +30,7 @@ from anyteleop_motion.configuration import Configuration
 from anyteleop_motion.limits import CollisionLimit, ConfigurationLimit, StepLimit
 from anyteleop_motion.model import RobotModel
 from anyteleop_motion.safety_filter import SafetyFilter
-from anyteleop_motion.solve_ik import IKResult, solve_ik
+from anyteleop_motion.solve_ik import IKResult, QPSolver, solve_ik
 from anyteleop_motion.streaming import JointStreamer, MotionState
 from anyteleop_motion.targets import (DeviationMonitor, HandTargetGate, TargetRejected, WristTarget,
                                       WristTargetGate)
@@ -84,6 +84,7 @@ class MotionGenerator:
         self.state: MotionState | None = None
         self.mode = WAITING
         self._data = r.model.createData()
+        self._qp = QPSolver()
         self._refresh_below = mc.collision.influence_distance + 0.05
         self._last_followed: WristTarget | None = None
         self.qp_failures = 0
@@ -194,7 +195,8 @@ class MotionGenerator:
         tasks.append(self.damping_task.compute(conf))
         self.collision_limit.begin(conf, d0)
         ik = solve_ik(tasks, r.nq, self.motion.ik.lm_damping, err_sq,
-                      [self.config_limit.box(conf), self.step_limit.box(conf)], self.collision_limit)
+                      [self.config_limit.box(conf), self.step_limit.box(conf)], self.collision_limit,
+                      solver=self._qp)
         if not ik.solved:
             self.qp_failures += 1
         elif ik.relaxed:
