@@ -19,6 +19,9 @@ one teleoperation setup::
         respawn_delay: 1.0         # optional, seconds
         shutdown_on_exit: false    # optional: a clean exit (code 0) ends the graph
         enabled: true              # optional: a bool or "${arg:...}" that is true/false
+    include:                       # optional: other graph files whose nodes are added
+      - file: config/graphs/parts/robot.yaml     # repo-relative (or relative to this file)
+        args: {robot_ns: /robot0, robot: "${arg:robot}"}   # the included file's args
 
 Substitutions in any string: ``${repo}`` (the repository root),
 ``${shared_data}`` (``../shared/data`` beside it), ``${arg:NAME}``,
@@ -47,7 +50,8 @@ _NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
 _NAMESPACE = re.compile(r'^(/[A-Za-z][A-Za-z0-9_]*)*/?$')
 NODE_KEYS = {'name', 'package', 'executable', 'namespace', 'parameters', 'params_files', 'remappings',
              'arguments', 'env', 'respawn', 'respawn_delay', 'shutdown_on_exit', 'enabled'}
-TOP_KEYS = {'args', 'nodes', 'description'}
+TOP_KEYS = {'args', 'nodes', 'description', 'include'}
+MAX_INCLUDE_DEPTH = 8
 
 
 class GraphError(ValueError):
@@ -209,8 +213,8 @@ def _truthy(value: Any, where: str, path: Path) -> bool:
     raise GraphError(f'{path}: {where}: expected true or false, got {value!r}')
 
 
-def load_graph(path: str | Path, overrides: Mapping[str, str] | None = None,
-               executable_check: Callable[[str, str], None] | None = None) -> Graph:
+def load_graph(path: str | Path, overrides: Mapping[str, object] | None = None,
+               executable_check: Callable[[str, str], None] | None = None, _depth: int = 0) -> Graph:
     """Parse and validate a graph file.
 
     ``overrides`` are ``name:=value`` arguments from the command line (they must
@@ -237,12 +241,13 @@ def load_graph(path: str | Path, overrides: Mapping[str, str] | None = None,
         args[k] = substitute(v, args, f'args.{k}', path)
     for k, v in (overrides or {}).items():
         if k not in args:
-            raise GraphError(f'{path}: command-line argument {k}:={v} is not declared; '
+            raise GraphError(f'{path}: argument {k}:={v} is not declared; '
                              f'declared args: {sorted(args) or "none"}')
-        args[k] = _yaml_scalar(v)
-    nodes_raw = data.get('nodes')
-    if not isinstance(nodes_raw, list) or not nodes_raw:
-        raise GraphError(f'{path}: nodes: expected a non-empty list of node entries')
+        args[k] = _yaml_scalar(v) if isinstance(v, str) else v
+    nodes_raw = data.get('nodes') or []
+    includes = data.get('include') or []
+    if not isinstance(nodes_raw, list) or not isinstance(includes, list) or not (nodes_raw or includes):
+        raise GraphError(f'{path}: nodes: expected a non-empty list of node entries (or an include list)')
 
     root = project_root()
     nodes: list[NodeSpec] = []
@@ -298,6 +303,27 @@ def load_graph(path: str | Path, overrides: Mapping[str, str] | None = None,
             except LookupError as e:
                 raise GraphError(f'{path}: {where}: {e}') from e
         nodes.append(spec)
+    for i, inc in enumerate(includes):
+        where = f'include[{i}]'
+        if not isinstance(inc, dict) or not isinstance(inc.get('file'), str) or set(inc) - {'file', 'args'}:
+            raise GraphError(f'{path}: {where}: expected {{file: <graph file>, args: {{...}}}}, got {inc!r}')
+        if _depth >= MAX_INCLUDE_DEPTH:
+            raise GraphError(f'{path}: {where}: includes nested deeper than {MAX_INCLUDE_DEPTH} (a cycle?)')
+        inc = substitute(inc, args, where, path)
+        file = Path(inc['file'])
+        if not file.is_absolute():
+            file = root / file if (root / file).exists() else path.parent / file
+        if not isinstance(inc.get('args', {}), dict):
+            raise GraphError(f'{path}: {where}.args: expected a mapping')
+        try:
+            sub = load_graph(file, inc.get('args') or {}, executable_check, _depth + 1)
+        except GraphError as e:
+            raise GraphError(f'{path}: {where}: {e}') from e
+        for spec in sub.nodes:
+            if spec.fqn in seen:
+                raise GraphError(f'{path}: {where} ({file.name}): duplicate node {spec.fqn}')
+            seen.add(spec.fqn)
+            nodes.append(spec)
     if not nodes:
         raise GraphError(f'{path}: every node is disabled')
     return Graph(path=path, nodes=nodes, args=args, description=str(data.get('description', '')))

@@ -90,3 +90,29 @@ def test_every_graph_in_config_is_valid():
     graphs = sorted((Path(__file__).resolve().parents[2] / 'config' / 'graphs').glob('*.yaml'))
     for g in graphs:
         load_graph(g, executable_check=executables.resolve)
+
+
+def test_include_adds_nodes_with_their_args(tmp_path):
+    part = write(tmp_path, {'args': {'ns': '/robot9', 'rate': 1.0},
+                            'nodes': [dict(NODE, namespace='${arg:ns}', parameters={'r': '${arg:rate}'})]}, 'part.yaml')
+    main = write(tmp_path, {'args': {'robot_ns': '/robot0'},
+                            'nodes': [NODE],
+                            'include': [{'file': str(part), 'args': {'ns': '${arg:robot_ns}', 'rate': 2.5}},
+                                        {'file': str(part)}]})
+    g = load_graph(main, executable_check=executables.resolve)
+    assert [n.fqn for n in g.nodes] == ['/pub', '/robot0/pub', '/robot9/pub']
+    assert g.nodes[1].parameters == {'r': 2.5} and g.nodes[2].parameters == {'r': 1.0}
+
+
+def test_bad_includes(tmp_path):
+    part = write(tmp_path, {'nodes': [NODE]}, 'part.yaml')
+    with pytest.raises(GraphError, match=r'include\[0\].*duplicate node /pub'):
+        load_graph(write(tmp_path, {'nodes': [NODE], 'include': [{'file': str(part)}]}))
+    with pytest.raises(GraphError, match=r"include\[0\]: .*argument x:=1 is not declared"):
+        load_graph(write(tmp_path, {'include': [{'file': str(part), 'args': {'x': 1}}]}))
+    with pytest.raises(GraphError, match=r'include\[0\]: .*does not exist'):
+        load_graph(write(tmp_path, {'include': [{'file': 'nope.yaml'}]}))
+    loop = tmp_path / 'loop.yaml'
+    loop.write_text(yaml.safe_dump({'include': [{'file': str(loop)}]}))
+    with pytest.raises(GraphError, match='nested deeper'):
+        load_graph(loop)
