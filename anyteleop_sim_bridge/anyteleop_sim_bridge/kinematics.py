@@ -28,6 +28,7 @@ class ArmIK:
         self.joint_indices = robot.joint_indices.tolist()
         self.active = np.flatnonzero(robot.groups != 'hand')
         self.damping = damping
+        self._set_q: np.ndarray | None = None
 
     def close(self) -> None:
         if self.client >= 0:
@@ -35,8 +36,12 @@ class ArmIK:
             self.client = -1
 
     def _set(self, q: np.ndarray) -> None:
-        for j, v in zip(self.joint_indices, q):
-            pb.resetJointState(self.body, j, float(v), physicsClientId=self.client)
+        """Put the kinematic copy at ``q``, touching only the joints that changed."""
+        q = np.asarray(q, dtype=float)
+        changed = range(len(q)) if self._set_q is None else np.flatnonzero(q != self._set_q)
+        for i in changed:
+            pb.resetJointState(self.body, self.joint_indices[i], float(q[i]), physicsClientId=self.client)
+        self._set_q = q.copy()
 
     def fk(self, q: np.ndarray, link: str) -> tuple[np.ndarray, np.ndarray]:
         """World position and rotation matrix of ``link`` at joint positions ``q`` (all robot joints)."""
@@ -78,8 +83,8 @@ class ArmIK:
             JJt = J @ J.T + self.damping ** 2 * np.eye(J.shape[0])
             dq = J.T @ np.linalg.solve(JJt, err)
             if rest is not None:
-                Jpinv = J.T @ np.linalg.inv(JJt)
-                null = np.eye(len(self.active)) - Jpinv @ J
+                # an exact null-space projector (the damped one would leak into the task)
+                null = np.eye(len(self.active)) - np.linalg.pinv(J, rcond=1e-3) @ J
                 dq += null @ (rest_gain * (np.asarray(rest)[self.active] - q[self.active]))
             n = np.abs(dq).max()
             if n > max_step:

@@ -243,16 +243,33 @@ class SimRobot:
 
     # ------------------------------------------------------------------ commands
     def command(self, cmd: JointCommand, now: float) -> None:
-        """Accept a validated command starting at sim time ``now`` (replaces older ones on its joints)."""
+        """Accept a validated command starting at sim time ``now`` (replaces older ones on its joints).
+
+        The trajectory starts from the robot's desired position at ``now`` (the
+        previous commands sampled then), so a stream of one-point commands is a
+        continuous piecewise-linear trajectory.
+        """
+        desired, _ = self._desired(now)
         cmd.start_time = now
+        cmd.hold = desired[cmd.indices].copy()
         slot = self._next_slot
         self._next_slot += 1
-        cmd.hold = self._target[cmd.indices].copy()
         self._owner[cmd.indices] = slot
         self._commands[slot] = cmd
         live = set(self._owner.tolist())
         for s in [s for s in self._commands if s not in live]:
             del self._commands[s]
+
+    def _desired(self, now: float) -> tuple[np.ndarray, np.ndarray]:
+        q = self._target.copy()
+        v = np.zeros_like(q)
+        for slot, cmd in self._commands.items():
+            mask = self._owner[cmd.indices] == slot
+            qs, vs = cmd.sample(now)
+            idx = cmd.indices[mask]
+            q[idx] = qs[mask]
+            v[idx] = vs[mask]
+        return q, v
 
     def set_targets(self, names: Sequence[str], positions: Sequence[float], duration: float = 0.0,
                     now: float = 0.0) -> None:
@@ -264,13 +281,12 @@ class SimRobot:
         self.command(parsed, now)
 
     def apply(self, now: float) -> None:
-        """Sample the active commands at sim time ``now`` and set the motors (call before each step)."""
-        for slot, cmd in self._commands.items():
-            mask = self._owner[cmd.indices] == slot
-            q, v = cmd.sample(now)
-            idx = cmd.indices[mask]
-            self._target[idx] = q[mask]
-            self._target_vel[idx] = v[mask]
+        """Sample the active commands at sim time ``now`` (the step's start) and set the motors.
+
+        pybullet's position motor ends a step near ``target + target_velocity * dt``,
+        so the robot reaches the command's position of ``now + dt`` after the step.
+        """
+        self._target, self._target_vel = self._desired(now)
         vel = np.clip(self._target_vel, -self.velocity_limit, self.velocity_limit)
         pb.setJointMotorControlArray(
             self.body, self.joint_indices.tolist(), pb.POSITION_CONTROL,

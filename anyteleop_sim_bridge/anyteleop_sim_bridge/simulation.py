@@ -212,8 +212,10 @@ class Simulation:
 
     def _physics_step(self) -> None:
         t_next = self.time + self.dt
+        # pybullet's position motor ends the step near target + target_velocity * dt: sample the
+        # command at the step's start so the robot is at the command's t_next position after it
         for r in self.robots.values():
-            r.apply(t_next)
+            r.apply(self.time)
         self.task.pre_step()
         pb.stepSimulation(physicsClientId=self.client)
         self.time = t_next

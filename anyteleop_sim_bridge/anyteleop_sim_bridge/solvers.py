@@ -318,7 +318,7 @@ class OpenDoorSolver(TaskSolver):
         robot = next(iter(self.sim.robots))
         g = task.geometry
         lever_p, lever_R = task.link_frame('lever')
-        bar = lever_p + lever_R @ np.array([-0.6 * g.lever_length, -g.lever_standoff, 0.0])
+        bar = lever_p + lever_R @ np.array([-0.5 * g.lever_length, -g.lever_standoff, 0.0])
         normal = -lever_R[:, 1]                       # out of the door, towards the robot
         normal[2] = 0.0
         normal /= np.linalg.norm(normal)
@@ -332,11 +332,20 @@ class OpenDoorSolver(TaskSolver):
         yield [Move(robot, 0.8, hooked)]
         yield [Move(robot, 1.0, hooked - self.push_down * up)]
         hinge_p, _ = task.link_frame('panel')
+        # crack the door open while the lever is down (the latch then stays free), let the lever
+        # come back up inside the hook (a level bar holds in it best), then pull the door round
+        crack = np.radians(6.0)
         p0, R0 = run.palm(robot)
+        Rc = rot_z(-crack)
+        yield [Move(robot, 0.6, hinge_p + Rc @ (p0 - hinge_p), Rc @ R0)]
+        p1, R1 = run.palm(robot)
+        yield [Move(robot, 0.6, p1 + self.push_down * up, R1)]
+        p1, R1 = run.palm(robot)
         steps = 8
+        rest = np.radians(self.open_deg) - crack
         for k in range(1, steps + 1):
-            Rk = rot_z(-np.radians(self.open_deg) * k / steps)
-            yield [Move(robot, 0.5, hinge_p + Rk @ (p0 - hinge_p), Rk @ R0)]
+            Rk = rot_z(-rest * k / steps)
+            yield [Move(robot, 0.5, hinge_p + Rk @ (p1 - hinge_p), Rk @ R1)]
 
 
 class HandoverSolver(TaskSolver):

@@ -20,10 +20,10 @@ objects:
   - name: baton
     shape: cylinder
     radius: 0.03
-    length: 0.34
+    length: 0.40
     mass: 0.15
     friction: 1.0
-    pose: {xyz: [0.5, 0.1, 0.17]}
+    pose: {xyz: [0.5, 0.1, 0.20]}
     randomize: {x: [-0.03, 0.03], y: [-0.04, 0.04], yaw: [-3.1416, 3.1416]}
 task:
   type: handover

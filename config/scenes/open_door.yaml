@@ -17,6 +17,7 @@ objects:
     width: 0.40
     height: 0.55
     lever_height: 0.40
+    lever_length: 0.14
     friction: 1.0
     # the frame's origin is the hinge line on the table; yaw -90 deg: the panel extends
     # along world -y from the hinge and opens towards the robot (-x)

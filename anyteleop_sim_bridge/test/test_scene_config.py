@@ -1,0 +1,69 @@
+"""Scene files: the provided ones load; mistakes give errors naming the key (pure)."""
+import copy
+
+import pytest
+
+from anyteleop_sim_bridge.scene_config import SceneConfigError, list_scenes, load_scene, parse_scene
+
+BASE = {
+    'table': {'size': [1, 1, 0.05], 'pose': {'xyz': [0.4, 0, -0.025]}},
+    'robots': [{'name': 'robot0', 'robot': 'ur5_allegro', 'base': {'xyz': [0, 0, 0]}}],
+    'objects': [{'name': 'can', 'shape': 'cylinder', 'radius': 0.03, 'length': 0.1,
+                 'randomize': {'x': [-0.1, 0.1]}}],
+    'task': {'type': 'relocate', 'object': 'can'},
+}
+
+
+def test_provided_scenes_load():
+    names = list_scenes()
+    assert {'relocate', 'flip_mug', 'open_door', 'handover'} <= set(names)
+    for n in names:
+        spec = load_scene(n)
+        assert spec.robots and spec.task.get('type')
+
+
+def test_handover_scene_has_two_robots_in_separate_namespaces():
+    spec = load_scene('handover')
+    assert [r.name for r in spec.robots] == ['robot0', 'robot1']
+    assert spec.robots[0].base.xyz != spec.robots[1].base.xyz
+
+
+def _broken(path, value):
+    d = copy.deepcopy(BASE)
+    target = d
+    for k in path[:-1]:
+        target = target[k]
+    if value is KeyError:
+        del target[path[-1]]
+    else:
+        target[path[-1]] = value
+    return d
+
+
+@pytest.mark.parametrize('path, value, needle', [
+    (('physics',), {'rate_hz': 100}, 'rate_hz must be >= 240'),
+    (('objects', 0, 'shape'), 'blob', "unknown shape 'blob'"),
+    (('objects', 0, 'radius'), -1, 'objects[0].radius'),
+    (('objects', 0, 'randomize'), {'q': [0, 1]}, "unknown key 'q'"),
+    (('objects', 0, 'randomize'), {'x': [1, 0]}, 'is empty'),
+    (('objects', 0, 'pose'), {'xyz': [0, 0]}, 'objects[0].pose.xyz'),
+    (('robots', 0, 'robot'), KeyError, "robots[0]: missing key 'robot'"),
+    (('table', 'size'), [1, 1], 'table.size'),
+    (('colour',), 1, "unknown top-level keys ['colour']"),
+])
+def test_errors_name_the_key(path, value, needle):
+    with pytest.raises(SceneConfigError, match=None) as e:
+        parse_scene(_broken(path, value), name='t')
+    assert needle in str(e.value)
+
+
+def test_duplicate_names_are_refused():
+    d = copy.deepcopy(BASE)
+    d['robots'].append(dict(d['robots'][0]))
+    with pytest.raises(SceneConfigError, match='duplicate robot names'):
+        parse_scene(d, name='t')
+
+
+def test_missing_scene_lists_the_known_ones():
+    with pytest.raises(SceneConfigError, match='known scenes'):
+        load_scene('no_such_scene')
