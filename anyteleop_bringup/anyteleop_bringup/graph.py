@@ -26,8 +26,8 @@ one teleoperation setup::
 Substitutions in any string: ``${repo}`` (the repository root),
 ``${shared_data}`` (``../shared/data`` beside it), ``${arg:NAME}``,
 ``${env:NAME}`` (``${env:NAME:-default}``). A string that is exactly one
-substitution takes the type of a YAML scalar when it looks like one
-("30" -> 30, "true" -> True).
+substitution takes the type of the value (an arg declared as a list stays a
+list) or of a YAML scalar when it looks like one ("30" -> 30, "true" -> True).
 
 :func:`load_graph` returns a :class:`Graph` of :class:`NodeSpec`; every
 problem is a :class:`GraphError` naming the file, the key and what was
@@ -147,7 +147,10 @@ def substitute(value: Any, args: Mapping[str, Any], where: str, path: Path) -> A
 
     whole = _SUBST.fullmatch(value)
     if whole:
-        return _yaml_scalar(lookup(whole.group(1)))
+        expr = whole.group(1)
+        if expr.startswith('arg:') and expr[4:] in args and not isinstance(args[expr[4:]], str):
+            return args[expr[4:]]          # a typed arg (number, bool, list) keeps its type
+        return _yaml_scalar(lookup(expr))
     return _SUBST.sub(lambda m: lookup(m.group(1)), value)
 
 

@@ -116,3 +116,9 @@ def test_bad_includes(tmp_path):
     loop.write_text(yaml.safe_dump({'include': [{'file': str(loop)}]}))
     with pytest.raises(GraphError, match='nested deeper'):
         load_graph(loop)
+
+
+def test_list_args_keep_their_type(tmp_path):
+    g = load_graph(write(tmp_path, {'args': {'topics': ['/a', '/b']},
+                                    'nodes': [dict(NODE, parameters={'topics': '${arg:topics}'})]}))
+    assert g.nodes[0].parameters['topics'] == ['/a', '/b']

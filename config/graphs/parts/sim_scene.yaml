@@ -1,0 +1,33 @@
+# The shared scene part: pybullet simulation of a task scene, the web viewer,
+# the demo recorder and the monitor (live status line, profile at the end).
+args:
+  scene: relocate                 # config/scenes/<name>.yaml
+  operators: [operator0]          # operator namespaces the viewer shows
+  record_topics: [/operator0/cam0/hand_detection, /operator0/operator_hand, /robot0/hand_target,
+                  /robot0/wrist_target, /robot0/joint_command, /robot0/joint_states,
+                  /scene/object_poses, /scene/task_state, /diagnostics]
+  bag: "bags/demo_{stamp}"
+  summary: results/demo_summary.json
+  port: 7070
+  seed: 0
+nodes:
+  - name: sim
+    package: anyteleop_sim_bridge
+    executable: sim_bridge
+    params_files: [config/nodes/sim_bridge.yaml]
+    parameters: {scene: "${arg:scene}", seed: "${arg:seed}"}
+  - name: web_viewer
+    package: anyteleop_web
+    executable: web_viewer
+    params_files: [config/nodes/web_viewer.yaml]
+    parameters: {scene_file: "config/scenes/${arg:scene}.yaml", operators: "${arg:operators}",
+                 port: "${arg:port}"}
+  - name: recorder
+    package: anyteleop_bringup
+    executable: recorder
+    parameters: {output: "${arg:bag}", topics: "${arg:record_topics}"}
+  - name: monitor
+    package: anyteleop_bringup
+    executable: monitor
+    parameters: {summary_path: "${arg:summary}", status_period: 2.0,
+                 banner: "web viewer: http://127.0.0.1:${arg:port}/"}

@@ -1,0 +1,17 @@
+# Single RGB-D camera: an Intel RealSense (pyrealsense2), colour + depth aligned
+# to colour, intrinsics from the device. serial:=<number> selects one camera.
+description: RealSense (RGB-D) -> full teleoperation graph
+args:
+  serial: ""
+  robot: ur5_allegro
+  scene: relocate
+  bag: "bags/demo_{stamp}"
+  summary: results/demo_summary.json
+  port: 7070
+include:
+  - file: config/graphs/parts/operator_camera.yaml
+    args: {operator: /operator0, source: realsense, serial: "${arg:serial}", depth: true}
+  - file: config/graphs/parts/robot.yaml
+    args: {robot_ns: /robot0, robot: "${arg:robot}", operator: /operator0}
+  - file: config/graphs/parts/sim_scene.yaml
+    args: {scene: "${arg:scene}", bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}"}
