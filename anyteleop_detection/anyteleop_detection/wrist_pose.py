@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from anyteleop_bringup.hand import NUM_KEYPOINTS
+from anyteleop_bringup.hand import NUM_KEYPOINTS, WRIST
 from anyteleop_bringup.transforms import make_transform, rigid_fit, rotation_angle_deg
 from anyteleop_detection.camera_model import PIXEL_CENTER_OFFSET, CameraIntrinsics
 from anyteleop_detection.depth import DepthLookup
@@ -80,6 +80,9 @@ class RgbdWristPose:
     refine: bool = True
     sigma_px: float = 3.0
     sigma_depth_m: float = 0.006
+    #: wrist position = the measured wrist keypoint when its depth is valid and within this of the fit
+    measured_wrist: bool = True
+    measured_wrist_max_m: float = 0.03
 
     def estimate(self, keypoints_wrist: np.ndarray, uv: np.ndarray, depth_m: np.ndarray,
                  intrinsics: CameraIntrinsics) -> WristPose | None:
@@ -116,6 +119,11 @@ class RgbdWristPose:
         fitted = kw @ T[:3, :3].T + T[:3, 3]
         res = np.linalg.norm(fitted - P, axis=1)
         pts = np.where(inl[:, None], P, fitted)
+        if self.measured_wrist and valid[WRIST] and res[WRIST] < self.measured_wrist_max_m:
+            # the wrist frame's origin IS the wrist keypoint: where depth sees it, take it; the fitted
+            # position inherits MediaPipe's 3D shape error (docs/detection.md: 19 -> 11 mm median)
+            T = T.copy()
+            T[:3, 3] = P[WRIST]
         return WristPose(T, 'rgbd', inl, pts, float(np.sqrt(np.mean(res[inl] ** 2))),
                          reprojection_rms(T, kw, uv, intrinsics), float(inl.mean()))
 
