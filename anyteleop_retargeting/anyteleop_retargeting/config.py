@@ -375,3 +375,39 @@ def load_config(path: str | Path, urdf_dir: str | Path | None = None) -> Retarge
     if 'retargeting' in data:
         return parse_dex_config(data['retargeting'], str(path), Path(urdf_dir) if urdf_dir else None)
     return parse_config(data, str(path), path.parent)
+
+
+@dataclass
+class HandTarget:
+    """Which hand a retargeting setup drives and with which config (see :func:`resolve_hand`)."""
+    spec: object                 # anyteleop_bringup.robots.HandSpec
+    base_link: str | None        # the arm's base link (None for a hand on its own)
+    config_path: Path
+
+
+def resolve_hand(robot: str = '', hand: str = '', config: str = '') -> HandTarget:
+    """The hand and retargeting config of a robot config (``robot``) or a registry hand (``hand``).
+
+    Exactly one of ``robot`` and ``hand``. ``config`` overrides the default, which is the
+    robot config's ``retargeting.config`` entry, else the hand's registry ``retargeting:``.
+    """
+    from anyteleop_bringup.robots import load_registry, load_robot_config
+    if bool(robot) == bool(hand):
+        raise ValueError("set exactly one of 'robot' (config/robots/<name>.yaml) "
+                         "and 'hand' (a hand of robots/registry.yaml)")
+    if robot:
+        rcfg = load_robot_config(robot)
+        if rcfg.hand is None:
+            raise ValueError(f'robot {robot!r} ({rcfg.path}) has no hand to retarget to')
+        spec, base_link = rcfg.hand, rcfg.base_link
+        section = rcfg.section('retargeting')
+        if not config and section.get('config'):
+            config = str((rcfg.path.parent / section['config']).resolve())
+    else:
+        spec, base_link = load_registry().hand(hand), None
+    if not config:
+        if spec.retargeting is None:
+            raise ValueError(f"hand {spec.name!r} has no default retargeting config in the registry; "
+                             f"set the parameter 'config'")
+        config = str(spec.retargeting)
+    return HandTarget(spec, base_link, Path(config))

@@ -22,10 +22,9 @@ from sensor_msgs.msg import JointState
 
 from anyteleop_bringup.node_common import (QOS_STREAM, DiagnosticsReporter, matrix_to_pose, pose_to_matrix,
                                            run_node)
-from anyteleop_bringup.robots import load_registry, load_robot_config
 from anyteleop_bringup.stats import RollingStats
 from anyteleop_msgs.msg import OperatorHand
-from anyteleop_retargeting.config import load_config
+from anyteleop_retargeting.config import load_config, resolve_hand
 from anyteleop_retargeting.retargeter import Retargeter
 from anyteleop_retargeting.wrist_mapping import WristMapper, WristMappingConfig
 
@@ -50,24 +49,8 @@ class RetargetingNode(Node):
             home_rpy=tuple(p('home_rpy', [0.0, math.pi / 2, 0.0]).value))
         diag_period = float(p('diagnostics_period', 1.0).value)
 
-        if bool(robot) == bool(hand):
-            raise ValueError("set exactly one of the parameters 'robot' (config/robots/<name>.yaml) "
-                             "and 'hand' (a hand of robots/registry.yaml)")
-        if robot:
-            rcfg = load_robot_config(robot)
-            if rcfg.hand is None:
-                raise ValueError(f'robot {robot!r} ({rcfg.path}) has no hand to retarget to')
-            spec, base_link = rcfg.hand, rcfg.base_link
-            section = rcfg.section('retargeting')
-            if not config and section.get('config'):
-                config = str((rcfg.path.parent / section['config']).resolve())
-        else:
-            spec, base_link = load_registry().hand(hand), None
-        if not config:
-            if spec.retargeting is None:
-                raise ValueError(f"hand {spec.name!r} has no default retargeting config in the registry; "
-                                 f"set the parameter 'config'")
-            config = str(spec.retargeting)
+        target = resolve_hand(robot, hand, config)
+        spec, base_link, config = target.spec, target.base_link, str(target.config_path)
         self.retargeter = Retargeter(load_config(config, urdf_dir or None))
         if self.retargeter.config.urdf.resolve() != Path(spec.urdf).resolve():
             self.get_logger().warning(f'retargeting config {config} uses {self.retargeter.config.urdf}, '
