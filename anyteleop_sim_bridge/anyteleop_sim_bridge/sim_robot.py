@@ -37,13 +37,12 @@ from anyteleop_sim_bridge.commands import CommandValidator, JointCommand
 
 @contextmanager
 def quiet_stdout():
-    """Silence pybullet's C-level printf (URDF importer warnings) for the duration."""
+    """Silence pybullet's C-level printf (URDF importer warnings) for the duration (fd 1)."""
+    fd = 1
     try:
-        fd = sys.stdout.fileno()
+        sys.stdout.flush()
     except (AttributeError, OSError, ValueError):
-        yield
-        return
-    sys.stdout.flush()
+        pass
     saved = os.dup(fd)
     devnull = os.open(os.devnull, os.O_WRONLY)
     try:

@@ -1,0 +1,142 @@
+"""Real-bridge logic: config errors, joint maps, conversion, clamping, watchdog (pure)."""
+import copy
+import math
+
+import numpy as np
+import pytest
+
+from anyteleop_sim_bridge.commands import Rejection, TrajectoryPoint
+from anyteleop_sim_bridge.real_bridge import (CommandForwarder, DriverState, RealConfigError, Watchdog,
+                                              load_real_config, parse_real_config)
+
+ARM = ['shoulder_pan_joint', 'shoulder_lift_joint', 'elbow_joint', 'wrist_1_joint', 'wrist_2_joint', 'wrist_3_joint']
+HAND = [f'joint_{k}.0' for k in range(16)]
+
+CFG = {
+    'robot': 'ur5_allegro',
+    'command_timeout': 0.2,
+    'state_timeout': 0.5,
+    'max_deviation': 0.0,
+    'controllers': [
+        {'name': 'arm_controller', 'type': 'joint_trajectory',
+         'joints': [{'driver': f'ur_{n}', 'project': n} for n in reversed(ARM)]},
+        {'name': 'hand_controller', 'type': 'forward_position',
+         'joints': [{'driver': f'h{k:02d}', 'project': n, 'scale': -1.0 if k == 0 else 1.0,
+                     'offset': 0.1 if k == 1 else 0.0} for k, n in enumerate(HAND)]},
+    ],
+    'limits': {'elbow_joint': {'lower': -1.0, 'upper': 1.0}},
+}
+
+
+@pytest.fixture
+def cfg():
+    return parse_real_config(copy.deepcopy(CFG))
+
+
+def _state(cfg, value=0.0):
+    s = DriverState(cfg)
+    names = [j.driver for c in cfg.controllers for j in c.joints]
+    assert s.update(names, [value] * len(names), [], now=0.0) is None
+    return s
+
+
+def test_provided_real_configs_load():
+    for name in ('ur5_allegro', 'xarm7_allegro'):
+        c = load_real_config(name)
+        mapped = {j.project for ctl in c.controllers for j in ctl.joints}
+        assert mapped == set(c.joint_names), f'{name}: every project joint is mapped'
+        assert {ctl.type for ctl in c.controllers} == {'joint_trajectory', 'forward_position'}
+
+
+def test_topics_follow_ros2_control_names(cfg):
+    assert cfg.controllers[0].topic == '/arm_controller/joint_trajectory'
+    assert cfg.controllers[1].topic == '/hand_controller/commands'
+
+
+@pytest.mark.parametrize('mutate, needle', [
+    (lambda d: d['controllers'][0].update(type='effort'), "controllers[0].type: 'effort'"),
+    (lambda d: d['controllers'][0]['joints'][0].update(project='nope'), "'nope' is not a joint"),
+    (lambda d: d['controllers'][1]['joints'][0].update(project='elbow_joint'), 'already mapped'),
+    (lambda d: d['controllers'][1]['joints'][1].update(scale=0), 'scale: must not be 0'),
+    (lambda d: d['limits'].update(nope={'lower': 0}), 'limits.nope'),
+    (lambda d: d.update(command_timeout=-1), 'must be positive'),
+    (lambda d: d.pop('robot'), 'missing key "robot"'),
+    (lambda d: d.update(extra=1), "unknown keys ['extra']"),
+])
+def test_config_errors_name_the_key(mutate, needle):
+    d = copy.deepcopy(CFG)
+    mutate(d)
+    with pytest.raises(RealConfigError) as e:
+        parse_real_config(d)
+    assert needle in str(e.value)
+
+
+def test_commands_are_reordered_converted_and_clamped(cfg):
+    fwd = CommandForwarder(cfg)
+    names = ARM + HAND
+    q = np.linspace(-0.5, 0.5, len(names))
+    q[2] = 2.5                                      # elbow past the tightened limit 1.0
+    out = fwd.convert(names, [TrajectoryPoint(0.01, q.tolist(), [0.1] * len(names))], _state(cfg))
+    assert not isinstance(out, Rejection)
+    arm, hand = out
+    assert arm.controller.driver_names == [f'ur_{n}' for n in reversed(ARM)]
+    expected_arm = [q[names.index(n)] for n in reversed(ARM)]
+    expected_arm[arm.controller.driver_names.index('ur_elbow_joint')] = 1.0
+    assert arm.positions[0] == pytest.approx(expected_arm)
+    assert arm.times.tolist() == [0.01]
+    assert fwd.clamped_total == 1
+    assert hand.positions[0, 0] == pytest.approx(-q[6])          # scale -1
+    assert hand.positions[0, 1] == pytest.approx(q[7] + 0.1)     # offset 0.1
+    assert hand.velocities[0, 0] == pytest.approx(-0.1)          # velocities scaled, not offset
+
+
+def test_a_hand_only_command_holds_the_arm_at_its_measured_position(cfg):
+    fwd = CommandForwarder(cfg)
+    out = fwd.convert(HAND, [TrajectoryPoint(0.0, [0.4] * 16)], _state(cfg, 0.3))
+    arm, hand = out
+    assert np.allclose(arm.positions, 0.3)
+    assert np.allclose(hand.positions[0, 2:], 0.4)
+
+
+def test_bad_commands_are_rejected(cfg):
+    fwd = CommandForwarder(cfg)
+    st = _state(cfg)
+    assert fwd.convert(['bogus'], [TrajectoryPoint(0, [0.0])], st).reason == 'unknown_joint'
+    assert fwd.convert(ARM, [TrajectoryPoint(0, [0.0] * 5)], st).reason == 'wrong_length'
+    assert fwd.convert(ARM, [TrajectoryPoint(0, [math.nan] * 6)], st).reason == 'non_finite'
+
+
+def test_max_deviation_refuses_a_jump(cfg):
+    cfg.max_deviation = 0.2
+    fwd = CommandForwarder(cfg)
+    st = _state(cfg, 0.0)
+    assert fwd.convert(ARM, [TrajectoryPoint(0, [0.1] * 6)], st) is not None
+    res = fwd.convert(ARM, [TrajectoryPoint(0, [0.5] + [0.0] * 5)], st)
+    assert isinstance(res, Rejection) and res.reason == 'far_from_state'
+
+
+def test_driver_states_map_back_to_project_units(cfg):
+    fwd = CommandForwarder(cfg)
+    st = _state(cfg, 0.5)
+    names, pos, _ = fwd.project_state(st)
+    assert set(names) == set(ARM + HAND)
+    assert pos[names.index('joint_0.0')] == pytest.approx(-0.5)
+    assert pos[names.index('joint_1.0')] == pytest.approx(0.4)
+    assert st.update(['h00'], [1.0, 2.0], [], 0.0) == 'state_wrong_length'
+    assert st.update(['h00'], [math.inf], [], 0.0) == 'state_non_finite'
+
+
+def test_watchdog_reasons(cfg):
+    st = DriverState(cfg)
+    wd = Watchdog(0.2, 0.5)
+    assert 'no driver joint states' in wd.reason_to_hold(0.0, st)
+    names = [j.driver for c in cfg.controllers for j in c.joints]
+    st.update(names[:-1], [0.0] * (len(names) - 1), [], 0.0)
+    assert 'missing' in wd.reason_to_hold(0.0, st)              # one joint never reported
+    st.update(names, [0.0] * len(names), [], 1.0)
+    assert wd.reason_to_hold(1.0, st) == 'no command yet'
+    wd.command_received(1.0)
+    assert wd.reason_to_hold(1.1, st) is None
+    assert 'commands stale' in wd.reason_to_hold(1.3, st)
+    wd.command_received(1.6)
+    assert 'driver joint states stale' in wd.reason_to_hold(1.7, st)
