@@ -370,6 +370,10 @@ class WebServer:
                     await asyncio.wait_for(self._http.close_all_connections(), 2.0)
                 except asyncio.TimeoutError:
                     pass
+            others = [t for t in asyncio.all_tasks() if t is not asyncio.current_task()]
+            for t in others:
+                t.cancel()
+            await asyncio.gather(*others, return_exceptions=True)
             loop.stop()
 
         try:

@@ -378,12 +378,13 @@ class WebViewerNode(Node):
     def _on_update(self) -> None:
         t0 = time.perf_counter()
         stamps = self.scene.flush()
+        proc_ms = (time.perf_counter() - t0) * 1e3           # FK + scene store (not the hand-off to the server)
         seq = self.scene.scene.seq
         if seq != getattr(self, '_notified_seq', -1):
             self._notified_seq = seq
             self.server.notify_scene(stamps)
             if stamps:
-                self.diag.tick((time.perf_counter() - t0) * 1e3, self._last_stamp)
+                self.diag.tick(proc_ms, self._last_stamp)
 
     def _on_watch(self) -> None:
         for robot, stale, _ in self.robot_board.transitions():
