@@ -5,6 +5,7 @@
     anyteleop list                                   graph files, robots, hands
     anyteleop export BAG [BAG ...] --out PATH [--format hdf5|lerobot] [--rate HZ]
                                                      recorded demos -> a learning dataset
+    anyteleop replay BAG --robot NAME --out BAG2     re-target a recorded operator hand onto another robot
 """
 from __future__ import annotations
 
@@ -53,7 +54,29 @@ def main(argv: list[str] | None = None) -> int:
     p_export.add_argument('--rate', type=float, default=30.0, help='resampling rate (Hz)')
     p_export.add_argument('--robot-ns', default='/robot0')
     p_export.add_argument('--operator-ns', default='/operator0')
+    p_replay = sub.add_parser('replay', help='re-target a recorded demo onto another robot (offline)')
+    p_replay.add_argument('bag', type=Path)
+    p_replay.add_argument('--robot', required=True, help='a robot of config/robots/')
+    p_replay.add_argument('--out', type=Path, required=True, help='the new bag folder')
+    p_replay.add_argument('--operator-ns', default='/operator0')
+    p_replay.add_argument('--robot-ns', default='/robot0')
+    p_replay.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
     ns = parser.parse_args(argv)
+
+    if ns.cmd == 'replay':
+        from anyteleop_bringup.replay import replay
+        if not (ns.bag / 'metadata.yaml').exists():
+            print(f'anyteleop: error: {ns.bag} is not a rosbag2 folder (no metadata.yaml)', file=sys.stderr)
+            return 2
+        try:
+            st = replay(ns.bag, ns.out, ns.robot, ns.operator_ns, ns.robot_ns, ns.storage)
+        except (ValueError, RobotConfigError) as e:
+            print(f'anyteleop: error: {e}', file=sys.stderr)
+            return 2
+        print(f'replayed {st.hands} operator hand frames ({st.accepted} accepted, {st.rejected} rejected) onto '
+              f'{ns.robot}: {st.cycles} commands, {st.duration_s:.1f} s of demo in {st.wall_s:.1f} s '
+              f'({st.speedup:.1f}x real time) -> {ns.out}')
+        return 0
 
     if ns.cmd == 'export':
         from anyteleop_bringup import demos

@@ -1,0 +1,187 @@
+"""Offline re-targeting: a recorded operator hand replayed onto another arm-hand robot (no rclpy).
+
+The recorded ``/<operator>/operator_hand`` stream (the fused human hand) goes
+through the same retargeting (anyteleop_retargeting) and motion generation
+(anyteleop_motion) code the live graph runs, on a simulated clock, as fast as
+the CPU allows, and a new bag is written with, for the new robot:
+``<robot_ns>/hand_target``, ``<robot_ns>/wrist_target``, ``<robot_ns>/joint_command``
+and ``<robot_ns>/joint_states`` (the commanded state, i.e. a kinematic replay),
+plus the original operator hand messages (byte for byte).
+
+    anyteleop replay bags/demo_x --robot xarm7_allegro --out bags/demo_x_xarm7
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from anyteleop_bringup.bag import BagWriter, read_bag
+from anyteleop_bringup.robots import project_root
+from anyteleop_bringup.transforms import matrix_to_quat, quat_to_matrix
+
+STATE_LOST, STATE_REACQUIRED = 0, 2          # anyteleop_msgs/OperatorHand
+
+
+@dataclass
+class ReplayStats:
+    hands: int
+    accepted: int
+    rejected: int
+    cycles: int
+    duration_s: float          # recorded time span
+    wall_s: float              # time the replay took
+    joint_names: list
+
+    @property
+    def speedup(self) -> float:
+        return self.duration_s / self.wall_s if self.wall_s > 0 else math.inf
+
+
+def wrist_mapping_defaults() -> dict:
+    """The retargeting node's wrist-mapping defaults (config/nodes/retargeting_node.yaml)."""
+    data = yaml.safe_load((project_root() / 'config' / 'nodes' / 'retargeting_node.yaml').read_text())
+    p = data['/**']['ros__parameters']
+    return dict(mode=p['wrist_mode'], operator_to_base_rpy=tuple(p['operator_to_base_rpy']),
+                offset=tuple(p['operator_offset']), scale=float(p['workspace_scale']),
+                workspace_min=tuple(p['workspace_min']), workspace_max=tuple(p['workspace_max']),
+                home_position=tuple(p['home_position']), home_rpy=tuple(p['home_rpy']))
+
+
+def _pose_matrix(pose) -> np.ndarray:
+    T = np.eye(4)
+    o = pose.orientation
+    T[:3, :3] = quat_to_matrix(np.array([o.x, o.y, o.z, o.w]))
+    T[:3, 3] = (pose.position.x, pose.position.y, pose.position.z)
+    return T
+
+
+class _Out:
+    """Serialises rosbags messages of the types the replay writes."""
+
+    def __init__(self, writer: BagWriter, robot_ns: str) -> None:
+        self.w = writer
+        self.ts = writer.typestore
+        self.ns = robot_ns.rstrip('/')
+        self.topics = {'hand_target': 'sensor_msgs/msg/JointState', 'wrist_target': 'geometry_msgs/msg/PoseStamped',
+                       'joint_command': 'trajectory_msgs/msg/JointTrajectory',
+                       'joint_states': 'sensor_msgs/msg/JointState'}
+        for name, typ in self.topics.items():
+            writer.add_topic(f'{self.ns}/{name}', typ)
+        T = self.ts.types
+        self.Time, self.Header, self.Duration = (T['builtin_interfaces/msg/Time'], T['std_msgs/msg/Header'],
+                                                 T['builtin_interfaces/msg/Duration'])
+
+    def header(self, t: float, frame: str = ''):
+        sec = int(math.floor(t))
+        return self.Header(stamp=self.Time(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000),
+                           frame_id=frame)
+
+    def write(self, name: str, msg, t: float) -> None:
+        typ = self.topics[name]
+        self.w.write(f'{self.ns}/{name}', self.ts.serialize_cdr(msg, typ), int(t * 1e9))
+
+    def joint_state(self, name: str, t: float, names, q, v=None) -> None:
+        JS = self.ts.types['sensor_msgs/msg/JointState']
+        self.write(name, JS(header=self.header(t), name=list(names), position=np.asarray(q, float),
+                            velocity=np.asarray(v if v is not None else [], float), effort=np.zeros(0)), t)
+
+    def wrist(self, t: float, frame: str, T: np.ndarray) -> None:
+        T_ = self.ts.types
+        q = matrix_to_quat(T[:3, :3])
+        pose = T_['geometry_msgs/msg/Pose'](
+            position=T_['geometry_msgs/msg/Point'](x=float(T[0, 3]), y=float(T[1, 3]), z=float(T[2, 3])),
+            orientation=T_['geometry_msgs/msg/Quaternion'](x=float(q[0]), y=float(q[1]), z=float(q[2]),
+                                                           w=float(q[3])))
+        self.write('wrist_target', T_['geometry_msgs/msg/PoseStamped'](header=self.header(t, frame), pose=pose), t)
+
+    def command(self, t: float, names, q, v, a, dt: float) -> None:
+        T_ = self.ts.types
+        ns = int(round(dt * 1e9))
+        pt = T_['trajectory_msgs/msg/JointTrajectoryPoint'](
+            positions=np.asarray(q, float), velocities=np.asarray(v, float), accelerations=np.asarray(a, float),
+            effort=np.zeros(0), time_from_start=self.Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000))
+        self.write('joint_command', T_['trajectory_msgs/msg/JointTrajectory'](
+            header=self.header(t), joint_names=list(names), points=[pt]), t)
+
+
+def replay(in_bag: str | Path, out_bag: str | Path, robot: str, operator_ns: str = '/operator0',
+           robot_ns: str = '/robot0', storage: str = 'mcap', wrist_mapping: dict | None = None,
+           progress: bool = True) -> ReplayStats:
+    """Replay the operator hand of ``in_bag`` onto ``robot`` (a config/robots name); write ``out_bag``."""
+    from anyteleop_motion.generator import MotionGenerator
+    from anyteleop_motion.targets import TargetRejected
+    from anyteleop_retargeting.config import load_config, resolve_hand
+    from anyteleop_retargeting.retargeter import Retargeter
+    from anyteleop_retargeting.wrist_mapping import WristMapper, WristMappingConfig
+
+    t_wall = time.perf_counter()
+    topic = f'{operator_ns.rstrip("/")}/operator_hand'
+    hands = read_bag(in_bag).get(topic, [])
+    raw = read_bag(in_bag, deserialize=False).get(topic, [])
+    if not hands:
+        raise ValueError(f'{in_bag}: no {topic} messages to replay')
+    target = resolve_hand(robot=robot)
+    retargeter = Retargeter(load_config(target.config_path))
+    mapper = WristMapper(WristMappingConfig(wrist_to_root=retargeter.config.wrist_to_root,
+                                            **(wrist_mapping or wrist_mapping_defaults())))
+    gen = MotionGenerator(robot)
+    gen.start(gen.robot.home)
+    base_frame = f'{robot_ns.strip("/")}/{target.base_link or target.spec.root_link}'
+
+    writer = BagWriter(out_bag, storage)
+    writer.add_topic(topic, 'anyteleop_msgs/msg/OperatorHand')
+    out = _Out(writer, robot_ns)
+
+    def stamp_of(m) -> float:
+        return m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+
+    items = sorted(zip((stamp_of(m) for _, m in hands), (m for _, m in hands), raw), key=lambda x: x[0])
+    t = items[0][0]
+    dt = gen.dt
+    accepted = rejected = cycles = 0
+    tracking = False
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=len(items), desc=f'replay onto {robot}', unit='frame')
+    for stamp, msg, (bag_ns, data) in items:
+        while t < stamp:                               # 120 Hz cycles up to this frame
+            cmd = gen.step(t)
+            gen.set_measured(cmd.state.q)
+            out.command(t, gen.joint_names, cmd.state.q, cmd.state.v, cmd.state.a, dt)
+            out.joint_state('joint_states', t, gen.joint_names, cmd.state.q, cmd.state.v)
+            cycles += 1
+            t += dt
+        writer.write(topic, data, bag_ns)          # the operator hand as recorded
+        if bar is not None:
+            bar.update(1)
+        if msg.state == STATE_LOST:
+            tracking = False
+            continue
+        kp = np.asarray(msg.keypoints_wrist, dtype=float)
+        if retargeter.check(kp) is not None:
+            rejected += 1
+            continue
+        try:
+            res = retargeter.retarget(kp, (msg.handedness or 'right').lower())
+            T_base = mapper.map(_pose_matrix(msg.wrist_pose), reanchor=msg.state == STATE_REACQUIRED or not tracking)
+            gen.set_hand_target(retargeter.joint_names, res.q, t)
+            q = matrix_to_quat(T_base[:3, :3])
+            gen.set_wrist_target(T_base[:3, 3], q, stamp, t)
+        except (ValueError, TargetRejected):
+            rejected += 1
+            continue
+        tracking = True
+        accepted += 1
+        out.joint_state('hand_target', stamp, retargeter.joint_names, res.q)
+        out.wrist(stamp, base_frame, T_base)
+    if bar is not None:
+        bar.close()
+    writer.close()
+    return ReplayStats(len(items), accepted, rejected, cycles, items[-1][0] - items[0][0],
+                       time.perf_counter() - t_wall, list(gen.joint_names))
