@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 import threading
 import time
 
@@ -92,9 +93,24 @@ class MotionNode(Node):
         if self.gen.collision.auto_allowed:
             self.get_logger().info(f'pairs closer than the margin at home, not checked: '
                                    f'{self.gen.collision.auto_allowed}')
+        # the executor thread holds the GIL while it handles a message: a 1 ms switch interval
+        # (default 5 ms) bounds how long the control loop waits for it
+        sys.setswitchinterval(0.001)
+        if self.rt_priority > 0:
+            # the executor thread too (one step lower): a real-time loop waiting for the GIL held by
+            # a preempted normal thread would inherit its preemption (priority inversion)
+            self._set_fifo(max(1, self.rt_priority - 1), 'executor thread')
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self.loop, name='motion_loop', daemon=True)
         self._thread.start()
+
+    def _set_fifo(self, priority: int, what: str) -> None:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))   # the calling thread
+            self.get_logger().info(f'{what} runs with SCHED_FIFO priority {priority}')
+        except (PermissionError, OSError) as e:
+            self.get_logger().warning(f'realtime_priority {priority} not granted for the {what} ({e}); '
+                                      f'running with the default scheduler')
 
     # ------------------------------------------------------------------ inputs
     def on_wrist_target(self, msg: PoseStamped) -> None:
@@ -148,12 +164,7 @@ class MotionNode(Node):
     # ------------------------------------------------------------------ control loop
     def loop(self) -> None:
         if self.rt_priority > 0:
-            try:
-                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.rt_priority))  # this thread only
-                self.get_logger().info(f'control loop runs with SCHED_FIFO priority {self.rt_priority}')
-            except (PermissionError, OSError) as e:
-                self.get_logger().warning(f'realtime_priority {self.rt_priority} not granted ({e}); '
-                                          f'running with the default scheduler')
+            self._set_fifo(self.rt_priority, 'control loop')
         deadline = time.monotonic()
         while not self._stop.is_set():
             deadline += self.period

@@ -8,5 +8,5 @@
     rate_hz: 0.0                  # command rate; 0 = motion.rate_hz of the robot config (120)
     joint_names: [""]             # forward_position order; [""] = all joints in the model order
     diagnostics_period_s: 1.0
-    realtime_priority: 0          # > 0: SCHED_FIFO priority of the control loop thread (needs CAP_SYS_NICE)
+    realtime_priority: 20         # > 0: SCHED_FIFO priority of the control loop (executor: one lower); needs CAP_SYS_NICE, else a warning
     max_catchup_s: 0.1            # a loop later than this drops cycles instead of catching up

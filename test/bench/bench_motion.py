@@ -21,7 +21,9 @@ Measures, in one run:
   (0.1 m radius, 0.157 and 0.314 m/s, 30 Hz input), median/p95/max, and the lag;
 * ``rate_hz``: commands received over DDS from a real ``motion_node`` process
   (fed by ``joint_state_feeder``, 30 Hz wrist targets) over ``--rate-duration``
-  seconds, with the default scheduler and with ``realtime_priority`` (SCHED_FIFO).
+  seconds, with the default scheduler and with ``realtime_priority`` (SCHED_FIFO): ``rate_hz`` is the
+  node's published count (its diagnostics ``count``) over the window, ``received_rate_hz`` what a Python
+  subscriber in this process received (it can lose samples when this process is starved).
 
 The machine is shared: the load average at the start and the end is recorded.
 """
@@ -252,6 +254,16 @@ def node_rate(duration: float, rt_priority: int) -> dict:
         probe.subscribe('/diagnostics', DiagnosticArray)
         pub = probe.publisher(f'{ns}/wrist_target', PoseStamped)
         wait_for(lambda: probe.count(f'{ns}/joint_command') > 50, 60, 'commands', feeder, motion)
+
+        def node_count():
+            for arr in reversed(probe.get('/diagnostics')):
+                for st in arr.status:
+                    if st.name == f'{ns}/motion_node':
+                        return (arr.header.stamp.sec + 1e-9 * arr.header.stamp.nanosec,
+                                parse_diagnostic_values(st)['count'])
+            return None
+        wait_for(lambda: node_count() is not None, 10, 'motion diagnostics', motion)
+        c0 = node_count()
         t0 = time.time()
         n0 = probe.count(f'{ns}/joint_command')
         next_pub = t0
@@ -267,6 +279,7 @@ def node_rate(duration: float, rt_priority: int) -> dict:
             next_pub += 1 / 30
             time.sleep(max(0.0, next_pub - time.time()))
         elapsed = time.time() - t0
+        c1 = node_count()
         msgs = probe.get(f'{ns}/joint_command')[n0:]
         stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in msgs])
         diag = {}
@@ -276,7 +289,9 @@ def node_rate(duration: float, rt_priority: int) -> dict:
                     diag = parse_diagnostic_values(st)
     gaps = np.diff(stamps) * 1e3
     span = stamps[-1] - stamps[0]
-    return {'rate_hz': len(msgs) / elapsed, 'publish_rate_hz': (len(stamps) - 1) / span if span > 0 else 0.0,
+    published = (c1[1] - c0[1]) / (c1[0] - c0[0]) if c1[0] > c0[0] else 0.0
+    return {'rate_hz': published, 'received_rate_hz': len(msgs) / elapsed,
+            'received_stamp_rate_hz': (len(stamps) - 1) / span if span > 0 else 0.0,
             'interval_ms': summarize_ms(gaps), 'commands': len(msgs), 'seconds': elapsed,
             'node_proc_ms_median': diag.get('proc_ms_median'), 'node_proc_ms_p99': diag.get('proc_ms_p99'),
             'cycles_skipped': diag.get('cycles_skipped'), 'cycle_overruns': diag.get('cycle_overruns'),
@@ -293,6 +308,7 @@ def main() -> int:
     ap.add_argument('--rate-duration', type=float, default=60.0)
     ap.add_argument('--quick', action='store_true', help='short runs (a smoke test of the script)')
     ap.add_argument('--all', action='store_true', help='every robot config, not only UR5 and xArm7')
+    ap.add_argument('--only-rate', action='store_true', help='only the node rate over DDS')
     args = ap.parse_args()
     quick = args.quick
     robots = ['ur5_allegro', 'xarm7_allegro']
@@ -302,7 +318,7 @@ def main() -> int:
                  'margin_violations': 0, 'tracking_error_mm': {}, 'detail': {}}
     teleop_s = 5.0 if quick else 25.0
     n_adv = 400 if quick else 2400
-    for robot in robots:
+    for robot in ([] if args.only_rate else robots):
         rec, info = run_teleop(robot, teleop_s)
         adv, ainfo = run_adversarial(robot, n_adv)
         out['cycle_ms'][robot] = summarize_ms(rec.ms[10:])
@@ -333,20 +349,21 @@ def main() -> int:
 
     print()
     print(f'{"robot":16s} {"workload":12s} {"median ms":>10s} {"p99 ms":>8s} {"max ms":>8s} {"n":>6s}')
-    for robot in robots:
+    for robot in out['cycle_ms']:
         for wl, key in (('teleop', 'cycle_ms'), ('adversarial', 'cycle_ms_adversarial')):
             s = out[key][robot]
             print(f'{robot:16s} {wl:12s} {s["median"]:10.3f} {s["p99"]:8.3f} {s["max"]:8.2f} {s["n"]:6d}')
     print()
     print(f'{"robot":16s} {"speed m/s":>9s} {"median mm":>10s} {"p95 mm":>8s} {"max mm":>8s} {"lag ms":>7s}')
-    for robot in robots:
+    for robot in out['tracking_error_mm']:
         for v in out['tracking_error_mm'][robot].values():
             print(f'{robot:16s} {v["speed_m_s"]:9.3f} {v["median"]:10.1f} {v["p95"]:8.1f} {v["max"]:8.1f} '
                   f'{v["lag_ms"]:7.0f}')
     print()
     for name, r in rates.items():
-        print(f'motion_node rate ({name}): {r["rate_hz"]:.2f} Hz received over {r["seconds"]:.0f} s '
-              f'(publish-stamp rate {r["publish_rate_hz"]:.2f} Hz, interval p99 {r["interval_ms"]["p99"]:.1f} ms, '
+        print(f'motion_node rate ({name}): {r["rate_hz"]:.2f} Hz published (diagnostics count), '
+              f'{r["received_rate_hz"]:.2f} Hz received by a Python subscriber over {r["seconds"]:.0f} s '
+              f'(interval p99 {r["interval_ms"]["p99"]:.1f} ms, '
               f'node cycle median {r["node_proc_ms_median"]} ms p99 {r["node_proc_ms_p99"]} ms, '
               f'skipped {r["cycles_skipped"]})')
     print(f'limit_violations {out["limit_violations"]}, margin_violations {out["margin_violations"]}; '
