@@ -1,0 +1,148 @@
+"""End-to-end benchmark of the whole teleoperation graph, with one operator and with two.
+
+    .venv/bin/python test/bench/bench_e2e.py [--duration 60] [--json results/bench_e2e.json]
+
+For each setup the real graph runs (every node its own process, real DDS): the
+synthetic operator (cached frames) -> detector -> fusion -> retargeting -> motion
+(120 Hz) -> pybullet sim -> web viewer, recorder, monitor. After the frames flow
+and a warm-up, one measurement window of ``--duration`` seconds records:
+
+* ``e2e_latency_ms``: camera capture stamp -> the first joint command that follows
+  the wrist target made from that frame (the motion node's ``target_to_command_ms``,
+  a rolling window of the last 300 targets, sampled every second: the median of
+  the sampled medians and of the sampled p99s, and the largest sampled p99);
+* ``modules``: per node, processing time mean +- std (the paper's Table II form);
+* ``rates_hz``: per node output rate;
+* ``cpu_percent``: per node process CPU use (100 = one core) over the window.
+
+Targets (issue 9): e2e median <= 30 ms, p99 <= 60 ms with everything running.
+"""
+from __future__ import annotations
+
+import argparse
+import io
+import os
+import random
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import psutil
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import benchlib  # noqa: E402
+
+SETUPS = {
+    'one_operator': ('config/graphs/demo.yaml', ['/robot0/motion']),
+    'two_operators': ('config/graphs/collaborative.yaml', ['/robot0/motion', '/robot1/motion']),
+}
+
+
+def run_setup(name: str, graph_file: str, motion_nodes: list[str], duration: float, warmup: float,
+              tmp: Path) -> dict:
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from anyteleop_bringup import executables
+    from anyteleop_bringup.graph import load_graph
+    from anyteleop_bringup.launcher import Launcher
+    from anyteleop_bringup.node_common import QOS_DIAGNOSTICS, parse_diagnostic_values
+    from anyteleop_bringup.profiling import GraphProfile
+    from anyteleop_bringup.testing import TopicProbe, wait_for
+
+    graph = load_graph(benchlib.REPO / graph_file, {'bag': str(tmp / f'{name}_bag'),
+                                                    'summary': str(tmp / f'{name}_summary.json'), 'port': 0},
+                       executable_check=executables.resolve)
+    log = io.StringIO()
+    launcher = Launcher(graph, out=log)
+    thread = threading.Thread(target=launcher.run, kwargs={'install_signal_handlers': False}, daemon=True)
+    thread.start()
+    probe = TopicProbe(f'bench_e2e_{name}')
+    profile = GraphProfile()
+    latency = {m: {'median': [], 'p99': []} for m in motion_nodes}
+    window = {'on': False}
+
+    def on_diag(msg):
+        if not window['on']:
+            return
+        for st in msg.status:
+            values = parse_diagnostic_values(st)
+            profile.add(st.name, st.hardware_id or 'unknown', values)
+            if st.name in latency and isinstance(values.get('target_to_command_ms_median'), float):
+                latency[st.name]['median'].append(values['target_to_command_ms_median'])
+                latency[st.name]['p99'].append(values['target_to_command_ms_p99'])
+    probe.node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, QOS_DIAGNOSTICS)
+    from sensor_msgs.msg import JointState
+    for m in motion_nodes:
+        probe.subscribe(m.rsplit('/', 1)[0] + '/joint_states', JointState)
+    try:
+        first_js = motion_nodes[0].rsplit('/', 1)[0] + '/joint_states'
+        print(f'[{name}] starting {len(graph.nodes)} nodes; waiting for the pipeline (the first run renders the '
+              f'synthetic operator frames, ~1-2 min)', flush=True)
+        wait_for(lambda: probe.count(first_js) > 0, 600, 'joint states')
+        time.sleep(warmup)
+        procs = {n.label: psutil.Process(n.proc.pid) for n in launcher.nodes if n.alive()}
+        cpu0 = {k: sum(p.cpu_times()[:2]) for k, p in procs.items()}
+        t0 = time.monotonic()
+        window['on'] = True
+        print(f'[{name}] measuring for {duration:.0f} s', flush=True)
+        time.sleep(duration)
+        window['on'] = False
+        dt = time.monotonic() - t0
+        cpu = {}
+        for k, p in procs.items():
+            try:
+                cpu[k] = 100.0 * (sum(p.cpu_times()[:2]) - cpu0[k]) / dt
+            except psutil.NoSuchProcess:
+                cpu[k] = None
+    finally:
+        launcher.request_stop('benchmark done')
+        thread.join(timeout=60)
+        probe.close()
+    summary = profile.summary()
+    lat = {}
+    for m, d in latency.items():
+        if d['median']:
+            lat[m] = {'median': float(np.median(d['median'])), 'p99': float(np.median(d['p99'])),
+                      'p99_max': float(np.max(d['p99'])), 'n': len(d['median'])}
+    modules = {n: {'mean': s['proc_ms_mean'], 'std': s['proc_ms_std'], 'module': s['module']}
+               for n, s in summary.items() if s['proc_ms_mean'] is not None}
+    rates = {n: s['rate_hz'] for n, s in summary.items() if s['rate_hz'] is not None}
+    print(f'\n[{name}] {graph_file}, {dt:.0f} s window, load average {os.getloadavg()[0]:.1f}')
+    print(profile.table())
+    print('cpu %: ' + ', '.join(f'{k} {v:.0f}' for k, v in cpu.items() if v is not None))
+    for m, v in lat.items():
+        print(f'e2e latency ({m}): median {v["median"]:.1f} ms, p99 {v["p99"]:.1f} ms (max sampled p99 '
+              f'{v["p99_max"]:.1f})')
+    overall = next(iter(lat.values()), {'median': None, 'p99': None})
+    return {'e2e_latency_ms': overall, 'e2e_latency_per_robot_ms': lat, 'modules': modules, 'rates_hz': rates,
+            'cpu_percent': cpu, 'window_s': dt, 'loadavg_end': os.getloadavg()}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap.add_argument('--duration', type=float, default=60.0)
+    ap.add_argument('--warmup', type=float, default=10.0)
+    ap.add_argument('--setups', nargs='*', default=list(SETUPS), choices=list(SETUPS))
+    ap.add_argument('--json', default=None)
+    args = ap.parse_args()
+    os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(100, 200)))
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    import tempfile
+    result = {'machine': benchlib.machine(), 'duration_s': args.duration}
+    per = {}
+    with tempfile.TemporaryDirectory(prefix='bench_e2e_') as tmp:
+        for name in args.setups:
+            graph_file, motion = SETUPS[name]
+            per[name] = run_setup(name, graph_file, motion, args.duration, args.warmup, Path(tmp))
+    for key in ('e2e_latency_ms', 'modules', 'rates_hz', 'cpu_percent'):
+        result[key] = {name: r[key] for name, r in per.items()}
+    result['e2e_latency_per_robot_ms'] = {name: r['e2e_latency_per_robot_ms'] for name, r in per.items()}
+    result['targets'] = {'e2e_median_ms': 30, 'e2e_p99_ms': 60}
+    benchlib.write_json(args.json, result)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
