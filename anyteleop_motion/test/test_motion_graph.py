@@ -147,3 +147,46 @@ def test_bad_parameters_exit_with_a_clear_error():
                      ros_args=['-p', 'output_format:=velocity']) as proc:
         assert proc.wait(30) == 2
         assert 'output_format' in proc.output()
+
+
+def test_with_the_simulation_bridge(model):
+    """sim_bridge (pybullet, relocate scene: robot0 = UR5 + Allegro at the scene's own home) + motion_node:
+    the motion node starts from the simulated joint state, the sim accepts every command and its
+    joints follow them."""
+    sim = NodeProcess('anyteleop_sim_bridge', 'sim_bridge', name='sim',
+                      ros_args=['--params-file', 'config/nodes/sim_bridge.yaml', '-p', 'scene:=relocate'])
+    motion = NodeProcess('anyteleop_motion', 'motion_node', name='motion',
+                         ros_args=['-r', f'__ns:={NS}', '-p', 'robot:=ur5_allegro'])
+    with sim, motion, TopicProbe() as probe:
+        probe.subscribe(f'{NS}/joint_command', JointTrajectory)
+        probe.subscribe(f'{NS}/joint_states', JointState)
+        probe.subscribe('/diagnostics', DiagnosticArray)
+        target_pub = probe.publisher(f'{NS}/wrist_target', PoseStamped)
+        wait_for(lambda: probe.count(f'{NS}/joint_command') >= 20, 60, 'commands from the sim state', sim, motion)
+        js = probe.last(f'{NS}/joint_states')
+        first = probe.get(f'{NS}/joint_command')[0]
+        measured = dict(zip(js.name, js.position))
+        start = np.array([measured[n] for n in first.joint_names])
+        assert np.abs(np.array(first.points[0].positions) - start).max() < 0.02     # no jump
+        # follow a small circle around the start pose for 3 s
+        q0 = np.array(first.points[0].positions)
+        T0 = model.ee_pose(q0)
+        probe.wait_for_subscribers(f'{NS}/wrist_target', 1)
+        t_start = time.time()
+        while time.time() - t_start < 3.0:
+            t = time.time() - t_start
+            T = T0.copy()
+            T[:3, 3] += [0.04 * math.sin(2 * t), 0.04 * (math.cos(2 * t) - 1), 0.0]
+            target_pub.publish(_pose_msg(T, time.time()))
+            time.sleep(1 / 30)
+        cmd = probe.last(f'{NS}/joint_command')
+        js = probe.last(f'{NS}/joint_states')
+        measured = dict(zip(js.name, js.position))
+        arm_cmd = np.array([cmd.points[0].positions[cmd.joint_names.index(n)] for n in model.arm_joints])
+        arm_meas = np.array([measured[n] for n in model.arm_joints])
+        assert np.abs(arm_cmd - q0[model.arm_idx]).max() > 0.01                     # it moved
+        assert np.abs(arm_cmd - arm_meas).max() < 0.1                              # the sim followed
+        # the sim rejected nothing of the motion node's output
+        sim_diag = _diag(probe, '/sim_bridge')
+        assert sim_diag is not None and sim_diag.get('rejected_total', 0) == 0
+        assert motion.alive() and sim.alive()
