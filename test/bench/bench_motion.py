@@ -5,13 +5,15 @@
 
 Measures, in one run:
 
-* ``cycle_ms``: compute time of one motion cycle (MotionGenerator.step: FK,
+* ``cycle_ms``: compute time (wall) of one motion cycle (MotionGenerator.step: FK,
   hull distances of every checked pair, QP IK with the collision rows, Ruckig,
   the braking-trajectory safety check), per robot (UR5 + Allegro, xArm7 +
   Allegro; ``--all`` every robot), on two workloads: ``teleop`` (a reference
   trajectory near the table: circles, reaches down towards the table, hand
   closing and opening, 30 Hz targets) and ``adversarial`` (random targets
-  jumping every cycle, inside the table, inside the robot, out of reach);
+  jumping every cycle, inside the table, inside the robot, out of reach); ``cycle_cpu_ms``
+  the same cycles' thread CPU time (what the wall time is on an idle core; the
+  machine is shared, so preemption inflates the wall-time p99);
 * ``limit_violations``: position/velocity/acceleration/jerk samples outside the
   limits in all those command streams (reported values and finite differences);
 * ``margin_violations``: commands whose minimum pair distance is below the
@@ -90,12 +92,13 @@ def teleop_reference(T0, t):
 class Recorder:
     def __init__(self, gen: MotionGenerator):
         self.g = gen
-        self.Q, self.V, self.A, self.ms = [], [], [], []
+        self.Q, self.V, self.A, self.ms, self.cpu_ms = [], [], [], [], []
 
     def step(self, now):
-        t = time.perf_counter()
+        t, tc = time.perf_counter(), time.thread_time()
         c = self.g.step(now)
         self.ms.append((time.perf_counter() - t) * 1e3)
+        self.cpu_ms.append((time.thread_time() - tc) * 1e3)
         self.Q.append(c.state.q.copy())
         self.V.append(c.state.v.copy())
         self.A.append(c.state.a.copy())
@@ -323,6 +326,8 @@ def main() -> int:
         adv, ainfo = run_adversarial(robot, n_adv)
         out['cycle_ms'][robot] = summarize_ms(rec.ms[10:])
         out['cycle_ms_adversarial'][robot] = summarize_ms(adv.ms[10:])
+        out.setdefault('cycle_cpu_ms', {})[robot] = summarize_ms(rec.cpu_ms[10:])
+        out.setdefault('cycle_cpu_ms_adversarial', {})[robot] = summarize_ms(adv.cpu_ms[10:])
         lv = limit_violations(rec) + limit_violations(adv)
         mc_t = margin_check(rec, every=10 if not quick else 40)
         mc_a = margin_check(adv, every=10 if not quick else 40)
@@ -348,11 +353,14 @@ def main() -> int:
     out['machine']['loadavg_end'] = os.getloadavg()
 
     print()
-    print(f'{"robot":16s} {"workload":12s} {"median ms":>10s} {"p99 ms":>8s} {"max ms":>8s} {"n":>6s}')
+    print(f'{"robot":16s} {"workload":12s} {"median ms":>10s} {"p99 ms":>8s} {"max ms":>8s} '
+          f'{"cpu median":>10s} {"cpu p99":>8s} {"n":>6s}')
     for robot in out['cycle_ms']:
         for wl, key in (('teleop', 'cycle_ms'), ('adversarial', 'cycle_ms_adversarial')):
             s = out[key][robot]
-            print(f'{robot:16s} {wl:12s} {s["median"]:10.3f} {s["p99"]:8.3f} {s["max"]:8.2f} {s["n"]:6d}')
+            c = out[key.replace('cycle_ms', 'cycle_cpu_ms')][robot]
+            print(f'{robot:16s} {wl:12s} {s["median"]:10.3f} {s["p99"]:8.3f} {s["max"]:8.2f} '
+                  f'{c["median"]:10.3f} {c["p99"]:8.3f} {s["n"]:6d}')
     print()
     print(f'{"robot":16s} {"speed m/s":>9s} {"median mm":>10s} {"p95 mm":>8s} {"max mm":>8s} {"lag ms":>7s}')
     for robot in out['tracking_error_mm']:
