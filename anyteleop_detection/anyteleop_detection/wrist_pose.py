@@ -241,6 +241,8 @@ def weak_perspective(R: np.ndarray, keypoints_wrist: np.ndarray, uv: np.ndarray,
 class RgbWristPose:
     """Wrist pose from the image keypoints and the metric local hand only."""
     refine: bool = True
+    #: Levenberg-Marquardt iterations (3 reach the optimum to 0.01 px on the real video)
+    refine_iterations: int = 3
     #: LM refinement is kept only if its rotation stays within this of the local orientation
     max_refine_deg: float = 45.0
     min_depth: float = 0.05
@@ -277,7 +279,7 @@ class RgbWristPose:
 
     def _refine(self, T0: np.ndarray, kw: np.ndarray, uv: np.ndarray,
                 intrinsics: CameraIntrinsics) -> WristPose | None:
-        T, improved = refine_pose(T0, kw, uv, intrinsics, sigma_px=1.0)
+        T, improved = refine_pose(T0, kw, uv, intrinsics, sigma_px=1.0, iterations=self.refine_iterations)
         if not improved or not self.min_depth < T[2, 3] < self.max_depth:
             return None
         if rotation_angle_deg(T[:3, :3], T0[:3, :3]) > self.max_refine_deg:
