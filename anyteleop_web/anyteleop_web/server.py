@@ -124,7 +124,7 @@ class _Page(_Base):
         self.set_header('Content-Type', 'text/html; charset=utf-8')
         self.set_header('Content-Security-Policy',
                         "default-src 'self'; img-src 'self' data: blob:; style-src 'self' 'unsafe-inline'; "
-                        "script-src 'self' 'unsafe-eval'; connect-src 'self'")
+                        "script-src 'self'; connect-src 'self'")
         self.finish((STATIC_DIR / self.page).read_bytes())
 
 

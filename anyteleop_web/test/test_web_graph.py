@@ -155,7 +155,9 @@ def get_json(url: str, timeout: float = 5.0) -> dict:
 
 
 def open_viewer(browser, url: str, page: str = 'viewer'):
-    ctx = browser.new_context(viewport=VIEWPORT)      # a separate browser session (own cookies, storage)
+    # a separate browser session (own cookies, storage); bypass_csp: playwright's wait_for_function
+    # evaluates its predicate with eval(), which the pages' Content-Security-Policy forbids
+    ctx = browser.new_context(viewport=VIEWPORT, bypass_csp=True)
     pg = ctx.new_page()
     pg.goto(url + page)
     wait_page(pg, f"window.anyteleop && anyteleop.hasObject('{WRIST}') && anyteleop.renderedSeq > 0",
@@ -278,7 +280,7 @@ def test_two_sessions_see_joint_change_and_late_joiner_gets_scene(graph, browser
 
 def test_status_page_shows_camera_image_rates_tracking_and_hand(graph, browser, artifacts):
     viewer, _, _ = graph
-    ctx = browser.new_context(viewport={'width': 1400, 'height': 900})
+    ctx = browser.new_context(viewport={'width': 1400, 'height': 900}, bypass_csp=True)
     pg = ctx.new_page()
     try:
         pg.goto(viewer.url + 'operator/operator0')
@@ -388,7 +390,7 @@ def test_episode_buttons_absent_then_present_service(graph, browser):
         response.success, response.message = True, f'episode {len(calls)} started'
         return response
     srv = probe.node.create_service(Trigger, '/scene/start_episode', handle)
-    ctx = browser.new_context(viewport={'width': 1400, 'height': 900})
+    ctx = browser.new_context(viewport={'width': 1400, 'height': 900}, bypass_csp=True)
     pg = ctx.new_page()
     try:
         pg.goto(viewer.url + 'status')
@@ -401,6 +403,32 @@ def test_episode_buttons_absent_then_present_service(graph, browser):
     finally:
         ctx.close()
         probe.node.destroy_service(srv)
+
+
+# ----------------------------------------------------------------------------- pages under their CSP
+
+def test_pages_run_under_their_content_security_policy(graph, browser):
+    """No CDN, no eval, no inline script: every page works with the policy enforced (no console errors)."""
+    viewer, _, _ = graph
+    ctx = browser.new_context(viewport=VIEWPORT)            # CSP enforced
+    try:
+        for path in ('', 'viewer', 'status', 'operator/operator0'):
+            pg = ctx.new_page()
+            problems: list[str] = []
+            pg.on('pageerror', lambda e, out=problems: out.append(f'page error: {e}'))
+            pg.on('console', lambda m, out=problems: out.append(m.text) if m.type == 'error' else None)
+            pg.on('requestfailed', lambda r, out=problems: out.append(f'request failed: {r.url}'))
+            pg.goto(viewer.url + path)
+            ready = ("window.anyteleopStatus !== undefined && anyteleopStatus.polls > 1" if path == 'status' else
+                     f"window.anyteleop !== undefined && anyteleop.hasObject('{WRIST}') && anyteleop.renderedSeq > 0")
+            deadline = time.monotonic() + 60
+            while not pg.evaluate(ready) and time.monotonic() < deadline:   # evaluate is not subject to the CSP
+                time.sleep(0.2)
+            assert pg.evaluate(ready), f'/{path} did not come up under its CSP'
+            assert not problems, f'/{path}: {problems}'
+            pg.close()
+    finally:
+        ctx.close()
 
 
 # ----------------------------------------------------------------------------- bad input

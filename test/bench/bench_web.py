@@ -166,7 +166,7 @@ def start_viewer(robots: list[str], tmp: Path, nice: int | None = None):
 
 
 def open_page(browser, url: str) -> tuple[object, object, float]:
-    ctx = browser.new_context(viewport={'width': 960, 'height': 640})
+    ctx = browser.new_context(viewport={'width': 960, 'height': 640}, bypass_csp=True)   # for wait_for_function
     page = ctx.new_page()
     t0 = time.monotonic()
     page.goto(url + 'viewer')
