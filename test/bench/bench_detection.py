@@ -60,6 +60,21 @@ def machine_info() -> dict:
             'loadavg_start': os.getloadavg()}
 
 
+def cpu_seconds(procs) -> float:
+    """User + system CPU time of the node processes (and their children) so far."""
+    import psutil
+    total = 0.0
+    for p in procs:
+        try:
+            ps = psutil.Process(p.proc.pid)
+            for q in [ps, *ps.children(recursive=True)]:
+                t = q.cpu_times()
+                total += t.user + t.system
+        except psutil.NoSuchProcess:
+            pass
+    return total
+
+
 def load_frames(n: int, size: tuple[int, int] | None):
     import cv2
     from anyteleop_detection.sources import Frame, FrameResizer
@@ -187,12 +202,14 @@ def bench_hop(name: str, env: dict, qos: str, n: int, tmp: Path) -> dict:
                 '-p', f'max_frames:={n}', '-p', 'wait_for_subscribers:=1', '-p', 'loop:=true']) as drv:
             sub.wait(timeout=n / 30.0 + 120)
             drv.stop()
+        load = os.getloadavg()[0]
     finally:
         if sub.poll() is None:
             sub.kill()
     res = json.loads(out.read_text())
     lat = res['latency_ms']
-    return {'image_hop_ms': summarize_ms(lat), 'frames_lost': int(n - res['received']), 'frames': n}
+    return {'image_hop_ms': summarize_ms(lat), 'frames_lost': int(n - res['received']), 'frames': n,
+            'loadavg_1min': load}
 
 
 def bench_capture_hop(n: int, model: str) -> dict:
@@ -260,10 +277,12 @@ def bench_fps(n_cameras: int, model: str, mode: str, seconds: float) -> dict:
             wait_for(lambda: all(probe.count(f'{NS}/{c}/hand_detection') >= 30 for c in cams), 120,
                      'detections from every camera', *procs)
             start = {c: probe.count(f'{NS}/{c}/hand_detection') for c in cams}
+            cpu0 = cpu_seconds(procs)
             t0 = time.monotonic()
             load0 = os.getloadavg()[0]
             time.sleep(seconds)
             dt = time.monotonic() - t0
+            cpu1 = cpu_seconds(procs)
             end = {c: probe.count(f'{NS}/{c}/hand_detection') for c in cams}
             diags = {}
             for arr in reversed(probe.get('/diagnostics')):
@@ -282,6 +301,12 @@ def bench_fps(n_cameras: int, model: str, mode: str, seconds: float) -> dict:
                   'capture_dropped': d.get('capture_dropped')}
     out['min_fps'] = min(out[c]['fps'] for c in cams)
     out['loadavg_1min'] = load0
+    # CPU cost of the whole pipeline (drivers + detectors) per detected frame, and the rate that cost
+    # allows on this machine's cores if nothing else ran: the capacity, next to what the shared load left
+    frames = sum(end[c] - start[c] for c in cams)
+    out['cpu_ms_per_frame'] = (cpu1 - cpu0) * 1e3 / max(frames, 1)
+    out['cpu_cores_used'] = (cpu1 - cpu0) / dt
+    out['capacity_fps_per_camera'] = (os.cpu_count() or 1) * 1e3 / out['cpu_ms_per_frame'] / n_cameras
     return out
 
 
@@ -343,7 +368,9 @@ def main() -> int:
                     res[key][f'{model}_{mode}'] = r
                     cams = ', '.join(f"{c} {r[c]['fps']:.1f} Hz (proc {r[c]['proc_ms_median']} ms)"
                                      for c in r if c.startswith('cam'))
-                    print(f'  {n_cam} camera(s), {model}, {mode}: {cams}; load {r["loadavg_1min"]:.1f}', flush=True)
+                    print(f'  {n_cam} camera(s), {model}, {mode}: {cams}; load {r["loadavg_1min"]:.1f}; '
+                          f'CPU {r["cpu_ms_per_frame"]:.1f} ms/frame -> capacity '
+                          f'{r["capacity_fps_per_camera"]:.1f} Hz per camera', flush=True)
     res['machine']['loadavg_end'] = os.getloadavg()
 
     print('\nsummary')
@@ -363,7 +390,9 @@ def main() -> int:
     if 'fps' in parts:
         for key in ('fps_one_camera', 'fps_two_cameras'):
             for variant, r in res[key].items():
-                print(f"{key:<16}{variant:<20} min {r['min_fps']:.1f} Hz (load {r['loadavg_1min']:.1f})")
+                print(f"{key:<16}{variant:<20} min {r['min_fps']:.1f} Hz (load {r['loadavg_1min']:.1f}), "
+                      f"CPU {r['cpu_ms_per_frame']:.1f} ms/frame, "
+                      f"capacity {r['capacity_fps_per_camera']:.1f} Hz/camera")
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(res, indent=1))
