@@ -1,0 +1,170 @@
+"""The main job end to end: the `make demo` graph (synthetic operator -> detector -> fusion ->
+retargeting -> motion -> pybullet -> web viewer, recorder, monitor) runs for a short time with
+the real launcher; then its bag is checked, replayed onto another robot, and exported.
+
+Asserted: detections flow; the robot in the sim moves with the operator's hand (its hand-root
+trajectory correlates with the ground-truth wrist motion mapped into the robot base frame);
+no joint command outside the position and velocity limits; the bag holds every recorded topic;
+replay and export work on that bag. (The first run renders the synthetic operator's frames:
+about 1-2 minutes.)"""
+import os
+import subprocess
+import sys
+
+import h5py
+import numpy as np
+import pinocchio as pin
+import pytest
+import yaml
+
+from anyteleop_bringup import process
+from anyteleop_bringup.bag import read_bag
+from anyteleop_bringup.replay import replay
+from anyteleop_bringup.robots import composed_urdf_path, load_robot_config
+from anyteleop_bringup.transforms import rpy_to_matrix
+
+pytestmark = [pytest.mark.graph, pytest.mark.slow]
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+DURATION = 75         # s of graph time (the scripted motion reaches its reach/lift segments)
+
+
+@pytest.fixture(scope='module')
+def demo_run(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp('demo')
+    bag = tmp / 'bag'
+    summary = tmp / 'summary.json'
+    cmd = [sys.executable, '-m', 'anyteleop_bringup.cli', 'launch', os.path.join(ROOT, 'config/graphs/demo.yaml'),
+           f'bag:={bag}', f'summary:={summary}', 'port:=0', '--duration', str(DURATION)]
+    proc = process.spawn(cmd, env=dict(os.environ, PYTHONUNBUFFERED='1'), cwd=ROOT)
+    try:
+        out, _ = proc.communicate(timeout=DURATION + 400)
+    finally:
+        process.stop(proc)
+    (tmp / 'launch.log').write_text(out)
+    return proc.returncode, out, bag, summary
+
+
+def test_demo_runs_and_prints_status_and_summary(demo_run):
+    code, out, bag, summary = demo_run
+    assert code == 0, out[-5000:]
+    assert 'web viewer: http://127.0.0.1:' in out
+    assert 'status: ' in out and 'cam0_detector' in out
+    assert 'profile (per node' in out and 'detection' in out and 'motion' in out
+    assert summary.exists()
+    assert f'bag {bag} finalised' in out
+
+
+def test_bag_holds_every_recorded_topic(demo_run):
+    _code, out, bag, _ = demo_run
+    graph = yaml.safe_load(open(os.path.join(ROOT, 'config/graphs/demo.yaml')))
+    topics = graph['include'][-1]['args']['record_topics']
+    msgs = read_bag(bag)
+    for t in topics:
+        assert len(msgs.get(t, [])) > 0, f'{t} missing from the bag'
+    dets = [m for _, m in msgs['/operator0/cam0/hand_detection']]
+    assert sum(d.state != 0 for d in dets) > 0.8 * len(dets)          # the hand is detected
+
+
+def hand_root_positions(q_rows, names):
+    cfg = load_robot_config('ur5_allegro')
+    model = pin.buildModelFromUrdf(str(composed_urdf_path(cfg)))
+    data = model.createData()
+    fid = model.getFrameId(cfg.ee_link)
+    order = [model.names[i] for i in range(1, model.njoints)]
+    idx = [names.index(n) for n in order]
+    out = []
+    for q in q_rows:
+        pin.framesForwardKinematics(model, data, np.asarray(q)[idx])
+        out.append(data.oMf[fid].translation.copy())
+    return np.array(out)
+
+
+def _stamp(m) -> float:
+    return m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+
+
+def _corr(a: np.ndarray, b: np.ndarray) -> float:
+    a, b = (a - a.mean(0)).ravel(), (b - b.mean(0)).ravel()
+    return float(a @ b / np.linalg.norm(a) / np.linalg.norm(b))
+
+
+def test_robot_follows_the_operator_hand_within_limits(demo_run):
+    """The chain, link by link: the fused operator wrist follows the true (rendered) wrist; the
+    retargeted wrist target follows the fused wrist (relative mode: re-anchored, without a jump,
+    whenever tracking resumes); the simulated robot's hand follows the wrist target."""
+    from anyteleop_motion.generator import MotionGenerator
+    _code, _out, bag, _ = demo_run
+    msgs = read_bag(bag)
+    # 1. operator: fused wrist position vs ground truth at the same capture stamps (camera frame)
+    gt = {round(_stamp(m), 4): m for _, m in msgs['/operator0/cam0/ground_truth']}
+    hands = [m for _, m in msgs['/operator0/operator_hand'] if m.state != 0 and round(_stamp(m), 4) in gt]
+    assert len(hands) > 200
+    p_fused = np.array([[h.wrist_pose.position.x, h.wrist_pose.position.y, h.wrist_pose.position.z] for h in hands])
+    p_true = np.array([[gt[round(_stamp(h), 4)].wrist_pose_camera.position.x,
+                        gt[round(_stamp(h), 4)].wrist_pose_camera.position.y,
+                        gt[round(_stamp(h), 4)].wrist_pose_camera.position.z] for h in hands])
+    assert _corr(p_fused, p_true) > 0.8
+    err = np.linalg.norm(p_fused - p_true, axis=1)
+    assert np.median(err) < 0.05, f'fused wrist {np.median(err) * 1e3:.0f} mm from the truth'
+    # 2. retargeting: wrist-target motion = R_bo x fused operator motion between re-anchors
+    rpy = yaml.safe_load(open(os.path.join(ROOT, 'config/nodes/retargeting_node.yaml')))[
+        '/**']['ros__parameters']['operator_to_base_rpy']
+    R_bo = rpy_to_matrix(*rpy)
+    by_stamp = {round(_stamp(m), 4): m for _, m in msgs['/operator0/operator_hand']}
+    wt = msgs['/robot0/wrist_target']
+    p_wt = np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z] for _, m in wt])
+    p_op = np.array([[by_stamp[round(_stamp(m), 4)].wrist_pose.position.x,
+                      by_stamp[round(_stamp(m), 4)].wrist_pose.position.y,
+                      by_stamp[round(_stamp(m), 4)].wrist_pose.position.z] for _, m in wt])
+    tracking = np.array([by_stamp[round(_stamp(m), 4)].state == 1 for _, m in wt])[1:]
+    d_wt, d_op = np.diff(p_wt, axis=0)[tracking], (np.diff(p_op, axis=0) @ R_bo.T)[tracking]
+    inside = np.all((p_wt[1:][tracking] > 0.151) & (p_wt[1:][tracking] < 0.749), axis=1)   # not clamped
+    np.testing.assert_allclose(d_wt[inside], d_op[inside], atol=2e-3)
+    # 3. motion + sim: the robot's hand root follows the wrist target (base frame), with lag
+    js = msgs['/robot0/joint_states']
+    names = list(js[0][1].name)
+    t_js = np.array([ts for ts, _ in js]) * 1e-9
+    p_robot = hand_root_positions([m.position for _, m in js], names)
+    t_wt = np.array([ts for ts, _ in wt]) * 1e-9
+    t = np.arange(t_wt[0] + 2.0, min(t_js[-1], t_wt[-1]) - 1.0, 0.05)
+    assert len(t) > 200
+    target = np.stack([np.interp(t, t_wt, p_wt[:, i]) for i in range(3)], 1)
+    best, best_err = -1.0, None
+    for lag in np.arange(0.0, 1.0, 0.05):
+        rr = np.stack([np.interp(t + lag, t_js, p_robot[:, i]) for i in range(3)], 1)
+        c = _corr(target, rr)
+        if c > best:
+            best, best_err = c, np.median(np.linalg.norm(rr - target, axis=1))
+    robot_travel = np.ptp(p_robot, axis=0).max()
+    assert robot_travel > 0.05, f'the robot hand moved only {robot_travel:.3f} m'
+    assert best > 0.6, f'robot hand trajectory correlates only {best:.2f} with the wrist target'
+    assert best_err < 0.05, f'robot hand {best_err * 1e3:.0f} mm from the wrist target (median)'
+    # every command inside the position limits and the velocity limits
+    cmds = msgs['/robot0/joint_command']
+    cnames = list(cmds[0][1].joint_names)
+    gen = MotionGenerator('ur5_allegro')
+    order = [cnames.index(n) for n in gen.joint_names]
+    q = np.array([np.asarray(m.points[0].positions)[order] for _, m in cmds])
+    v = np.array([np.asarray(m.points[0].velocities)[order] for _, m in cmds])
+    assert np.all(np.isfinite(q)) and np.all(np.isfinite(v))
+    assert np.all(q >= gen.robot.lower - 1e-9) and np.all(q <= gen.robot.upper + 1e-9)
+    assert np.all(np.abs(v) <= gen.robot.v_max + 1e-6)
+
+
+def test_replay_and_export_of_the_demo_bag(demo_run, tmp_path):
+    _code, _out, bag, _ = demo_run
+    st = replay(bag, tmp_path / 'xarm7', 'xarm7_allegro', progress=False)
+    assert st.accepted > 100
+    out = read_bag(tmp_path / 'xarm7')
+    assert len(out['/robot0/joint_command']) == st.cycles
+    r = subprocess.run([sys.executable, '-m', 'anyteleop_bringup.cli', 'export', str(bag), '--out',
+                        str(tmp_path / 'demo.h5')], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    with h5py.File(tmp_path / 'demo.h5') as f:
+        ep = f[sorted(f)[0]]
+        assert ep['joint_positions'].shape[1] == 22 and ep['operator_keypoints'].shape[1:] == (21, 3)
+        assert ep.attrs['task'] == 'relocate'
+    r = subprocess.run([sys.executable, '-m', 'anyteleop_bringup.cli', 'export', str(bag), '--format', 'lerobot',
+                        '--out', str(tmp_path / 'lerobot')], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / 'lerobot' / 'meta' / 'info.json').exists()
