@@ -43,6 +43,9 @@ class MonitorNode(Node):
     def on_shutdown(self) -> None:
         print('profile (per node: processing time mean +- std, rate, age of its input):', flush=True)
         print(self.profile.table(), flush=True)
+        footer = self.profile.footer()
+        if footer:
+            print(footer, flush=True)
         if self.summary_path:
             path = Path(self.summary_path)
             path.parent.mkdir(parents=True, exist_ok=True)

@@ -122,5 +122,25 @@ class GraphProfile:
         lines.insert(1, '  '.join('-' * w for w in widths))
         return '\n'.join(lines)
 
+    def last_values(self, key: str) -> dict[str, float | str]:
+        """The latest value of a diagnostics key, per node that reports it."""
+        return {n.name: n.last[key] for n in self.ordered() if key in n.last}
+
+    def footer(self) -> str:
+        """End-to-end latency (the motion nodes' capture -> first command) and where the bag is."""
+        lines = []
+        med, p99 = self.last_values('target_to_command_ms_median'), self.last_values('target_to_command_ms_p99')
+        for node, m in med.items():
+            if isinstance(m, float):
+                p = p99.get(node)
+                lines.append(f'end-to-end latency {node} (camera capture -> first joint command): median {m:.1f} ms'
+                             + (f', p99 {p:.1f} ms' if isinstance(p, float) else '') + ' (last 300 targets)')
+        for node, out in self.last_values('output').items():
+            lines.append(f'bag: {out} (written by {node})')
+        return '\n'.join(lines)
+
     def to_json(self) -> str:
-        return json.dumps(self.summary(), indent=2)
+        data = self.summary()
+        return json.dumps({'nodes': data, 'e2e_latency_ms': {
+            n: {'median': m, 'p99': self.last_values('target_to_command_ms_p99').get(n)}
+            for n, m in self.last_values('target_to_command_ms_median').items()}}, indent=2)

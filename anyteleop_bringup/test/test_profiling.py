@@ -45,3 +45,13 @@ def test_stats_helpers():
         t[0] = i / 30
         meter.tick()
     assert abs(meter.rate() - 30.0) < 1e-6
+
+
+def test_footer_reports_latency_and_bag():
+    prof = GraphProfile()
+    prof.add('/robot0/motion', 'motion', {'target_to_command_ms_median': 25.0, 'target_to_command_ms_p99': 48.0})
+    prof.add('/recorder', 'recorder', {'output': 'bags/demo_x'})
+    text = prof.footer()
+    assert 'median 25.0 ms, p99 48.0 ms' in text and 'bag: bags/demo_x' in text
+    import json
+    assert json.loads(prof.to_json())['e2e_latency_ms']['/robot0/motion'] == {'median': 25.0, 'p99': 48.0}
