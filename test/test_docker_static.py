@@ -23,12 +23,15 @@ def check_command(argv: list[str]) -> None:
     package, exe = argv[2], argv[3]
     executables.resolve(package, exe)        # raises naming what exists
     if exe == 'anyteleop' and argv[4] == 'launch':
-        load_graph(ROOT / argv[5], executable_check=executables.resolve)
+        overrides = dict(a.split(':=', 1) for a in argv[6:] if ':=' in a)
+        load_graph(ROOT / argv[5], overrides, executable_check=executables.resolve)
 
 
 def test_compose_parses_and_commands_are_real():
     services = compose()['services']
     assert 'demo' in services
+    assert {'operator0', 'operator1', 'server'} <= {n for n, s in services.items() if 'collaborative' in
+                                                   s.get('profiles', [])}
     for name, svc in services.items():
         assert svc.get('build', {}).get('dockerfile') == 'docker/Dockerfile' or svc.get('image'), name
         cmd = svc['command']

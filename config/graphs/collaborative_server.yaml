@@ -6,6 +6,7 @@ args:
   bag: "bags/collab_{stamp}"
   summary: results/collab_summary.json
   port: 7070
+  viewer_host: 127.0.0.1
 include:
   - file: config/graphs/parts/robot.yaml
     args: {robot_ns: /robot0, robot: ur5_allegro, operator: /operator0}
@@ -18,6 +19,7 @@ include:
       bag: "${arg:bag}"
       summary: "${arg:summary}"
       port: "${arg:port}"
+      viewer_host: "${arg:viewer_host}"
       record_topics: [/operator0/operator_hand, /operator1/operator_hand, /robot0/hand_target, /robot0/wrist_target,
                       /robot0/joint_command, /robot0/joint_states, /robot1/hand_target, /robot1/wrist_target,
                       /robot1/joint_command, /robot1/joint_states, /scene/object_poses, /scene/task_state,

@@ -16,6 +16,7 @@ args:
   bag: "bags/demo_{stamp}"
   summary: results/demo_summary.json
   port: 7070
+  viewer_host: 127.0.0.1
 include:
   - file: config/graphs/parts/operator_synthetic.yaml
     args: {operator: /operator0, motion: "${arg:motion}", hand: "${arg:hand}", background: "${arg:background}",
@@ -23,7 +24,7 @@ include:
   - file: config/graphs/parts/robot.yaml
     args: {robot_ns: /robot0, robot: ur5_allegro, operator: /operator0}
   - file: config/graphs/parts/sim_scene.yaml
-    args: {scene: "${arg:scene}", bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}",
+    args: {scene: "${arg:scene}", bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}", viewer_host: "${arg:viewer_host}",
            record_topics: [/operator0/cam0/hand_detection, /operator0/cam0/ground_truth, /operator0/operator_hand,
                            /robot0/hand_target, /robot0/wrist_target, /robot0/joint_command, /robot0/joint_states,
                            /scene/object_poses, /scene/task_state, /diagnostics]}

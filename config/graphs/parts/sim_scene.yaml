@@ -9,6 +9,7 @@ args:
   bag: "bags/demo_{stamp}"
   summary: results/demo_summary.json
   port: 7070
+  viewer_host: 127.0.0.1        # 0.0.0.0 only inside a container whose port is published on loopback
   seed: 0
 nodes:
   - name: sim
@@ -21,7 +22,7 @@ nodes:
     executable: web_viewer
     params_files: [config/nodes/web_viewer.yaml]
     parameters: {scene_file: "config/scenes/${arg:scene}.yaml", operators: "${arg:operators}",
-                 port: "${arg:port}"}
+                 port: "${arg:port}", host: "${arg:viewer_host}"}
   - name: recorder
     package: anyteleop_bringup
     executable: recorder
