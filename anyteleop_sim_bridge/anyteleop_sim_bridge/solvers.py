@@ -395,3 +395,29 @@ def make_solver(sim: Simulation) -> TaskSolver:
     if name not in SOLVERS:
         raise KeyError(f'no scripted solver for task {name!r} (have: {sorted(SOLVERS)})')
     return SOLVERS[name](sim)
+
+
+def main(argv=None) -> int:
+    """``python -m anyteleop_sim_bridge.solvers --scene relocate --seed 0 [--gui]``: run a scripted solution."""
+    import argparse
+
+    from anyteleop_sim_bridge.scene_config import load_scene
+    ap = argparse.ArgumentParser(description='Solve a task scene with its scripted controller.')
+    ap.add_argument('--scene', default='relocate')
+    ap.add_argument('--seed', type=int, default=0)
+    ap.add_argument('--gui', action='store_true', help='pybullet GUI (needs a display)')
+    args = ap.parse_args(argv)
+    sim = Simulation(load_scene(args.scene), seed=args.seed, gui=args.gui)
+    try:
+        solver = make_solver(sim)
+        ok = solver.run()
+        st = sim.evaluate()
+        print(f'{args.scene} seed {args.seed}: {"solved" if ok else "NOT solved"} after {sim.time:.1f} s '
+              f'simulated ({st.detail}; ik misses {solver.runner.ik_misses})')
+        return 0 if ok else 1
+    finally:
+        sim.close()
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
