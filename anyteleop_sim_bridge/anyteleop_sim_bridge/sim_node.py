@@ -126,6 +126,8 @@ class SimBridgeNode(Node):
             self.create_timer(1.0 / cam_rate, self.publish_camera)
 
         self._last_task: tuple | None = None
+        self._physics_error: BaseException | None = None
+        self.create_timer(0.5, self._check_physics)
         self._rtf_window: list[tuple[float, float]] = []
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._physics_loop, name='physics', daemon=True)
@@ -211,7 +213,11 @@ class SimBridgeNode(Node):
             if self._stop.is_set() or not self.context.ok():
                 return          # shutting down: the context went away under a publish
             self.get_logger().error(f'physics loop stopped: {type(e).__name__}: {e}')
-            raise
+            self._physics_error = e     # the executor thread raises it: the node exits non-zero
+
+    def _check_physics(self) -> None:
+        if self._physics_error is not None:
+            raise RuntimeError(f'the physics thread died: {self._physics_error!r}')
 
     def _update_rtf(self, sim_time: float) -> None:
         now = time.monotonic()
