@@ -255,6 +255,8 @@ class MotionNode(Node):
     def on_shutdown(self) -> None:
         self._stop.set()
         self._thread.join(timeout=1.0)
+        if not self._thread.is_alive():
+            self.gen = None         # release the native objects before the interpreter finalises
 
 
 def main(args=None) -> int:
