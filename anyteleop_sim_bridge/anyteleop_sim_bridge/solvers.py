@@ -276,7 +276,7 @@ class RelocateSolver(TaskSolver):
 class FlipMugSolver(TaskSolver):
     """Lift the mug's open end with the middle finger inside it, pivoting on the far bottom rim."""
     depth = 0.05          # finger insertion into the opening, m
-    arc_deg = 95.0
+    arc_deg = 90.0
 
     def script(self, run):
         task = self.sim.task
@@ -305,7 +305,7 @@ class FlipMugSolver(TaskSolver):
             Rk = so3_exp(u * np.radians(self.arc_deg) * k / steps)
             yield [Move(robot, 0.5, pivot + Rk @ (inside - pivot), Rk @ R)]
         p, _ = run.palm(robot)
-        yield [Move(robot, 1.2, p + 0.16 * up)]
+        yield [Move(robot, 1.2, p + 0.11 * up - 0.05 * d_in)]   # up out of the mug, back within reach
 
 
 class OpenDoorSolver(TaskSolver):

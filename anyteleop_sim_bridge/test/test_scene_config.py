@@ -16,7 +16,7 @@ BASE = {
 
 def test_provided_scenes_load():
     names = list_scenes()
-    assert {'relocate', 'flip_mug', 'open_door', 'handover'} <= set(names)
+    assert {'relocate', 'relocate_floating', 'flip_mug', 'open_door', 'handover'} <= set(names)
     for n in names:
         spec = load_scene(n)
         assert spec.robots and spec.task.get('type')
