@@ -369,8 +369,10 @@ class CaptureLoop:
     source's own); ``max``: as fast as the source reads; ``consumer``: the
     next frame once ``consumer_ready()`` is true (the consumer has taken the
     previous one) or after ``consumer_timeout_s``. Live devices pace
-    themselves (``realtime`` adds no sleep then). The stamp of a paced frame
-    is the moment it is handed over. ``on_end`` is called when a
+    themselves (``realtime`` adds no sleep then). A file's frame is decoded
+    and resized first, then stamped at the moment it is handed over (a
+    simulated camera whose frames are ready at their stamp); a live frame is
+    stamped when the device delivers it. ``on_end`` is called when a
     non-looping source is exhausted, ``on_error`` with the exception when
     reading fails.
     """
@@ -434,6 +436,8 @@ class CaptureLoop:
                 frame = self.source.read()
                 if frame is None:
                     break
+                if self.resizer is not None:      # before pacing: a paced frame is ready when stamped
+                    frame = self.resizer(frame)
                 if self.pace == 'realtime' and not self.source.live:
                     now = time.monotonic()
                     if next_due - now > 0:
@@ -447,8 +451,6 @@ class CaptureLoop:
                     frame.stamp_ns = time.time_ns()
                 if self._stop.is_set():
                     break
-                if self.resizer is not None:
-                    frame = self.resizer(frame)
                 self.on_frame(frame)
                 self.frames += 1
         except Exception as e:  # noqa: BLE001 - reported to the owner
