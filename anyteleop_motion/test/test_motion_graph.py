@@ -162,7 +162,8 @@ def test_with_the_simulation_bridge(model):
         probe.subscribe(f'{NS}/joint_states', JointState)
         probe.subscribe('/diagnostics', DiagnosticArray)
         target_pub = probe.publisher(f'{NS}/wrist_target', PoseStamped)
-        wait_for(lambda: probe.count(f'{NS}/joint_command') >= 20, 60, 'commands from the sim state', sim, motion)
+        wait_for(lambda: probe.count(f'{NS}/joint_command') >= 20 and probe.count(f'{NS}/joint_states') >= 5, 60,
+                 'commands from the sim state', sim, motion)
         js = probe.last(f'{NS}/joint_states')
         first = probe.get(f'{NS}/joint_command')[0]
         measured = dict(zip(js.name, js.position))
