@@ -11,6 +11,7 @@ paces it against the wall clock or runs it as fast as possible.
 """
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -90,6 +91,8 @@ class Simulation:
     def __init__(self, spec: SceneSpec, seed: int = 0, gui: bool = False) -> None:
         from anyteleop_sim_bridge.tasks import make_task   # tasks import this module's types
         self.spec = spec
+        if gui and not (os.environ.get('DISPLAY') or os.environ.get('WAYLAND_DISPLAY')):
+            raise RuntimeError('gui: true needs a display (DISPLAY is not set); use gui: false')
         self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
         if self.client < 0:
             raise RuntimeError('pybullet could not connect (GUI needs a display)')

@@ -295,7 +295,9 @@ class FlipMugSolver(TaskSolver):
         entry = c - d_in * h / 2 + up * (r - wall - 0.0098 - 0.006)
         finger = 0.136                                         # palm origin to the middle fingertip
         inside = entry + d_in * (self.depth - finger)
-        yield [Move(robot, 1.5, inside - 0.10 * d_in + 0.15 * up, R, 'point')]
+        p_home, _ = run.palm(robot)
+        yield [Move(robot, 1.2, p_home + 0.08 * up, R, 'point')]           # turn the palm down, up high
+        yield [Move(robot, 1.2, inside - 0.10 * d_in + 0.15 * up)]
         yield [Move(robot, 1.0, inside - 0.08 * d_in, R, 'point')]
         yield [Move(robot, 1.0, inside, R)]
         pivot = c + d_in * h / 2 - up * r
