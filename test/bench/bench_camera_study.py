@@ -13,7 +13,7 @@ and the whole graph runs (detector -> fusion -> retargeting -> motion -> pybulle
 relocate scene) with a different sim seed per run. Reported per configuration:
 wrist tracking error of the fused operator hand against the rendered ground truth
 (position mm, rotation deg; operator frame = the reference camera), the share of
-frames tracked, re-acquisitions, and task success (the sim's relocate success test).
+camera frames that produced a tracked fused hand, re-acquisitions, and task success (the sim's relocate success test).
 The scripted hand does not see the simulated can, so success measures what the
 motion alone achieves; the paper's trend concerns the tracking error.
 """
@@ -91,7 +91,8 @@ def evaluate(bag: Path) -> dict:
         o, og = h.wrist_pose.orientation, g.wrist_pose_camera.orientation
         rot.append(rotation_angle_deg(quat_to_matrix([o.x, o.y, o.z, o.w]), quat_to_matrix([og.x, og.y, og.z, og.w])))
     tasks = [m for _, m in msgs.get('/scene/task_state', [])]
-    return {'frames': len(gt), 'tracked': len(pos), 'tracked_fraction': len(pos) / max(len(gt), 1),
+    # fused_fraction: camera frames that produced a tracked fused hand (the rest were lost or skipped)
+    return {'frames': len(gt), 'tracked': len(pos), 'fused_fraction': len(pos) / max(len(gt), 1),
             'reacquired': sum(h.state == 2 for h in hands),
             'position_mm': float(np.median(pos)) if pos else None,
             'position_p90_mm': float(np.percentile(pos, 90)) if pos else None,
@@ -122,17 +123,17 @@ def main() -> int:
                 'wrist_position_mm': float(np.median([r['position_mm'] for r in ok])) if ok else None,
                 'wrist_position_p90_mm': float(np.median([r['position_p90_mm'] for r in ok])) if ok else None,
                 'wrist_rotation_deg': float(np.median([r['rotation_deg'] for r in ok])) if ok else None,
-                'tracked_fraction': float(np.mean([r['tracked_fraction'] for r in runs])),
+                'fused_fraction': float(np.mean([r['fused_fraction'] for r in runs])),
                 'reacquired_per_run': float(np.mean([r['reacquired'] for r in runs])),
                 'success_rate': float(np.mean([r['success'] for r in runs])),
                 'runs': runs}
-    head = ('config', 'wrist mm', 'p90 mm', 'rot deg', 'tracked', 'reacq', 'success')
+    head = ('config', 'wrist mm', 'p90 mm', 'rot deg', 'fused', 'reacq', 'success')
     print('\n' + ' '.join(f'{h:>9s}' for h in head))
     for name, c in result['configs'].items():
         def f(v, fmt):
             return format(v, fmt) if v is not None else '-'
         print(f'{name:>9s} {f(c["wrist_position_mm"], "9.1f")} {f(c["wrist_position_p90_mm"], "9.1f")} '
-              f'{f(c["wrist_rotation_deg"], "9.1f")} {c["tracked_fraction"]:9.2f} {c["reacquired_per_run"]:9.1f} '
+              f'{f(c["wrist_rotation_deg"], "9.1f")} {c["fused_fraction"]:9.2f} {c["reacquired_per_run"]:9.1f} '
               f'{c["success_rate"]:9.2f}')
     benchlib.write_json(args.json, result)
     return 0
