@@ -105,19 +105,27 @@ def test_real_bridge_against_a_fake_ros2_control_driver():
             time.sleep(0.02)
 
         # 3. streaming: types, order, conversion, clamping, rate
+        def forwarded():
+            return _diag(probe, '/robot0/real_bridge').get('forwarded_total', 0)
+        time.sleep(1.2)                                              # a fresh diagnostics message
+        f0 = forwarded()
         n_arm0, n_hand0 = probe.count(ARM_TOPIC), probe.count(HAND_TOPIC)
         sent = _stream(probe, pub, 2.0)
-        wait_for(lambda: probe.count(HAND_TOPIC) - n_hand0 >= 0.95 * len(sent), 5, 'forwarded commands', bridge)
-        assert probe.last('/robot0/hold').data is False
+        assert probe.last('/robot0/hold').data is False              # forwarding while commands flow
+        # every command is forwarded once (the bridge's own count; under heavy load a KEEP_LAST(10)
+        # reader may miss samples, so the probe's counts are only checked loosely)
+        wait_for(lambda: forwarded() - f0 >= 0.95 * len(sent), 5, 'forwarded commands', bridge)
+        assert forwarded() - f0 <= len(sent)
         arm_msgs = probe.get(ARM_TOPIC)[n_arm0:]
         hand_msgs = probe.get(HAND_TOPIC)[n_hand0:]
-        assert len(arm_msgs) >= 0.95 * len(sent) and len(hand_msgs) >= 0.95 * len(sent)
-        print(f'forwarded {len(arm_msgs)} arm / {len(hand_msgs)} hand messages for {len(sent)} commands')
+        print(f'forwarded {forwarded() - f0:.0f} commands for {len(sent)} sent; the probe received '
+              f'{len(arm_msgs)} arm / {len(hand_msgs)} hand messages')
+        assert len(arm_msgs) >= 0.5 * len(sent) and len(hand_msgs) >= 0.5 * len(sent)
         a = arm_msgs[-1]
         assert isinstance(a, JointTrajectory) and len(a.points) == 1
         assert a.joint_names == ['ur_wrist_3_joint', 'ur_wrist_2_joint', 'ur_wrist_1_joint', 'ur_elbow_joint',
                                  'ur_shoulder_lift_joint', 'ur_shoulder_pan_joint']
-        last = sent[len(arm_msgs) - 1] if len(arm_msgs) <= len(sent) else sent[-1]
+        last = sent[-1]
         pos = dict(zip(a.joint_names, a.points[0].positions))
         assert pos['ur_elbow_joint'] == pytest.approx(1.0)        # clamped at the configured limit
         assert abs(pos['ur_shoulder_pan_joint'] - last[0]) < 0.05
