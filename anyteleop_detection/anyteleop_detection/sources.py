@@ -347,7 +347,9 @@ class FrameResizer:
         if (w, h) == self.out:
             return frame
         x0, y0, cw, ch = center_crop_box(w, h, *self.out)
-        rgb = cv2.resize(frame.rgb[y0:y0 + ch, x0:x0 + cw], self.out, interpolation=cv2.INTER_AREA)
+        # area averaging only where bilinear would alias (below half size): 2.5 vs 0.5 ms at 960x720 -> 640x480
+        interp = cv2.INTER_AREA if self.out[0] < 0.5 * cw else cv2.INTER_LINEAR
+        rgb = cv2.resize(frame.rgb[y0:y0 + ch, x0:x0 + cw], self.out, interpolation=interp)
         depth = None
         if frame.depth_mm is not None:
             depth = cv2.resize(frame.depth_mm[y0:y0 + ch, x0:x0 + cw], self.out, interpolation=cv2.INTER_NEAREST)
