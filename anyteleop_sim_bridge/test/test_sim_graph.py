@@ -153,3 +153,25 @@ def test_bad_scene_parameter_is_a_clear_error():
     code = node.wait(40)
     assert code == 2
     assert 'no_such_scene' in node.output() and 'known scenes' in node.output()
+
+
+def test_optional_simulated_camera():
+    from sensor_msgs.msg import CameraInfo, Image
+    node = NodeProcess('anyteleop_sim_bridge', 'sim_bridge',
+                       ros_args=['-p', 'scene:=relocate', '-p', 'camera_enabled:=true', '-p', 'camera_rate:=5.0',
+                                 '-p', 'camera_width:=160', '-p', 'camera_height:=120'])
+    probe = TopicProbe('sim_cam')
+    try:
+        probe.subscribe('/scene/camera/color/image_raw', Image)
+        probe.subscribe('/scene/camera/color/camera_info', CameraInfo)
+        wait_for(lambda: probe.count('/scene/camera/color/image_raw') >= 2 and
+                 probe.count('/scene/camera/color/camera_info') >= 2, 60, 'camera images', node)
+        img = probe.last('/scene/camera/color/image_raw')
+        assert (img.width, img.height, img.encoding, img.step) == (160, 120, 'rgb8', 480)
+        px = np.frombuffer(bytes(img.data), dtype=np.uint8).reshape(120, 160, 3)
+        assert px.std() > 10                    # a rendered scene, not a blank frame
+        info = probe.last('/scene/camera/color/camera_info')
+        assert info.k[0] > 0 and info.k[2] == pytest.approx(80.0)
+    finally:
+        probe.close()
+        node.stop()
