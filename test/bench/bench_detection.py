@@ -278,11 +278,13 @@ def bench_fps(n_cameras: int, model: str, mode: str, seconds: float) -> dict:
                      'detections from every camera', *procs)
             start = {c: probe.count(f'{NS}/{c}/hand_detection') for c in cams}
             cpu0 = cpu_seconds(procs)
+            cpu0_each = {p.name: cpu_seconds([p]) for p in procs}
             t0 = time.monotonic()
             load0 = os.getloadavg()[0]
             time.sleep(seconds)
             dt = time.monotonic() - t0
             cpu1 = cpu_seconds(procs)
+            cpu1_each = {p.name: cpu_seconds([p]) for p in procs}
             end = {c: probe.count(f'{NS}/{c}/hand_detection') for c in cams}
             diags = {}
             for arr in reversed(probe.get('/diagnostics')):
@@ -307,6 +309,8 @@ def bench_fps(n_cameras: int, model: str, mode: str, seconds: float) -> dict:
     out['cpu_ms_per_frame'] = (cpu1 - cpu0) * 1e3 / max(frames, 1)
     out['cpu_cores_used'] = (cpu1 - cpu0) / dt
     out['capacity_fps_per_camera'] = (os.cpu_count() or 1) * 1e3 / out['cpu_ms_per_frame'] / n_cameras
+    out['cpu_ms_per_frame_by_process'] = {k: (cpu1_each[k] - cpu0_each[k]) * 1e3 / max(frames / n_cameras, 1)
+                                          for k in cpu0_each}
     return out
 
 
