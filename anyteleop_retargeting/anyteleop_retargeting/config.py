@@ -396,13 +396,20 @@ def resolve_hand(robot: str = '', hand: str = '', config: str = '') -> HandTarge
         raise ValueError("set exactly one of 'robot' (config/robots/<name>.yaml) "
                          "and 'hand' (a hand of robots/registry.yaml)")
     if robot:
+        from anyteleop_bringup.robots import HandSpec
         rcfg = load_robot_config(robot)
-        if rcfg.hand is None:
-            raise ValueError(f'robot {robot!r} ({rcfg.path}) has no hand to retarget to')
-        spec, base_link = rcfg.hand, rcfg.base_link
         section = rcfg.section('retargeting')
         if not config and section.get('config'):
             config = str((rcfg.path.parent / section['config']).resolve())
+        if rcfg.hand is not None:
+            spec = rcfg.hand
+        elif config and rcfg.arm is not None:
+            # a gripper that is part of the arm URDF (Panda): the arm's end-effector link is the hand root
+            spec = HandSpec(f'{rcfg.name}_hand', rcfg.arm.urdf, rcfg.ee_link, Path(config))
+        else:
+            raise ValueError(f'robot {robot!r} ({rcfg.path}) has no hand to retarget to (no robot.hand, '
+                             f'no retargeting.config)')
+        base_link = rcfg.base_link
     else:
         spec, base_link = load_registry().hand(hand), None
     if not config:

@@ -276,3 +276,26 @@ def load_scene(name_or_path: str | Path) -> SceneSpec:
     except yaml.YAMLError as e:
         raise SceneConfigError(f'{path}: malformed YAML: {e}') from e
     return parse_scene(data, path, path.stem)
+
+
+def override_robots(scene: SceneSpec, entries: list[str]) -> SceneSpec:
+    """Put other robots into a scene's robot slots: entries ``"<robot name>:<robot config>"``.
+
+    The slot keeps its name (namespace) and base pose; its ``home`` is dropped (it was
+    written for the scene's own robot), so the new robot starts from its config's
+    ``robot.home``. Raises SceneConfigError for a malformed entry or an unknown slot.
+    """
+    import dataclasses
+    slots = {r.name: r for r in scene.robots}
+    robots = list(scene.robots)
+    for entry in entries:
+        name, sep, robot = entry.partition(':')
+        name, robot = name.strip().strip('/'), robot.strip()
+        if not sep or not name or not robot:
+            raise SceneConfigError(f'robot override {entry!r}: expected "<robot name>:<robot config>"')
+        if name not in slots:
+            raise SceneConfigError(f'robot override {entry!r}: scene {scene.name} has no robot {name!r} '
+                                   f'(robots: {sorted(slots)})')
+        i = next(k for k, r in enumerate(robots) if r.name == name)
+        robots[i] = dataclasses.replace(robots[i], robot=robot, home=None)
+    return dataclasses.replace(scene, robots=robots)

@@ -44,7 +44,7 @@ from anyteleop_msgs.msg import ObjectPoses, TaskState
 
 from anyteleop_sim_bridge.commands import Rejection, points_from_msg
 from anyteleop_sim_bridge.episode import STATE_NAMES, EpisodeTracker
-from anyteleop_sim_bridge.scene_config import load_scene
+from anyteleop_sim_bridge.scene_config import load_scene, override_robots
 from anyteleop_sim_bridge.simulation import Simulation
 
 
@@ -76,6 +76,7 @@ class SimBridgeNode(Node):
         super().__init__('sim_bridge')
         p = self.declare_parameter
         scene = p('scene', 'relocate').value
+        robot_overrides = [e for e in p('robots', ['']).value if e.strip()]
         self.seed = int(p('seed', 0).value)
         self.real_time = bool(p('real_time', True).value)
         js_rate = float(p('joint_states_rate', 120.0).value)
@@ -95,7 +96,10 @@ class SimBridgeNode(Node):
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f'parameter {name} must be a positive number, got {v}')
 
-        self.sim = Simulation(load_scene(scene), seed=self.seed, gui=gui)
+        spec = load_scene(scene)
+        if robot_overrides:
+            spec = override_robots(spec, robot_overrides)
+        self.sim = Simulation(spec, seed=self.seed, gui=gui)
         self.lock = threading.Lock()
         rate = self.sim.spec.physics.rate_hz
         self.steps_per_tick = max(1, int(round(rate / js_rate)))

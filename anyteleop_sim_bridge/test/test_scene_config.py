@@ -1,6 +1,7 @@
 """Scene files: the provided ones load; mistakes give errors naming the key (pure)."""
 import copy
 
+import numpy as np
 import pytest
 
 from anyteleop_sim_bridge.scene_config import SceneConfigError, list_scenes, load_scene, parse_scene
@@ -67,3 +68,32 @@ def test_duplicate_names_are_refused():
 def test_missing_scene_lists_the_known_ones():
     with pytest.raises(SceneConfigError, match='known scenes'):
         load_scene('no_such_scene')
+
+
+def test_robot_overrides_replace_the_robot_and_drop_the_scene_home():
+    from anyteleop_sim_bridge.scene_config import SceneConfigError, load_scene, override_robots
+    scene = load_scene('relocate')
+    assert scene.robots[0].home is not None
+    new = override_robots(scene, ['robot0:xarm7_allegro'])
+    assert new.robots[0].robot == 'xarm7_allegro' and new.robots[0].home is None
+    assert new.robots[0].base == scene.robots[0].base and scene.robots[0].robot == 'ur5_allegro'
+    with pytest.raises(SceneConfigError, match="no robot 'robot7'"):
+        override_robots(scene, ['robot7:xarm7_allegro'])
+    with pytest.raises(SceneConfigError, match='expected'):
+        override_robots(scene, ['xarm7_allegro'])
+
+
+@pytest.mark.parametrize('robot', ['xarm7_allegro', 'ur10_allegro', 'iiwa_inspire', 'panda_gripper'])
+def test_every_arm_hand_robot_loads_into_the_relocate_scene_and_holds_still(robot):
+    from anyteleop_sim_bridge.scene_config import load_scene, override_robots
+    from anyteleop_sim_bridge.simulation import Simulation
+    sim = Simulation(override_robots(load_scene('relocate'), [f'robot0:{robot}']), seed=0)
+    try:
+        r = sim.robots['robot0']
+        q0 = r.state()[0].copy()
+        np.testing.assert_allclose(q0, r.home, atol=1e-3)          # starts at its config's home
+        sim.step(240)                                               # 1 s of physics, holding the home
+        assert np.all(np.isfinite(r.state()[0]))
+        assert np.abs(r.state()[0] - q0).max() < 0.05
+    finally:
+        sim.close()

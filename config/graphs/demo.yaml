@@ -9,6 +9,7 @@
 # webcam_rgb.yaml, realsense_rgbd.yaml, realsense_two_rgbd.yaml; two operators: collaborative.yaml.
 description: full teleoperation graph on the synthetic operator (1 RGB-D camera), UR5 + Allegro, relocate
 args:
+  robot: ur5_allegro
   motion: teleop_demo
   hand: right
   background: plain
@@ -22,9 +23,9 @@ include:
     args: {operator: /operator0, motion: "${arg:motion}", hand: "${arg:hand}", background: "${arg:background}",
            depth: true}
   - file: config/graphs/parts/robot.yaml
-    args: {robot_ns: /robot0, robot: ur5_allegro, operator: /operator0}
+    args: {robot_ns: /robot0, robot: "${arg:robot}", operator: /operator0}
   - file: config/graphs/parts/sim_scene.yaml
-    args: {scene: "${arg:scene}", bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}", viewer_host: "${arg:viewer_host}",
+    args: {scene: "${arg:scene}", robots: ["robot0:${arg:robot}"], bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}", viewer_host: "${arg:viewer_host}",
            record_topics: [/operator0/cam0/hand_detection, /operator0/cam0/ground_truth, /operator0/operator_hand,
                            /robot0/hand_target, /robot0/wrist_target, /robot0/joint_command, /robot0/joint_states,
                            /scene/object_poses, /scene/task_state, /diagnostics]}

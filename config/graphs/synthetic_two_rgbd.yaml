@@ -22,4 +22,4 @@ include:
   - file: config/graphs/parts/robot.yaml
     args: {robot_ns: /robot0, robot: "${arg:robot}", operator: /operator0}
   - file: config/graphs/parts/sim_scene.yaml
-    args: {scene: "${arg:scene}", bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}"}
+    args: {scene: "${arg:scene}", robots: ["robot0:${arg:robot}"], bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}"}

@@ -3,6 +3,7 @@
 /**:
   ros__parameters:
     scene: relocate             # config/scenes/<name>.yaml or a path
+    robots: [""]                # overrides "<robot name>:<robot config>" (e.g. robot0:xarm7_allegro); [""] = the scene's
     seed: 0                     # randomisation seed of the initial states
     real_time: true             # pace physics to the wall clock; false = as fast as possible
     joint_states_rate: 120.0    # Hz: joint states every round(physics_rate / this) steps (240/2)

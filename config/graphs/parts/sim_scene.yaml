@@ -2,6 +2,7 @@
 # the demo recorder and the monitor (live status line, profile at the end).
 args:
   scene: relocate                 # config/scenes/<name>.yaml
+  robots: [""]                    # robot overrides "<robot name>:<robot config>"; [""] = the scene's robots
   operators: [operator0]          # operator namespaces the viewer shows
   record_topics: [/operator0/cam0/hand_detection, /operator0/operator_hand, /robot0/hand_target,
                   /robot0/wrist_target, /robot0/joint_command, /robot0/joint_states,
@@ -16,13 +17,13 @@ nodes:
     package: anyteleop_sim_bridge
     executable: sim_bridge
     params_files: [config/nodes/sim_bridge.yaml]
-    parameters: {scene: "${arg:scene}", seed: "${arg:seed}"}
+    parameters: {scene: "${arg:scene}", seed: "${arg:seed}", robots: "${arg:robots}"}
   - name: web_viewer
     package: anyteleop_web
     executable: web_viewer
     params_files: [config/nodes/web_viewer.yaml]
     parameters: {scene_file: "config/scenes/${arg:scene}.yaml", operators: "${arg:operators}",
-                 port: "${arg:port}", host: "${arg:viewer_host}"}
+                 port: "${arg:port}", host: "${arg:viewer_host}", robots: "${arg:robots}"}
   - name: recorder
     package: anyteleop_bringup
     executable: recorder

@@ -1,0 +1,15 @@
+# The paper's floating-hand variant: the Allegro hand on a free 6-DOF wrist (no
+# arm) in the relocate scene, on the synthetic operator (1 RGB-D camera).
+description: synthetic operator -> floating Allegro hand (6-DOF wrist), relocate
+args:
+  motion: teleop_demo
+  bag: "bags/floating_{stamp}"
+  summary: results/floating_summary.json
+  port: 7070
+include:
+  - file: config/graphs/parts/operator_synthetic.yaml
+    args: {operator: /operator0, motion: "${arg:motion}"}
+  - file: config/graphs/parts/robot.yaml
+    args: {robot_ns: /robot0, robot: floating_allegro, operator: /operator0}
+  - file: config/graphs/parts/sim_scene.yaml
+    args: {scene: relocate_floating, bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}"}
