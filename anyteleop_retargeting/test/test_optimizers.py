@@ -16,6 +16,7 @@ ERROR_BOUNDS = {
     'allegro_right_position': (0.06, 0.095), 'inspire_right': (0.035, 0.065), 'inspire_left': (0.035, 0.065),
     'inspire_right_dexpilot': (0.04, 0.065), 'leap_right': (0.02, 0.065), 'leap_left': (0.02, 0.065),
     'leap_right_dexpilot': (0.022, 0.05), 'dclaw': (0.045, 0.07), 'parallel_gripper': (0.002, 0.03),
+    'panda_hand': (0.002, 0.03),
 }
 
 
