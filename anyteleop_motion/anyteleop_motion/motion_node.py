@@ -30,10 +30,10 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Bool, Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from anyteleop_bringup.node_common import QOS_STREAM, DiagnosticsReporter, run_node, stamp_to_sec
+from anyteleop_bringup.node_common import QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, run_node, stamp_to_sec
 from anyteleop_bringup.stats import RollingStats
 
 from anyteleop_motion.generator import DEVIATION, MotionGenerator
@@ -85,6 +85,9 @@ class MotionNode(Node):
         self.create_subscription(PoseStamped, 'wrist_target', self.on_wrist_target, QOS_STREAM)
         self.create_subscription(JointState, 'hand_target', self.on_hand_target, QOS_STREAM)
         self.create_subscription(JointState, 'joint_states', self.on_joint_states, QOS_STREAM)
+        # the real bridge's hold signal: true = it is not forwarding; hold at the measured state
+        self.hold = False
+        self.create_subscription(Bool, 'hold', self.on_hold, QOS_LATCHED)
         self.create_timer(self.diag_period, self.update_diagnostics)
 
         self.get_logger().info(f'{self.gen.robot.summary()}; {self.gen.collision.summary()}; '
@@ -132,6 +135,12 @@ class MotionNode(Node):
                 self.gen.set_hand_target(msg.name, msg.position, time.time())
         except TargetRejected as e:
             self.diag.reject(f'hand_{e.reason}', e.detail)
+
+    def on_hold(self, msg: Bool) -> None:
+        if bool(msg.data) != self.hold:
+            self.hold = bool(msg.data)
+            self.get_logger().warning('bridge holds the robot: commanding the measured state' if self.hold
+                                      else 'bridge forwards again: resuming from the measured state')
 
     def on_joint_states(self, msg: JointState) -> None:
         if len(msg.name) != len(msg.position):
@@ -188,8 +197,15 @@ class MotionNode(Node):
             if not self.gen.started:
                 return
             now = time.time()
-            cmd = self.gen.step(now)
-        s = cmd.state
+            if self.hold:
+                # restart at rest at the measured state each cycle: no extrapolation, no jump on resume
+                if not np.isnan(self.measured).any():
+                    self.gen.start(self.measured)
+                cmd = None
+                s = self.gen.state
+            else:
+                cmd = self.gen.step(now)
+                s = cmd.state
         if not (np.all(np.isfinite(s.q)) and np.all(np.isfinite(s.v)) and np.all(np.isfinite(s.a))):
             self.diag.reject('non_finite_command', 'generator produced a non-finite state: not published')
             return
@@ -214,7 +230,7 @@ class MotionNode(Node):
             self.overruns += 1
         self.diag.tick(proc_ms)
         pub_wall = time.time()
-        if cmd.target is not None:
+        if cmd is not None and cmd.target is not None:
             self.diag.input_age.add((pub_wall - cmd.target.stamp) * 1e3)
             if cmd.new_target:
                 self.target_to_command.add((pub_wall - cmd.target.stamp) * 1e3)
@@ -231,7 +247,7 @@ class MotionNode(Node):
                                                 f'({g.deviation.worst_joint}: {g.deviation.worst:.3f})')
         else:
             d.set_level(DiagnosticStatus.OK, g.mode)
-        d.set('mode', g.mode)
+        d.set('mode', 'bridge_hold' if self.hold else g.mode)
         for key, stats in (('target_to_command_ms', self.target_to_command), ('target_wait_ms', self.target_wait)):
             sm = stats.summary()
             if sm['n']:

@@ -191,3 +191,45 @@ def test_with_the_simulation_bridge(model):
         sim_diag = _diag(probe, '/sim_bridge')
         assert sim_diag is not None and sim_diag.get('rejected_total', 0) == 0
         assert motion.alive() and sim.alive()
+
+
+def test_bridge_hold_signal_holds_at_the_measured_state_and_resumes(model):
+    """/<robot>/hold true (the real bridge is not forwarding): the node keeps publishing, at rest
+    at the measured joint state, and ignores the wrist target; false: it follows the target again."""
+    from std_msgs.msg import Bool
+
+    from anyteleop_bringup.node_common import QOS_LATCHED
+    feeder = NodeProcess('anyteleop_motion', 'joint_state_feeder', name='feeder',
+                         ros_args=['-r', f'__ns:={NS}', '-p', 'robot:=ur5_allegro', '-p', 'tau_s:=0.02'])
+    motion = NodeProcess('anyteleop_motion', 'motion_node', name='motion',
+                         ros_args=['-r', f'__ns:={NS}', '-p', 'robot:=ur5_allegro'])
+    cmd_topic = f'{NS}/joint_command'
+    with feeder, motion, TopicProbe() as probe:
+        probe.subscribe(cmd_topic, JointTrajectory)
+        hold = probe.publisher(f'{NS}/hold', Bool, QOS_LATCHED)
+        wrist = probe.publisher(f'{NS}/wrist_target', PoseStamped)
+        wait_for(lambda: probe.count(cmd_topic) >= 20, 40, 'commands', feeder, motion)
+        hold.publish(Bool(data=True))
+        time.sleep(1.0)
+        T = model.ee_pose(model.home).copy()
+        T[0, 3] += 0.08                                        # a reachable target 8 cm away
+        n0 = probe.count(cmd_topic)
+        t_end = time.monotonic() + 1.5
+        while time.monotonic() < t_end:
+            wrist.publish(_pose_msg(T, time.time()))
+            time.sleep(1 / 30)
+        held = probe.get(cmd_topic)[n0:]
+        assert len(held) > 100                                 # still publishing at 120 Hz
+        q = np.array([m.points[0].positions for m in held])
+        v = np.array([m.points[0].velocities for m in held])
+        assert np.ptp(q, axis=0).max() < 1e-3 and np.abs(v).max() < 1e-9   # at rest, not following
+        hold.publish(Bool(data=False))
+        n1 = probe.count(cmd_topic)
+        t_end = time.monotonic() + 2.0
+        while time.monotonic() < t_end:
+            wrist.publish(_pose_msg(T, time.time()))
+            time.sleep(1 / 30)
+        moved = np.array([m.points[0].positions for m in probe.get(cmd_topic)[n1:]])
+        assert np.ptp(moved, axis=0).max() > 0.02              # follows the target again
+        steps = np.abs(np.diff(moved, axis=0)).max()
+        assert steps < 0.05                                     # smoothly, no jump on resume
