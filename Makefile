@@ -5,7 +5,12 @@
 
 VENV      := .venv
 PY        := $(VENV)/bin/python
-GRAPH     ?= config/graphs/demo.yaml
+INPUT     ?= synthetic
+GRAPH_synthetic := config/graphs/demo.yaml
+GRAPH_video     := config/graphs/demo_video.yaml
+GRAPH_webcam    := config/graphs/webcam_rgb.yaml
+GRAPH_realsense := config/graphs/realsense_rgbd.yaml
+GRAPH     ?= $(GRAPH_$(INPUT))
 DURATION  ?= 60
 ARGS      ?=
 PYTEST_ARGS ?=
@@ -17,6 +22,7 @@ setup:
 	@bash scripts/setup.sh
 
 demo: setup
+	@test -n "$(GRAPH)" || { echo "unknown INPUT=$(INPUT): synthetic, video, webcam or realsense"; exit 2; }
 	$(VENV)/bin/anyteleop launch $(GRAPH) --duration $(DURATION) $(ARGS)
 
 test: setup
