@@ -11,6 +11,7 @@ GRAPH_video     := config/graphs/demo_video.yaml
 GRAPH_webcam    := config/graphs/webcam_rgb.yaml
 GRAPH_realsense := config/graphs/realsense_rgbd.yaml
 GRAPH     ?= $(GRAPH_$(INPUT))
+# s of teleoperation once the pipeline is up (the first run renders the synthetic operator first)
 DURATION  ?= 60
 ARGS      ?=
 PYTEST_ARGS ?=
@@ -23,7 +24,7 @@ setup:
 
 demo: setup
 	@test -n "$(GRAPH)" || { echo "unknown INPUT=$(INPUT): synthetic, video, webcam or realsense"; exit 2; }
-	$(VENV)/bin/anyteleop launch $(GRAPH) --duration $(DURATION) $(ARGS)
+	$(VENV)/bin/anyteleop launch $(GRAPH) duration:=$(DURATION) $(ARGS) --duration $$(( $(DURATION) + 900 ))
 
 test: setup
 	$(VENV)/bin/ruff check .

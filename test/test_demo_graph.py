@@ -25,7 +25,7 @@ from anyteleop_bringup.transforms import rpy_to_matrix
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-DURATION = 75         # s of graph time (the scripted motion reaches its reach/lift segments)
+DURATION = 60         # s of teleoperation once the pipeline is up (the scripted motion's reach, grasp, lift...)
 
 
 @pytest.fixture(scope='module')
@@ -34,10 +34,10 @@ def demo_run(tmp_path_factory):
     bag = tmp / 'bag'
     summary = tmp / 'summary.json'
     cmd = [sys.executable, '-m', 'anyteleop_bringup.cli', 'launch', os.path.join(ROOT, 'config/graphs/demo.yaml'),
-           f'bag:={bag}', f'summary:={summary}', 'port:=0', '--duration', str(DURATION)]
+           f'bag:={bag}', f'summary:={summary}', 'port:=0', f'duration:={DURATION}', '--duration', str(DURATION + 600)]
     proc = process.spawn(cmd, env=dict(os.environ, PYTHONUNBUFFERED='1'), cwd=ROOT)
     try:
-        out, _ = proc.communicate(timeout=DURATION + 400)
+        out, _ = proc.communicate(timeout=DURATION + 700)
     finally:
         process.stop(proc)
     (tmp / 'launch.log').write_text(out)
@@ -49,7 +49,9 @@ def test_demo_runs_and_prints_status_and_summary(demo_run):
     assert code == 0, out[-5000:]
     assert 'web viewer: http://127.0.0.1:' in out
     assert 'status: ' in out and 'cam0_detector' in out
+    assert 'pipeline up' in out and 'node monitor finished (exit code 0)' in out      # ended by its duration
     assert 'profile (per node' in out and 'detection' in out and 'motion' in out
+    assert 'end-to-end latency /robot0/motion' in out
     assert summary.exists()
     assert f'bag {bag} finalised' in out
 

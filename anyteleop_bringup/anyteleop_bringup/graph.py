@@ -225,12 +225,7 @@ def load_graph(path: str | Path, overrides: Mapping[str, object] | None = None,
     an executable does not exist (the launcher passes the real resolver).
     """
     path = Path(path)
-    if not path.exists():
-        raise GraphError(f'graph file {path} does not exist')
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as e:
-        raise GraphError(f'{path}: malformed YAML: {e}') from e
+    data = read_yaml(path, GraphError, 'graph file')
     if not isinstance(data, dict):
         raise GraphError(f'{path}: expected a mapping with a "nodes" list at the top level')
     unknown = set(data) - TOP_KEYS

@@ -6,26 +6,34 @@ state. On shutdown it prints the Table II-style profile (per module: mean +- std
 time, rate, input age) and writes it as JSON to ``summary_path`` (if set).
 
 Parameters: ``status_period`` (s, default 2.0; 0 disables the live line),
-``summary_path`` (str, default ''), ``banner`` (str: printed once at start, e.g. the viewer URL).
+``summary_path`` (str, default ''), ``banner`` (str: printed once at start, e.g. the viewer URL),
+``duration`` (s, default 0 = run until stopped): once the pipeline is up (a node of module
+``ready_module``, default ``detection``, reports a non-zero rate) run this long, then exit
+cleanly (with ``shutdown_on_exit`` in the graph, that ends the whole graph: start-up time such
+as the synthetic operator's first render does not eat into the demo).
 """
 from __future__ import annotations
 
 import sys
+import time
 from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
-from anyteleop_bringup.node_common import QOS_DIAGNOSTICS, parse_diagnostic_values, run_node
+from anyteleop_bringup.node_common import QOS_DIAGNOSTICS, declare_number, parse_diagnostic_values, run_node
 from anyteleop_bringup.profiling import GraphProfile
 
 
 class MonitorNode(Node):
     def __init__(self) -> None:
         super().__init__('monitor')
-        period = float(self.declare_parameter('status_period', 2.0).value)
+        period = declare_number(self, 'status_period', 2.0, 'seconds between status lines (0: none)')
         self.summary_path = self.declare_parameter('summary_path', '').value
         banner = self.declare_parameter('banner', '').value
+        self.duration = declare_number(self, 'duration', 0.0, 'seconds to run once the pipeline is up (0: no limit)')
+        self.ready_module = self.declare_parameter('ready_module', 'detection').value
+        self.ready_at: float | None = None
         self.profile = GraphProfile()
         self.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, QOS_DIAGNOSTICS)
         if period > 0:
@@ -35,7 +43,16 @@ class MonitorNode(Node):
 
     def on_diagnostics(self, msg: DiagnosticArray) -> None:
         for st in msg.status:
-            self.profile.add(st.name, st.hardware_id or 'unknown', parse_diagnostic_values(st))
+            values = parse_diagnostic_values(st)
+            self.profile.add(st.name, st.hardware_id or 'unknown', values)
+            rate = values.get('rate_hz')
+            if (self.ready_at is None and st.hardware_id == self.ready_module and isinstance(rate, float)
+                    and rate > 0):
+                self.ready_at = time.monotonic()
+                print(f'pipeline up ({st.name} at {rate:.0f} Hz)'
+                      + (f': running for {self.duration:g} s' if self.duration > 0 else ''), flush=True)
+        if self.duration > 0 and self.ready_at is not None and time.monotonic() - self.ready_at >= self.duration:
+            raise SystemExit(0)
 
     def print_status(self) -> None:
         print(f'status: {self.profile.live_line()}', flush=True)
@@ -54,7 +71,10 @@ class MonitorNode(Node):
 
 
 def main(args=None) -> int:
-    return run_node(MonitorNode, args)
+    try:
+        return run_node(MonitorNode, args)
+    except SystemExit as e:          # the duration elapsed: a clean exit (the graph's cue to stop)
+        return int(e.code or 0)
 
 
 if __name__ == '__main__':

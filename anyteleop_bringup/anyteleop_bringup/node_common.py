@@ -78,6 +78,17 @@ def matrix_to_pose(T: np.ndarray, pose: Pose | None = None) -> Pose:
     return pose
 
 
+def declare_number(node: Node, name: str, default: float, description: str = '') -> float:
+    """Declare a float parameter that also accepts an integer (``duration:=20`` from a graph or the
+    command line is an INTEGER to ROS, which a plain DOUBLE declaration rejects)."""
+    from rcl_interfaces.msg import ParameterDescriptor
+    value = node.declare_parameter(name, float(default),
+                                   ParameterDescriptor(description=description, dynamic_typing=True)).value
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f'parameter {name} must be a number, got {value!r}')
+    return float(value)
+
+
 def all_finite(*arrays) -> bool:
     return all(np.all(np.isfinite(np.asarray(a, dtype=float))) for a in arrays)
 

@@ -182,12 +182,7 @@ def _req(d: dict, key: str, where: str) -> Any:
 
 def load_registry(path: str | Path | None = None) -> Registry:
     path = Path(path) if path else project_root() / 'robots' / 'registry.yaml'
-    if not path.exists():
-        raise RobotConfigError(f'robot registry {path} does not exist')
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as e:
-        raise RobotConfigError(f'{path}: malformed YAML: {e}') from e
+    data = read_yaml(path, RobotConfigError, 'robot registry') or {}
     arms: dict[str, ArmSpec] = {}
     hands: dict[str, HandSpec] = {}
     for name, d in (data.get('arms') or {}).items():
@@ -273,12 +268,7 @@ def list_robots() -> list[str]:
 def load_robot_config(name_or_path: str | Path, registry: Registry | None = None) -> RobotConfig:
     """Load ``config/robots/<name>.yaml`` (or a path) into a RobotConfig."""
     path = robot_config_path(name_or_path)
-    if not path.exists():
-        raise RobotConfigError(f'robot config {path} does not exist (known robots: {list_robots()})')
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as e:
-        raise RobotConfigError(f'{path}: malformed YAML: {e}') from e
+    data = read_yaml(path, RobotConfigError, 'robot config', lambda: f'known robots: {list_robots()}') or {}
     reg = registry or load_registry()
     robot = _req(data, 'robot', str(path))
     arm_name = robot.get('arm', FLOATING_ARM)

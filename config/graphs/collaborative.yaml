@@ -3,11 +3,12 @@
 # its own namespace) and one central server: the shared handover scene with two
 # robots, retargeting + motion per robot, one web viewer both operators open.
 #
-#   .venv/bin/anyteleop launch config/graphs/collaborative.yaml --duration 60
+#   .venv/bin/anyteleop launch config/graphs/collaborative.yaml duration:=60
 # On two machines: run the operator parts on the operator hosts and the rest on
 # the server (same ROS_DOMAIN_ID; see README "Several machines").
 description: two operators, two UR5 + Allegro robots, one shared handover scene
 args:
+  duration: 0                   # s of demo once the pipeline is up (0 = until Ctrl-C)
   bag: "bags/collab_{stamp}"
   summary: results/collab_summary.json
   port: 7070
@@ -22,6 +23,7 @@ include:
     args: {robot_ns: /robot1, robot: ur5_allegro, operator: /operator1}
   - file: config/graphs/parts/sim_scene.yaml
     args:
+      duration: "${arg:duration}"
       scene: handover
       operators: [operator0, operator1]
       bag: "${arg:bag}"

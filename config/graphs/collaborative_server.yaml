@@ -3,6 +3,7 @@
 # operator units (collaborative_operator.yaml) run elsewhere.
 description: collaborative server (scene, two robots, viewer, recorder)
 args:
+  duration: 0                   # s of demo once the pipeline is up (0 = until Ctrl-C)
   bag: "bags/collab_{stamp}"
   summary: results/collab_summary.json
   port: 7070
@@ -14,6 +15,7 @@ include:
     args: {robot_ns: /robot1, robot: ur5_allegro, operator: /operator1}
   - file: config/graphs/parts/sim_scene.yaml
     args:
+      duration: "${arg:duration}"
       scene: handover
       operators: [operator0, operator1]
       bag: "${arg:bag}"

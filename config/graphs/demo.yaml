@@ -4,11 +4,12 @@
 #   synthetic_camera -> hand_detector -> fusion -> retargeting -> motion (120 Hz)
 #     -> sim_bridge (pybullet, relocate task) -> web_viewer ; recorder ; monitor
 #
-#   .venv/bin/anyteleop launch config/graphs/demo.yaml --duration 60 [motion:=relocate] [hand:=left]
+#   .venv/bin/anyteleop launch config/graphs/demo.yaml duration:=60 [motion:=relocate] [hand:=left]
 # Other inputs: demo_video.yaml (the real hand video), synthetic_rgb.yaml, synthetic_two_rgbd.yaml,
 # webcam_rgb.yaml, realsense_rgbd.yaml, realsense_two_rgbd.yaml; two operators: collaborative.yaml.
 description: full teleoperation graph on the synthetic operator (1 RGB-D camera), UR5 + Allegro, relocate
 args:
+  duration: 0                   # s of demo once the pipeline is up (0 = until Ctrl-C)
   robot: ur5_allegro
   motion: teleop_demo
   hand: right
@@ -25,7 +26,7 @@ include:
   - file: config/graphs/parts/robot.yaml
     args: {robot_ns: /robot0, robot: "${arg:robot}", operator: /operator0}
   - file: config/graphs/parts/sim_scene.yaml
-    args: {scene: "${arg:scene}", robots: ["robot0:${arg:robot}"], bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}", viewer_host: "${arg:viewer_host}",
+    args: {duration: "${arg:duration}", scene: "${arg:scene}", robots: ["robot0:${arg:robot}"], bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}", viewer_host: "${arg:viewer_host}",
            record_topics: [/operator0/cam0/hand_detection, /operator0/cam0/ground_truth, /operator0/operator_hand,
                            /robot0/hand_target, /robot0/wrist_target, /robot0/joint_command, /robot0/joint_states,
                            /scene/object_poses, /scene/task_state, /diagnostics]}

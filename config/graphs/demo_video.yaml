@@ -3,6 +3,7 @@
 #   .venv/bin/anyteleop launch config/graphs/demo_video.yaml [video:=<file>]
 description: full teleoperation graph on a video file (RGB only), UR5 + Allegro, relocate
 args:
+  duration: 0                   # s of demo once the pipeline is up (0 = until Ctrl-C)
   video: ${shared_data}/human_hand_video.mp4
   robot: ur5_allegro
   scene: relocate
@@ -15,4 +16,4 @@ include:
   - file: config/graphs/parts/robot.yaml
     args: {robot_ns: /robot0, robot: "${arg:robot}", operator: /operator0}
   - file: config/graphs/parts/sim_scene.yaml
-    args: {scene: "${arg:scene}", robots: ["robot0:${arg:robot}"], bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}"}
+    args: {duration: "${arg:duration}", scene: "${arg:scene}", robots: ["robot0:${arg:robot}"], bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}"}

@@ -2,6 +2,7 @@
 # arm) in the relocate scene, on the synthetic operator (1 RGB-D camera).
 description: synthetic operator -> floating Allegro hand (6-DOF wrist), relocate
 args:
+  duration: 0                   # s of demo once the pipeline is up (0 = until Ctrl-C)
   motion: teleop_demo
   bag: "bags/floating_{stamp}"
   summary: results/floating_summary.json
@@ -12,4 +13,4 @@ include:
   - file: config/graphs/parts/robot.yaml
     args: {robot_ns: /robot0, robot: floating_allegro, operator: /operator0}
   - file: config/graphs/parts/sim_scene.yaml
-    args: {scene: relocate_floating, bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}"}
+    args: {duration: "${arg:duration}", scene: relocate_floating, bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}"}

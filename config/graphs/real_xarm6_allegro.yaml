@@ -9,6 +9,7 @@ args:
   camera_info: ""
   fake_driver: false              # true: fake_ros2_control stands in for the drivers (no hardware)
   bag: "bags/real_{stamp}"
+  duration: 0                     # s once the pipeline is up (0 = until Ctrl-C)
   port: 7070
 include:
   - file: config/graphs/parts/operator_camera.yaml
@@ -42,4 +43,5 @@ nodes:
   - name: monitor
     package: anyteleop_bringup
     executable: monitor
-    parameters: {banner: "web viewer: http://127.0.0.1:${arg:port}/"}
+    parameters: {banner: "web viewer: http://127.0.0.1:${arg:port}/", duration: "${arg:duration}"}
+    shutdown_on_exit: true

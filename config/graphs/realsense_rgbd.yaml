@@ -2,6 +2,7 @@
 # to colour, intrinsics from the device. serial:=<number> selects one camera.
 description: RealSense (RGB-D) -> full teleoperation graph
 args:
+  duration: 0                   # s of demo once the pipeline is up (0 = until Ctrl-C)
   serial: ""
   robot: ur5_allegro
   scene: relocate
@@ -14,4 +15,4 @@ include:
   - file: config/graphs/parts/robot.yaml
     args: {robot_ns: /robot0, robot: "${arg:robot}", operator: /operator0}
   - file: config/graphs/parts/sim_scene.yaml
-    args: {scene: "${arg:scene}", robots: ["robot0:${arg:robot}"], bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}"}
+    args: {duration: "${arg:duration}", scene: "${arg:scene}", robots: ["robot0:${arg:robot}"], bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}"}

@@ -3,6 +3,7 @@
 #   .venv/bin/anyteleop launch config/graphs/realsense_two_rgbd.yaml serial0:=<n> serial1:=<n>
 description: two RealSense (RGB-D) -> fusion -> full teleoperation graph
 args:
+  duration: 0                   # s of demo once the pipeline is up (0 = until Ctrl-C)
   serial0: ""
   serial1: ""
   calibration_file: calibration/operator0.yaml
@@ -29,4 +30,4 @@ include:
   - file: config/graphs/parts/robot.yaml
     args: {robot_ns: /robot0, robot: "${arg:robot}", operator: /operator0}
   - file: config/graphs/parts/sim_scene.yaml
-    args: {scene: "${arg:scene}", robots: ["robot0:${arg:robot}"], bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}"}
+    args: {duration: "${arg:duration}", scene: "${arg:scene}", robots: ["robot0:${arg:robot}"], bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}"}

@@ -1,6 +1,7 @@
 # The synthetic operator seen by one RGB camera (no depth): wrist pose from RGB only.
 description: synthetic operator (1 RGB camera) -> full teleoperation graph
 args:
+  duration: 0                   # s of demo once the pipeline is up (0 = until Ctrl-C)
   motion: teleop_demo
   robot: ur5_allegro
   scene: relocate
@@ -13,4 +14,4 @@ include:
   - file: config/graphs/parts/robot.yaml
     args: {robot_ns: /robot0, robot: "${arg:robot}", operator: /operator0}
   - file: config/graphs/parts/sim_scene.yaml
-    args: {scene: "${arg:scene}", robots: ["robot0:${arg:robot}"], bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}"}
+    args: {duration: "${arg:duration}", scene: "${arg:scene}", robots: ["robot0:${arg:robot}"], bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}"}

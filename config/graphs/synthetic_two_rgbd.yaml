@@ -2,6 +2,7 @@
 # fused with self-calibration (the motion starts with the spread-fingers pose).
 description: synthetic operator (2 RGB-D cameras) -> fusion -> full teleoperation graph
 args:
+  duration: 0                   # s of demo once the pipeline is up (0 = until Ctrl-C)
   motion: teleop_demo
   robot: ur5_allegro
   scene: relocate
@@ -22,4 +23,4 @@ include:
   - file: config/graphs/parts/robot.yaml
     args: {robot_ns: /robot0, robot: "${arg:robot}", operator: /operator0}
   - file: config/graphs/parts/sim_scene.yaml
-    args: {scene: "${arg:scene}", robots: ["robot0:${arg:robot}"], bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}"}
+    args: {duration: "${arg:duration}", scene: "${arg:scene}", robots: ["robot0:${arg:robot}"], bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}"}

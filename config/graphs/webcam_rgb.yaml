@@ -3,6 +3,7 @@
 #   .venv/bin/anyteleop launch config/graphs/webcam_rgb.yaml device:=0
 description: webcam (RGB) -> full teleoperation graph
 args:
+  duration: 0                   # s of demo once the pipeline is up (0 = until Ctrl-C)
   device: "0"
   camera_info: ""
   robot: ur5_allegro
@@ -17,4 +18,4 @@ include:
   - file: config/graphs/parts/robot.yaml
     args: {robot_ns: /robot0, robot: "${arg:robot}", operator: /operator0}
   - file: config/graphs/parts/sim_scene.yaml
-    args: {scene: "${arg:scene}", robots: ["robot0:${arg:robot}"], bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}"}
+    args: {duration: "${arg:duration}", scene: "${arg:scene}", robots: ["robot0:${arg:robot}"], bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}"}

@@ -12,6 +12,7 @@ args:
   port: 7070
   viewer_host: 127.0.0.1        # 0.0.0.0 only inside a container whose port is published on loopback
   seed: 0
+  duration: 0                     # s of demo once the pipeline is up (0 = until stopped); then the graph ends
 nodes:
   - name: sim
     package: anyteleop_sim_bridge
@@ -31,5 +32,6 @@ nodes:
   - name: monitor
     package: anyteleop_bringup
     executable: monitor
-    parameters: {summary_path: "${arg:summary}", status_period: 2.0,
+    parameters: {summary_path: "${arg:summary}", status_period: 2.0, duration: "${arg:duration}",
                  banner: "web viewer: http://127.0.0.1:${arg:port}/"}
+    shutdown_on_exit: true
