@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
+from anyteleop_bringup.yamlio import read_yaml
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 FLOATING_ARM = 'floating'

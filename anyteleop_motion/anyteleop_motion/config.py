@@ -55,9 +55,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from anyteleop_bringup.robots import RobotConfig, RobotConfigError, project_root
+from anyteleop_bringup.yamlio import read_yaml
 
 
 class _Reader:
@@ -288,12 +287,7 @@ def _scene_file(value: Any, where: str, path: str) -> list[Obstacle]:
         p = project_root() / 'config' / 'scenes' / f'{value}.yaml'
     elif not p.is_absolute():
         p = project_root() / p
-    if not p.exists():
-        raise RobotConfigError(f'{path}: {where}: scene file {p} does not exist')
-    try:
-        data = yaml.safe_load(p.read_text()) or {}
-    except yaml.YAMLError as e:
-        raise RobotConfigError(f'{p}: malformed YAML: {e}') from e
+    data = read_yaml(p, RobotConfigError, f'{path}: {where}: scene file') or {}
     if not isinstance(data, dict) or 'obstacles' not in data:
         raise RobotConfigError(f'{p}: missing key \'obstacles\' (referenced by {path}: {where})')
     return _obstacles(data['obstacles'], 'obstacles', str(p))

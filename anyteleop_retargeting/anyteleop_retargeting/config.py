@@ -42,10 +42,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
-
 from anyteleop_bringup.robots import RobotConfigError, resolve_uri
 from anyteleop_bringup.transforms import rpy_to_matrix
+from anyteleop_bringup.yamlio import read_yaml_mapping
 
 
 class ConfigError(ValueError):
@@ -172,15 +171,7 @@ def _resolve_urdf(uri: str, base: Path, where: str) -> Path:
 
 
 def _read_yaml(path: Path) -> dict:
-    if not path.exists():
-        raise ConfigError(f'retargeting config {path} does not exist')
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as e:
-        raise ConfigError(f'{path}: malformed YAML: {e}') from e
-    if not isinstance(data, dict):
-        raise ConfigError(f'{path}: expected a mapping at the top level')
-    return data
+    return read_yaml_mapping(path, ConfigError, 'retargeting config')
 
 
 # ----------------------------------------------------------------------------- own format

@@ -38,9 +38,8 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
-import yaml
-
 from anyteleop_bringup.robots import compose_urdf, load_robot_config, project_root
+from anyteleop_bringup.yamlio import read_yaml
 
 from anyteleop_sim_bridge.commands import CommandValidator, JointCommand, Rejection, TrajectoryPoint
 
@@ -203,13 +202,8 @@ def real_config_path(name_or_path: str | Path) -> Path:
 
 def load_real_config(name_or_path: str | Path, robot_override: str | None = None) -> RealBridgeConfig:
     path = real_config_path(name_or_path)
-    if not path.exists():
-        known = sorted(q.stem for q in (project_root() / 'config' / 'real').glob('*.yaml'))
-        raise RealConfigError(f'real bridge config {path} does not exist (known: {known})')
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as e:
-        raise RealConfigError(f'{path}: malformed YAML: {e}') from e
+    data = read_yaml(path, RealConfigError, 'real bridge config',
+                     lambda: f'known: {sorted(q.stem for q in (project_root() / "config" / "real").glob("*.yaml"))}')
     return parse_real_config(data, path, robot_override)
 
 

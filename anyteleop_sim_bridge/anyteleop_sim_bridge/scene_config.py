@@ -36,9 +36,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
-
 from anyteleop_bringup.robots import project_root
+from anyteleop_bringup.yamlio import read_yaml
 
 SHAPES = ('box', 'cylinder', 'sphere')
 MODELS = ('mug', 'door')
@@ -269,12 +268,7 @@ def list_scenes() -> list[str]:
 def load_scene(name_or_path: str | Path) -> SceneSpec:
     """Load ``config/scenes/<name>.yaml`` (or a path)."""
     path = scene_path(name_or_path)
-    if not path.exists():
-        raise SceneConfigError(f'scene file {path} does not exist (known scenes: {list_scenes()})')
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as e:
-        raise SceneConfigError(f'{path}: malformed YAML: {e}') from e
+    data = read_yaml(path, SceneConfigError, 'scene file', lambda: f'known scenes: {list_scenes()}')
     return parse_scene(data, path, path.stem)
 
 
