@@ -39,12 +39,12 @@ from trajectory_msgs.msg import JointTrajectory
 
 from anyteleop_bringup.node_common import (QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, run_node,
                                            stamp_to_sec)
+from anyteleop_bringup.scenes import load_scene, override_robots
 from anyteleop_bringup.stats import RollingStats
 from anyteleop_msgs.msg import ObjectPoses, TaskState
 
 from anyteleop_sim_bridge.commands import Rejection, points_from_msg
 from anyteleop_sim_bridge.episode import STATE_NAMES, EpisodeTracker
-from anyteleop_sim_bridge.scene_config import load_scene, override_robots
 from anyteleop_sim_bridge.simulation import Simulation
 
 

@@ -19,11 +19,11 @@ import numpy as np
 import pybullet as pb
 
 from anyteleop_bringup.robots import load_robot_config
+from anyteleop_bringup.scenes import ObjectSpec, SceneConfigError, SceneSpec
 from anyteleop_bringup.transforms import matrix_to_quat, rpy_to_matrix
 
 from anyteleop_sim_bridge import objects as obj
 from anyteleop_sim_bridge.commands import JointCommand, Rejection, TrajectoryPoint
-from anyteleop_sim_bridge.scene_config import ObjectSpec, SceneConfigError, SceneSpec
 from anyteleop_sim_bridge.sim_robot import SimRobot, quiet_stdout
 
 OBJECT_SPINNING_FRICTION = 0.003

@@ -403,7 +403,7 @@ def main(argv=None) -> int:
     """``python -m anyteleop_sim_bridge.solvers --scene relocate --seed 0 [--gui]``: run a scripted solution."""
     import argparse
 
-    from anyteleop_sim_bridge.scene_config import load_scene
+    from anyteleop_bringup.scenes import load_scene
     ap = argparse.ArgumentParser(description='Solve a task scene with its scripted controller.')
     ap.add_argument('--scene', default='relocate')
     ap.add_argument('--seed', type=int, default=0)

@@ -37,9 +37,9 @@ import numpy as np
 import pybullet as pb
 
 from anyteleop_bringup.transforms import quat_to_matrix
+from anyteleop_bringup.scenes import SceneConfigError, parse_pose, parse_randomization
 
 from anyteleop_sim_bridge import objects as obj
-from anyteleop_sim_bridge.scene_config import SceneConfigError, parse_pose, parse_randomization
 
 if TYPE_CHECKING:
     from anyteleop_sim_bridge.simulation import Simulation
