@@ -21,7 +21,7 @@ from typing import Callable, Iterable
 import numpy as np
 
 from anyteleop_bringup.bag import read_bag
-from anyteleop_bringup.transforms import matrix_to_quat, quat_to_matrix
+from anyteleop_bringup.transforms import matrix_to_quat, matrix_to_rpy, quat_to_matrix
 
 EPISODE_RUNNING = 1  # anyteleop_msgs/TaskState.EPISODE_RUNNING
 
@@ -275,18 +275,6 @@ def to_floating_hand(joint_positions: np.ndarray, joint_names: list[str],
         out[i, 6:] = q[idx]
     out[:, 3:6] = np.unwrap(out[:, 3:6], axis=0)
     return out, list(FLOATING_JOINTS) + list(hand_joint_names)
-
-
-def matrix_to_rpy(R: np.ndarray) -> np.ndarray:
-    """Inverse of transforms.rpy_to_matrix (R = Rz(yaw) Ry(pitch) Rx(roll))."""
-    pitch = np.arcsin(-np.clip(R[2, 0], -1.0, 1.0))
-    if abs(np.cos(pitch)) > 1e-9:
-        roll = np.arctan2(R[2, 1], R[2, 2])
-        yaw = np.arctan2(R[1, 0], R[0, 0])
-    else:   # gimbal lock: put everything in yaw
-        roll = 0.0
-        yaw = np.arctan2(-R[0, 1], R[1, 1])
-    return np.array([roll, pitch, yaw])
 
 
 def pose7_to_matrix(p: np.ndarray) -> np.ndarray:

@@ -93,6 +93,18 @@ def rpy_to_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     ])
 
 
+def matrix_to_rpy(R: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`rpy_to_matrix` (R = Rz(yaw) Ry(pitch) Rx(roll))."""
+    pitch = np.arcsin(-np.clip(R[2, 0], -1.0, 1.0))
+    if abs(np.cos(pitch)) > 1e-9:
+        roll = np.arctan2(R[2, 1], R[2, 2])
+        yaw = np.arctan2(R[1, 0], R[0, 0])
+    else:   # gimbal lock: put everything in yaw
+        roll = 0.0
+        yaw = np.arctan2(-R[0, 1], R[1, 1])
+    return np.array([roll, pitch, yaw])
+
+
 def make_transform(R: np.ndarray | None = None, t=None) -> np.ndarray:
     T = np.eye(4)
     if R is not None:
