@@ -10,12 +10,14 @@ the key. Formats accepted:
   ``{shape: sphere, radius: r}``, ``{shape: cylinder, radius: r, length: l}``
   (along z; ``height`` accepted), ``{shape: mesh, mesh: path.stl|.obj|.dae,
   scale: s}``, each with an optional ``color`` / ``rgba`` ([r, g, b(, a)] in 0..1);
-* a **scene file** (``config/scenes/<name>.yaml``, written by the simulation
-  module): the viewer reads ``robots`` (name -> ``{robot: <config>,
-  base_pose|base|pose: <pose>}``, or a list of entries with ``name``),
-  ``table`` (a shape with ``pose``) and ``objects`` (name -> shape with an
-  optional initial ``pose``, or a list of entries with ``name``); other keys
-  are ignored. Object poses then follow ``/scene/object_poses``.
+* a **scene file** (``config/scenes/<name>.yaml``): parsed and checked by
+  the simulation's parser (:mod:`anyteleop_bringup.scenes`, the authority for
+  the format); the viewer draws its ``robots``, ``table`` (a box of its
+  ``size``) and ``objects`` (each its ``shape``; an authored model without
+  one as a placeholder box). It also takes a shorthand: ``robots`` /
+  ``objects`` as a mapping name -> entry, a pose under ``base_pose`` /
+  ``pose`` / ``base``, in any pose form above. Object poses then follow
+  ``/scene/object_poses``.
 * a **workspace** of a robot (its config's ``motion.workspace`` or top-level
   ``workspace``): ``{min: [x, y, z], max: [x, y, z]}`` or ``{center: [...],
   size: [...]}``, in the robot base frame.
@@ -28,14 +30,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from meshcat import geometry as mg
 
-from anyteleop_bringup.transforms import make_transform, quat_to_matrix, rpy_to_matrix
+from anyteleop_bringup import scenes
+from anyteleop_bringup.transforms import make_transform, matrix_to_rpy, quat_to_matrix, rpy_to_matrix
+from anyteleop_bringup.yamlio import read_yaml_mapping
 
-
-class SceneConfigError(ValueError):
-    """A scene/viewer configuration is wrong; the message names where and which key."""
+#: one error class for the scene files and the viewer's own configuration (the message names where and which key)
+SceneConfigError = scenes.SceneConfigError
 
 
 DEFAULT_OBJECT_RGBA = (0.85, 0.45, 0.15, 1.0)
@@ -234,42 +236,80 @@ def _named_entries(value: Any, where: str) -> list[tuple[str, dict]]:
     raise SceneConfigError(f'{where}: expected a mapping or a list, got {type(value).__name__}')
 
 
-def _pose_of(d: dict, where: str, keys=('pose', 'base_pose', 'base', 'initial_pose')) -> np.ndarray:
-    for k in keys:
+_POSE_KEYS = ('pose', 'base_pose', 'base', 'initial_pose')
+
+
+def _pose_of(d: dict, where: str) -> np.ndarray:
+    for k in _POSE_KEYS:
         if k in d:
             return parse_pose(d[k], f'{where}.{k}')
     return np.eye(4)
 
 
-def load_scene_file(path: str | Path) -> SceneFile:
-    p = Path(path)
-    if not p.exists():
-        raise SceneConfigError(f'scene file {p} does not exist')
-    try:
-        data = yaml.safe_load(p.read_text()) or {}
-    except yaml.YAMLError as e:
-        raise SceneConfigError(f'{p}: malformed YAML: {e}') from e
-    if not isinstance(data, dict):
-        raise SceneConfigError(f'{p}: expected a mapping at the top level')
+def _with_pose(d: dict, key: str, where: str) -> dict:
+    """``d`` with its pose (any accepted key and form) as ``key: {xyz, rpy}``, the scene format's pose."""
+    T = _pose_of(d, where)                  # checks any form, the error naming the entry
+    raw = next((d[k] for k in _POSE_KEYS if k in d), None)
+    out = {k: v for k, v in d.items() if k not in _POSE_KEYS}
+    if isinstance(raw, dict) and set(raw) <= {'xyz', 'rpy'}:
+        out[key] = raw                      # already in the scene format: its numbers as written
+    else:
+        out[key] = {'xyz': [float(v) for v in T[:3, 3]], 'rpy': [float(v) for v in matrix_to_rpy(T[:3, :3])]}
+    return out
+
+
+def _scene_format(data: dict, p: Path) -> dict:
+    """The viewer's shorthand in the scene format of :mod:`anyteleop_bringup.scenes`.
+
+    Shorthand: everything nested under ``scene:``; ``robots`` / ``objects`` as a
+    mapping name -> entry; a robot's ``config`` for ``robot``; a pose under
+    ``pose``, ``base_pose``, ``base`` or ``initial_pose``, in any form of
+    :func:`parse_pose` (errors name the entry: ``robots.<name>.base.xyz``).
+    """
     if isinstance(data.get('scene'), dict) and not ({'robots', 'objects', 'table'} & set(data)):
         data = data['scene']     # a file that nests everything under "scene:"
+    out = dict(data)
+    if data.get('robots') is not None:
+        out['robots'] = []
+        for name, d in _named_entries(data['robots'], f'{p}: robots'):
+            d = dict(d)
+            if 'robot' not in d and 'config' in d:
+                d['robot'] = d.pop('config')
+            out['robots'].append(_with_pose({'name': name, **d}, 'base', f'{p}: robots.{name}'))
+    if data.get('objects') is not None:
+        out['objects'] = [_with_pose({'name': name, **d}, 'pose', f'{p}: objects.{name}')
+                          for name, d in _named_entries(data['objects'], f'{p}: objects')]
+    if isinstance(data.get('table'), dict):
+        out['table'] = _with_pose(data['table'], 'pose', f'{p}: table')
+    return out
+
+
+def _pose_matrix(pose: scenes.Pose) -> np.ndarray:
+    return make_transform(rpy_to_matrix(*pose.rpy), pose.xyz)
+
+
+def load_scene_file(path: str | Path) -> SceneFile:
+    """A scene file as the viewer draws it, checked by the simulation's parser (:mod:`anyteleop_bringup.scenes`).
+
+    The drawn shape of an object is its ``shape`` (an authored model without one
+    is a placeholder box); the table is a box of its ``size`` (``color``
+    optional); a robot's ``home`` must be a mapping joint -> position.
+    """
+    p = Path(path)
+    data = _scene_format(read_yaml_mapping(p, SceneConfigError, 'scene file', empty_ok=True), p)
+    spec = scenes.parse_scene(data, p, p.stem)
     scene = SceneFile(path=p)
-    for name, d in _named_entries(data.get('robots'), f'{p}: robots'):
-        cfg = d.get('robot', d.get('config'))
-        scene.robots[name] = RobotPlacement(name, str(cfg) if cfg else None,
-                                            _pose_of(d, f'{p}: robots.{name}'),
-                                            parse_joint_map(d.get('home'), f'{p}: robots.{name}.home'))
-    table = data.get('table')
-    if table is not None:
-        if not isinstance(table, dict):
-            raise SceneConfigError(f'{p}: table: expected a mapping')
-        t = dict(table)
-        t.setdefault('shape', 'box')
-        scene.table = SceneObject('table', parse_shape(t, f'{p}: table', p.parent, DEFAULT_TABLE_RGBA),
-                                  _pose_of(t, f'{p}: table'))
-    for name, d in _named_entries(data.get('objects'), f'{p}: objects'):
-        scene.objects[name] = SceneObject(name, parse_shape(d, f'{p}: objects.{name}', p.parent),
-                                          _pose_of(d, f'{p}: objects.{name}'))
+    for r in spec.robots:
+        scene.robots[r.name] = RobotPlacement(r.name, r.robot, _pose_matrix(r.base),
+                                              parse_joint_map(r.home, f'{p}: robots.{r.name}.home'))
+    if spec.table is not None:
+        t = data['table']
+        shape = {'shape': 'box', 'size': list(spec.table.size), 'color': t.get('color', t.get('rgba'))}
+        scene.table = SceneObject('table', parse_shape(shape, f'{p}: table', p.parent, DEFAULT_TABLE_RGBA),
+                                  _pose_matrix(spec.table.pose))
+    for o, d in zip(spec.objects, data.get('objects') or []):
+        scene.objects[o.name] = SceneObject(o.name, parse_shape(d, f'{p}: objects.{o.name}', p.parent),
+                                            _pose_matrix(o.pose))
     return scene
 
 
