@@ -59,14 +59,16 @@ class CameraPublisher:
         stamp_msg(img.header, frame.stamp_ns)
         fill_image(img, frame.rgb, 'rgb8')
         self._info.header.stamp = img.header.stamp
-        self.color.publish(img)
+        # camera_info first, depth before colour: a detector that processes on the colour image has
+        # the intrinsics and the depth of that very frame already
         self.color_info.publish(self._info)
         if self.depth is not None and frame.depth_mm is not None:
             d = Image()
             d.header = img.header
             fill_image(d, frame.depth_mm, '16UC1')
-            self.depth.publish(d)
             self.depth_info.publish(self._info)
+            self.depth.publish(d)
+        self.color.publish(img)
 
 
 class CameraDriver(Node):

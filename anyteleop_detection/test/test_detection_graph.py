@@ -196,3 +196,33 @@ def test_camera_driver_missing_devices_exit_with_a_named_error(tmp_path):
                      ros_args=['-p', f'video_path:={tmp_path}/missing.mp4']) as cam:
         code = cam.wait(60)
     assert code == 2 and 'missing.mp4 does not exist' in cam.output()
+
+
+def test_consumer_pacing_processes_every_frame_with_file_intrinsics(tmp_path):
+    """Offline mode: the driver sends the next frame only after the detector answered the previous one;
+    intrinsics from a camera_info YAML (for 1280x720) follow the crop/resize to 640x480."""
+    from anyteleop_detection.camera_model import save_camera_info_yaml
+    video = shared_data('human_hand_video.mp4')
+    calib = tmp_path / 'cam0.yaml'
+    save_camera_info_yaml(CameraIntrinsics(1280, 720, 910.0, 905.0, 641.0, 362.0), calib)
+    n = 40
+    with TopicProbe() as probe:
+        probe.subscribe(DET, HandDetection)
+        probe.subscribe(f'{NS}/cam0/color/camera_info', CameraInfo, QOS_IMAGE, keep=5)
+        probe.subscribe(f'{NS}/cam0/color/image_raw', Image, QOS_IMAGE, keep=2)   # the 2nd reader awaited
+        with NodeProcess('anyteleop_detection', 'hand_detector', name='detector',
+                         ros_args=['-r', f'__ns:={NS}', '-p', 'model:=lite']) as det:
+            probe.wait_for_publishers(DET, timeout=60)      # the probe will see the first detection
+            with NodeProcess('anyteleop_detection', 'camera_driver', name='driver', ros_args=[
+                    '-r', f'__ns:={NS}', '-p', f'video_path:={video}', '-p', 'width:=640', '-p', 'height:=480',
+                    '-p', 'pace:=consumer', '-p', f'max_frames:={n}', '-p', 'wait_for_subscribers:=2',
+                    '-p', f'camera_info_file:={calib}']) as cam:
+                wait_for(lambda: probe.count(DET) >= n, 120, f'{n} detections', cam, det)
+                info = probe.last(f'{NS}/cam0/color/camera_info')
+                msgs = probe.get(DET)
+    stamps = [stamp_to_ns(m.header.stamp) for m in msgs]
+    assert len(set(stamps)) == n                       # every frame, once
+    assert sum(m.state != HandDetection.STATE_LOST for m in msgs) >= n - 1
+    # 1280x720 -> centre crop 960x720 -> 640x480: scale 2/3, cx shifted by the 160 px crop
+    assert np.isclose(info.k[0], 910.0 * 2 / 3) and np.isclose(info.k[4], 905.0 * 2 / 3)
+    assert np.isclose(info.k[2], (641.0 - 160 + 0.5) * 2 / 3 - 0.5)
