@@ -42,3 +42,30 @@ def read_yaml_mapping(path: str | Path, error_cls: type[Exception], what: str,
     if not isinstance(data, dict):
         raise error_cls(f'{path}: expected a mapping at the top level')
     return data
+
+
+def select_entry(name_or_path: str, load: Callable[[str | None], dict], kind: str, title: str | None = None) -> Any:
+    """One entry of a YAML library of named entries (rigs, motions, ...).
+
+    ``name_or_path``: a name in the default library (``load(None)``), a file
+    ``path.yaml`` holding a single entry, or ``path.yaml:name``. KeyError for an
+    unknown name ("unknown <title>" with the known ones), ValueError for a file
+    of several entries without a name.
+    """
+    path, name = name_or_path, ''
+    head, sep, tail = name_or_path.rpartition(':')
+    if sep and head.endswith(('.yaml', '.yml')):
+        path, name = head, tail
+    if path.endswith(('.yaml', '.yml')):
+        entries = load(path)
+        if name:
+            if name not in entries:
+                raise KeyError(f'{path}: no {kind} {name!r}; has {", ".join(entries)}')
+            return entries[name]
+        if len(entries) != 1:
+            raise ValueError(f'{path}: holds {len(entries)} {kind}s; name one as {path}:<{kind}>')
+        return next(iter(entries.values()))
+    entries = load(None)
+    if name_or_path not in entries:
+        raise KeyError(f'unknown {title or kind} {name_or_path!r}; known: {", ".join(entries)}')
+    return entries[name_or_path]

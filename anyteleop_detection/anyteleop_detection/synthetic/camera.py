@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 from anyteleop_bringup.transforms import make_transform
+from anyteleop_bringup.yamlio import select_entry
 
 RIGS_FILE = Path(__file__).with_name('rigs.yaml')
 
@@ -167,20 +168,4 @@ def load_rigs(path: str | Path | None = None) -> dict[str, dict[str, VirtualCame
 
 def rig(name_or_path: str = 'front') -> dict[str, VirtualCamera]:
     """A rig by name (from ``rigs.yaml``) or the single rig of a YAML file path (``path[:name]``)."""
-    path, name = name_or_path, ''
-    head, sep, tail = name_or_path.rpartition(':')
-    if sep and head.endswith(('.yaml', '.yml')):
-        path, name = head, tail
-    if path.endswith(('.yaml', '.yml')):
-        rigs = load_rigs(path)
-        if name:
-            if name not in rigs:
-                raise KeyError(f'{path}: no rig {name!r}; has {", ".join(rigs)}')
-            return rigs[name]
-        if len(rigs) != 1:
-            raise ValueError(f'{path}: holds {len(rigs)} rigs; name one as {path}:<rig>')
-        return next(iter(rigs.values()))
-    rigs = load_rigs()
-    if name_or_path not in rigs:
-        raise KeyError(f'unknown camera rig {name_or_path!r}; known: {", ".join(rigs)}')
-    return rigs[name_or_path]
+    return select_entry(name_or_path, load_rigs, 'rig', 'camera rig')

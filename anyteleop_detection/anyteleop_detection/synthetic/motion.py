@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 from anyteleop_bringup.transforms import make_transform, matrix_to_quat, quat_to_matrix
+from anyteleop_bringup.yamlio import select_entry
 
 from anyteleop_detection.synthetic import hand_model as hm
 
@@ -265,20 +266,4 @@ def load_motions(path: str | Path | None = None) -> dict[str, Motion]:
 
 def motion(name_or_path: str = 'teleop_demo') -> Motion:
     """A motion by name (``motions.yaml``) or from a YAML file (``file.yaml`` or ``file.yaml:name``)."""
-    path, name = name_or_path, ''
-    head, sep, tail = name_or_path.rpartition(':')
-    if sep and head.endswith(('.yaml', '.yml')):
-        path, name = head, tail
-    if path.endswith(('.yaml', '.yml')):
-        motions = load_motions(path)
-        if name:
-            if name not in motions:
-                raise KeyError(f'{path}: no motion {name!r}; has {", ".join(motions)}')
-            return motions[name]
-        if len(motions) != 1:
-            raise ValueError(f'{path}: holds {len(motions)} motions; name one as {path}:<motion>')
-        return next(iter(motions.values()))
-    motions = load_motions()
-    if name_or_path not in motions:
-        raise KeyError(f'unknown motion {name_or_path!r}; known: {", ".join(motions)}')
-    return motions[name_or_path]
+    return select_entry(name_or_path, load_motions, 'motion')
