@@ -48,6 +48,19 @@ void main() {
 }
 """
 
+# per-pixel uniform noise in [-noise_amp, noise_amp] per channel, new with each seed (both colour shaders)
+_PIXEL_NOISE = """
+float hash(vec2 p) {
+    vec3 p3 = fract(vec3(p.xyx) * 0.1031 + seed);
+    p3 += dot(p3, p3.yzx + 33.33);
+    return fract((p3.x + p3.y) * p3.z);
+}
+vec3 pixel_noise() {
+    return (vec3(hash(gl_FragCoord.xy), hash(gl_FragCoord.yx + 7.0), hash(gl_FragCoord.xy + 13.0)) - 0.5)
+           * 2.0 * noise_amp;
+}
+"""
+
 _FRAG = """
 #version 330
 uniform vec3 key_dir;      // towards the lights, optical frame
@@ -62,11 +75,7 @@ in vec3 v_normal;
 in vec3 v_color;
 layout(location = 0) out vec4 f_color;
 layout(location = 1) out float f_depth;
-float hash(vec2 p) {
-    vec3 p3 = fract(vec3(p.xyx) * 0.1031 + seed);
-    p3 += dot(p3, p3.yzx + 33.33);
-    return fract((p3.x + p3.y) * p3.z);
-}
+""" + _PIXEL_NOISE + """
 void main() {
     vec3 n = normalize(v_normal);
     vec3 view = normalize(-v_pos);
@@ -80,8 +89,7 @@ void main() {
     vec3 lin = albedo * (ambient + light_levels.x * key + light_levels.y * fill)
              + vec3(light_levels.z * rim * 0.6) * albedo + vec3(spec * light_levels.x);
     vec3 c = pow(clamp(lin, 0.0, 1.0), vec3(1.0 / 2.2));
-    c += (vec3(hash(gl_FragCoord.xy), hash(gl_FragCoord.yx + 7.0), hash(gl_FragCoord.xy + 13.0)) - 0.5)
-         * 2.0 * noise_amp;
+    c += pixel_noise();
     f_color = vec4(c, 1.0);
     f_depth = v_pos.z;
 }
@@ -103,15 +111,10 @@ uniform float seed;
 in vec2 v_uv;
 layout(location = 0) out vec4 f_color;
 layout(location = 1) out float f_depth;
-float hash(vec2 p) {
-    vec3 p3 = fract(vec3(p.xyx) * 0.1031 + seed);
-    p3 += dot(p3, p3.yzx + 33.33);
-    return fract((p3.x + p3.y) * p3.z);
-}
+""" + _PIXEL_NOISE + """
 void main() {
     vec3 c = texture(tex, v_uv).rgb;
-    c += (vec3(hash(gl_FragCoord.xy), hash(gl_FragCoord.yx + 7.0), hash(gl_FragCoord.xy + 13.0)) - 0.5)
-         * 2.0 * noise_amp;
+    c += pixel_noise();
     f_color = vec4(c, 0.0);   // alpha 0: background
     f_depth = bg_depth;
 }
