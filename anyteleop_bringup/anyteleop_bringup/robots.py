@@ -384,16 +384,23 @@ def compose_urdf(cfg: RobotConfig) -> str:
     return ET.tostring(root, encoding='unicode')
 
 
-def composed_urdf_path(cfg: RobotConfig, cache_dir: str | Path | None = None) -> Path:
-    """Write the composed URDF to a cache file (content-addressed) and return its path."""
-    text = compose_urdf(cfg)
+def write_cached_urdf(text: str, name: str, subdir: str, cache_dir: str | Path | None = None) -> Path:
+    """Write URDF text to ``<cache>/<subdir>/<name>-<digest>.urdf`` (content-addressed, written atomically).
+
+    ``<cache>``: ``cache_dir``, else ``$ANYTELEOP_CACHE``, else ``~/.cache/anyteleop``.
+    """
     cache = Path(cache_dir or os.environ.get('ANYTELEOP_CACHE', Path.home() / '.cache' / 'anyteleop'))
-    cache = cache / 'urdf'
+    cache = cache / subdir
     cache.mkdir(parents=True, exist_ok=True)
     digest = hashlib.sha256(text.encode()).hexdigest()[:12]
-    path = cache / f'{cfg.name}-{digest}.urdf'
+    path = cache / f'{name}-{digest}.urdf'
     if not path.exists():
         tmp = path.with_suffix(f'.tmp{os.getpid()}')
         tmp.write_text(text)
         tmp.replace(path)
     return path
+
+
+def composed_urdf_path(cfg: RobotConfig, cache_dir: str | Path | None = None) -> Path:
+    """Write the composed URDF to a cache file (content-addressed) and return its path."""
+    return write_cached_urdf(compose_urdf(cfg), cfg.name, 'urdf', cache_dir)

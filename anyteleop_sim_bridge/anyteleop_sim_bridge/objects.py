@@ -19,12 +19,12 @@ Frames (each model's root link):
 """
 from __future__ import annotations
 
-import hashlib
 import math
-import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
+
+from anyteleop_bringup.robots import write_cached_urdf
 
 
 def _fmt(v) -> str:
@@ -259,13 +259,4 @@ def door_urdf(g: DoorGeometry = DoorGeometry(), name: str = 'door') -> str:
 
 def write_urdf(text: str, name: str, cache_dir: str | Path | None = None) -> Path:
     """Write URDF text to a content-addressed cache file and return its path."""
-    cache = Path(cache_dir or os.environ.get('ANYTELEOP_CACHE', Path.home() / '.cache' / 'anyteleop'))
-    cache = cache / 'objects'
-    cache.mkdir(parents=True, exist_ok=True)
-    digest = hashlib.sha256(text.encode()).hexdigest()[:12]
-    path = cache / f'{name}-{digest}.urdf'
-    if not path.exists():
-        tmp = path.with_suffix(f'.tmp{os.getpid()}')
-        tmp.write_text(text)
-        tmp.replace(path)
-    return path
+    return write_cached_urdf(text, name, 'objects', cache_dir)
