@@ -109,12 +109,7 @@ class JointStreamer:
         inp.target_velocity = (np.zeros(self.n) if v_target is None else
                                np.clip(v_target, -self.v_max, self.v_max)).tolist()
         inp.target_acceleration = [0.0] * self.n
-        traj = Trajectory(self.n)
-        res = self._otg.calculate(inp, traj)
-        if res not in (Result.Working, Result.Finished):
-            self.errors += 1
-            return None
-        return PlannedTrajectory(traj, s.copy(), dt=self.dt)
+        return self._calculate(s)
 
     def plan_brake(self, s: MotionState) -> PlannedTrajectory | None:
         """Fastest stop (each joint independently) from s; None on a Ruckig error."""
@@ -126,9 +121,13 @@ class JointStreamer:
         inp.synchronization = Synchronization.No
         inp.target_velocity = [0.0] * self.n
         inp.target_acceleration = [0.0] * self.n
+        return self._calculate(s, rest_at_end=True)
+
+    def _calculate(self, s: MotionState, rest_at_end: bool = False) -> PlannedTrajectory | None:
+        """Ruckig on the input set up from s; None (counted in ``errors``) on a Ruckig error."""
         traj = Trajectory(self.n)
-        res = self._otg.calculate(inp, traj)
+        res = self._otg.calculate(self._inp, traj)
         if res not in (Result.Working, Result.Finished):
             self.errors += 1
             return None
-        return PlannedTrajectory(traj, s.copy(), rest_at_end=True, dt=self.dt)
+        return PlannedTrajectory(traj, s.copy(), rest_at_end=rest_at_end, dt=self.dt)
