@@ -25,18 +25,18 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import random
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(Path(__file__).parent))
 os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(100, 230)))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.pop('ROS_LOCALHOST_ONLY', None)
 
+import benchlib  # noqa: E402
 import numpy as np  # noqa: E402
 
 from anyteleop_bringup.stats import summarize_ms  # noqa: E402
@@ -51,12 +51,9 @@ NS = '/bench'
 def machine_info() -> dict:
     import cv2
     import mediapipe
-    commit = subprocess.run(['git', 'rev-parse', 'HEAD'], cwd=REPO, capture_output=True, text=True).stdout.strip()
-    dirty = bool(subprocess.run(['git', 'status', '--porcelain', '--', 'anyteleop_detection', 'test/bench'],
-                                cwd=REPO, capture_output=True, text=True).stdout.strip())
-    return {'processor': platform.processor() or platform.machine(), 'cpu_count': os.cpu_count(),
-            'python': platform.python_version(), 'numpy': np.__version__, 'opencv': cv2.__version__,
-            'mediapipe': mediapipe.__version__, 'git_commit': commit, 'git_dirty_detection': dirty,
+    return {**benchlib.host(), 'numpy': np.__version__, 'opencv': cv2.__version__,
+            'mediapipe': mediapipe.__version__, 'git_commit': benchlib.git_commit(),
+            'git_dirty_detection': benchlib.git_dirty('anyteleop_detection', 'test/bench'),
             'loadavg_start': os.getloadavg()}
 
 
@@ -397,10 +394,7 @@ def main() -> int:
                 print(f"{key:<16}{variant:<20} min {r['min_fps']:.1f} Hz (load {r['loadavg_1min']:.1f}), "
                       f"CPU {r['cpu_ms_per_frame']:.1f} ms/frame, "
                       f"capacity {r['capacity_fps_per_camera']:.1f} Hz/camera")
-    if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(res, indent=1))
-        print(f'wrote {args.json}')
+    benchlib.write_json(args.json, res)
     return 0
 
 

@@ -29,10 +29,8 @@ Measures, in one run:
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -40,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from anyteleop_bringup.stats import summarize_ms
-from anyteleop_bringup.testing import REPO_ROOT, SHARED_DATA
+from anyteleop_bringup.testing import SHARED_DATA
 from anyteleop_bringup.transforms import rotation_angle_deg
 from anyteleop_fusion.fusion import Fuser
 from anyteleop_fusion.fusion_node import fused_to_msg
@@ -50,25 +48,8 @@ from anyteleop_fusion.synthetic_streams import (Degradation, Outliers, Synthetic
                                                 single_camera_track, standard_cameras, to_detection_msg)
 from anyteleop_fusion.validation import InputGate
 
-
-def git_commit() -> str:
-    try:
-        return subprocess.check_output(['git', 'rev-parse', 'HEAD'], cwd=REPO_ROOT, text=True).strip()
-    except (OSError, subprocess.CalledProcessError):
-        return 'unknown'
-
-
-def machine() -> dict:
-    import rclpy  # noqa: F401  (version of the ROS wheels)
-    from importlib.metadata import version
-    vers = {}
-    for pkg in ('numpy', 'PyYAML', 'ros-jazzy-rclpy'):
-        try:
-            vers[pkg] = version(pkg)
-        except Exception:  # noqa: BLE001
-            vers[pkg] = 'unknown'
-    return {'processor': platform.processor() or platform.machine(), 'cpu_count': os.cpu_count(),
-            'python': platform.python_version(), 'versions': vers, 'git_commit': git_commit()}
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import benchlib  # noqa: E402
 
 
 # ----------------------------------------------------------------------------- timing
@@ -345,7 +326,7 @@ def main() -> int:
             if rendered else None),
         'calibration_real_detector_detail': rendered,
         'teleop_demo_real_detector': demo,
-        'machine': machine(),
+        'machine': benchlib.machine(('numpy', 'PyYAML', 'ros-jazzy-rclpy')),
         'seconds': time.perf_counter() - t_start,
     }
     print(f'\nfused - best single camera (mm, mean over seeds): '
@@ -353,10 +334,7 @@ def main() -> int:
     print(f'largest step error at a switch: fused {result["switch_jump_mm_max"]:.1f} mm, naive absolute '
           f'switching {result["naive_switch_jump_mm_max"]:.1f} mm')
     print(f'finished in {result["seconds"]:.0f} s')
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(result, indent=2))
-        print(f'wrote {args.json}')
+    benchlib.write_json(args.json, result)
     return 0
 
 

@@ -32,11 +32,8 @@ The machine is shared: the load average at the start and the end is recorded.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
-import platform
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -44,31 +41,15 @@ from pathlib import Path
 import numpy as np
 
 from anyteleop_bringup.stats import summarize_ms
-from anyteleop_bringup.testing import REPO_ROOT
 from anyteleop_bringup.transforms import matrix_to_quat, so3_exp
 from anyteleop_motion.generator import MotionGenerator
 from anyteleop_motion.targets import TargetRejected
 from anyteleop_motion.verify import MeshCollisionChecker
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import benchlib  # noqa: E402
 
-def git_commit() -> str:
-    try:
-        return subprocess.check_output(['git', 'rev-parse', 'HEAD'], cwd=REPO_ROOT, text=True).strip()
-    except (OSError, subprocess.CalledProcessError):
-        return 'unknown'
-
-
-def machine() -> dict:
-    from importlib.metadata import version
-    vers = {}
-    for pkg in ('numpy', 'pin', 'coal', 'proxsuite', 'ruckig', 'pybullet', 'ros-jazzy-rclpy'):
-        try:
-            vers[pkg] = version(pkg)
-        except Exception:  # noqa: BLE001
-            vers[pkg] = 'unknown'
-    return {'processor': platform.processor() or platform.machine(), 'cpu_count': os.cpu_count(),
-            'python': platform.python_version(), 'versions': vers, 'git_commit': git_commit(),
-            'loadavg_start': os.getloadavg()}
+PACKAGES = ('numpy', 'pin', 'coal', 'proxsuite', 'ruckig', 'pybullet', 'ros-jazzy-rclpy')
 
 
 # ----------------------------------------------------------------------------- workloads
@@ -317,8 +298,8 @@ def main() -> int:
     robots = ['ur5_allegro', 'xarm7_allegro']
     if args.all:
         robots += ['ur10_allegro', 'panda_gripper', 'iiwa_inspire', 'floating_allegro']
-    out: dict = {'machine': machine(), 'cycle_ms': {}, 'cycle_ms_adversarial': {}, 'limit_violations': 0,
-                 'margin_violations': 0, 'tracking_error_mm': {}, 'detail': {}}
+    out: dict = {'machine': benchlib.machine(PACKAGES), 'cycle_ms': {}, 'cycle_ms_adversarial': {},
+                 'limit_violations': 0, 'margin_violations': 0, 'tracking_error_mm': {}, 'detail': {}}
     teleop_s = 5.0 if quick else 25.0
     n_adv = 400 if quick else 2400
     for robot in ([] if args.only_rate else robots):
@@ -376,10 +357,7 @@ def main() -> int:
               f'skipped {r["cycles_skipped"]})')
     print(f'limit_violations {out["limit_violations"]}, margin_violations {out["margin_violations"]}; '
           f'load average {out["machine"]["loadavg_start"]} -> {out["machine"]["loadavg_end"]}')
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(out, indent=2, default=float))
-        print(f'wrote {args.json}')
+    benchlib.write_json(args.json, out)
     return 0
 
 

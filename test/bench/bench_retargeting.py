@@ -28,10 +28,8 @@ Without it the benchmark reports ours only and says so.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
-import subprocess
 import sys
 import tempfile
 import time
@@ -43,6 +41,9 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / 'anyteleop_retargeting'))
 sys.path.insert(0, str(REPO / 'anyteleop_bringup'))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import benchlib  # noqa: E402
 
 from anyteleop_bringup.robots import example_robot_data_dir, load_urdf_tree  # noqa: E402
 from anyteleop_bringup.stats import summarize_ms  # noqa: E402
@@ -231,13 +232,6 @@ def versions() -> dict:
     return v
 
 
-def git_commit() -> str:
-    try:
-        return subprocess.check_output(['git', '-C', str(REPO), 'rev-parse', 'HEAD'], text=True).strip()
-    except (OSError, subprocess.CalledProcessError):
-        return 'unknown'
-
-
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--json', help='write the results as one JSON object to this path')
@@ -274,12 +268,10 @@ def main() -> int:
         'peer_note': peer_note,
         'machine': {'processor': platform.processor(), 'machine': platform.machine(), 'cpu_count': os.cpu_count(),
                     'load_avg_1min': os.getloadavg()[0]},
-        'versions': versions(), 'git_commit': git_commit(),
+        'versions': versions(), 'git_commit': benchlib.git_commit(),
     }
     print_table(result)
-    if args.json:
-        Path(args.json).write_text(json.dumps(result, indent=2))
-        print(f'wrote {args.json}')
+    benchlib.write_json(args.json, result)
     return 0
 
 

@@ -31,10 +31,7 @@ Default runs (6): right/left x plain/office, each hand at 0.30-0.50 m
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import platform
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -42,9 +39,11 @@ from pathlib import Path
 import numpy as np
 
 from anyteleop_bringup.stats import summarize_ms
-from anyteleop_bringup.testing import REPO_ROOT
 from anyteleop_detection.synthetic import SyntheticOperator
 from anyteleop_detection.synthetic.evaluate import evaluate, summarize
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import benchlib  # noqa: E402
 
 DEFAULT_RUNS = [  # (hand, background, rig)
     ('right', 'plain', 'front_near'), ('right', 'office', 'front'), ('right', 'office', 'front_far'),
@@ -56,24 +55,9 @@ FULL_RUNS = [(h, b, r) for h in ('right', 'left') for b in ('plain', 'office')
              for r in ('front_near', 'front', 'front_far')]
 
 
-def git_commit() -> str:
-    try:
-        return subprocess.check_output(['git', 'rev-parse', 'HEAD'], cwd=REPO_ROOT, text=True).strip()
-    except (OSError, subprocess.CalledProcessError):
-        return 'unknown'
-
-
 def machine(renderer_info: str) -> dict:
-    from importlib.metadata import version
-    vers = {}
-    for pkg in ('numpy', 'mediapipe', 'moderngl', 'opencv-python-headless'):
-        try:
-            vers[pkg] = version(pkg)
-        except Exception:  # noqa: BLE001
-            vers[pkg] = 'unknown'
-    return {'processor': platform.processor() or platform.machine(), 'cpu_count': os.cpu_count(),
-            'python': platform.python_version(), 'versions': vers, 'gl_renderer': renderer_info,
-            'load_average': list(os.getloadavg()), 'git_commit': git_commit()}
+    return {**benchlib.machine(('numpy', 'mediapipe', 'moderngl', 'opencv-python-headless')),
+            'gl_renderer': renderer_info, 'load_average': list(os.getloadavg())}
 
 
 def render_timing(n: int = 60) -> tuple[dict, dict, str]:
@@ -254,10 +238,7 @@ def main(argv=None) -> int:
           f'stress segments {out["detection_rate_stress"]}')
     print(f'wrist bias (estimate - truth, camera frame, mm): {out["wrist_bias_camera_mm"]}')
     print(f'{out["seconds"]:.0f} s, load average {out["machine"]["load_average"]}')
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(out, indent=1))
-        print(f'wrote {args.json}')
+    benchlib.write_json(args.json, out)
     return 0
 
 

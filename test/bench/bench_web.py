@@ -52,6 +52,9 @@ REPO = Path(__file__).resolve().parents[2]
 os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 200)))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import benchlib  # noqa: E402
 
 CHROMIUM = '/usr/bin/chromium'
 CHROMIUM_ARGS = ['--no-sandbox', '--disable-gpu', '--disable-background-networking', '--disable-component-update',
@@ -398,21 +401,9 @@ def measure_control(browser, window: float, rounds: int, tmp: Path) -> dict:
 
 # ----------------------------------------------------------------------------- report
 
-def git_commit() -> str:
-    try:
-        return subprocess.check_output(['git', '-C', str(REPO), 'rev-parse', 'HEAD'], text=True).strip()
-    except (OSError, subprocess.CalledProcessError):
-        return 'unknown'
-
-
 def versions() -> dict:
-    from importlib.metadata import PackageNotFoundError, version
-    out = {'python': platform.python_version()}
-    for pkg in ('meshcat', 'tornado', 'playwright', 'pin', 'ros-jazzy-rclpy'):
-        try:
-            out[pkg] = version(pkg)
-        except PackageNotFoundError:
-            pass
+    out = {'python': platform.python_version(),
+           **benchlib.versions(('meshcat', 'tornado', 'playwright', 'pin', 'ros-jazzy-rclpy'))}
     try:
         out['chromium'] = subprocess.check_output([CHROMIUM, '--version'], text=True).strip()
     except (OSError, subprocess.CalledProcessError):
@@ -479,7 +470,8 @@ def main() -> int:
                      'rounds': rounds, 'browser': 'headless Chromium, software WebGL (SwiftShader), same machine'},
         'machine': {'processor': platform.processor(), 'machine': platform.machine(), 'cpu_count': os.cpu_count(),
                     'load_avg_at_end': os.getloadavg()},
-        'versions': versions(), 'git_commit': git_commit(), 'duration_s': round(time.monotonic() - t_start, 1),
+        'versions': versions(), 'git_commit': benchlib.git_commit(),
+        'duration_s': round(time.monotonic() - t_start, 1),
     }
     print('\nweb viewer benchmark')
     print(f'{"":28s}{"one robot":>14s}{"two robots":>14s}')
@@ -494,10 +486,7 @@ def main() -> int:
     print('control loop (motion_node, 120 Hz):')
     for k, v in results['control_rate_hz_with_viewer'].items():
         print(f'  {k:28s}{v:8.2f} Hz   (commands counted {results["control_commands_counted_hz"][k]:.2f} Hz)')
-    if a.json:
-        a.json.parent.mkdir(parents=True, exist_ok=True)
-        a.json.write_text(json.dumps(results, indent=2))
-        print(f'wrote {a.json}')
+    benchlib.write_json(a.json, results)
     return 0
 
 

@@ -16,7 +16,12 @@ DEFAULT_PACKAGES = ('numpy', 'ros-jazzy-rclpy', 'mediapipe', 'opencv-python-head
 
 
 def git_commit() -> str:
-    return subprocess.run(['git', 'rev-parse', 'HEAD'], cwd=REPO, capture_output=True, text=True).stdout.strip()
+    """The checkout's HEAD commit ('unknown' without git)."""
+    try:
+        out = subprocess.run(['git', 'rev-parse', 'HEAD'], cwd=REPO, capture_output=True, text=True).stdout.strip()
+    except OSError:
+        out = ''
+    return out or 'unknown'
 
 
 def git_dirty(*paths: str) -> bool:
@@ -34,11 +39,15 @@ def versions(packages=DEFAULT_PACKAGES) -> dict[str, str]:
     return out
 
 
+def host() -> dict:
+    """The processor, its core count and the Python version."""
+    return {'processor': platform.processor() or platform.machine(), 'cpu_count': os.cpu_count(),
+            'python': platform.python_version()}
+
+
 def machine(packages=DEFAULT_PACKAGES, dirty_paths: tuple[str, ...] = ()) -> dict:
     """The machine and software a benchmark ran on."""
-    info = {'processor': platform.processor() or platform.machine(), 'cpu_count': os.cpu_count(),
-            'python': platform.python_version(), 'versions': versions(packages), 'git_commit': git_commit(),
-            'loadavg_start': os.getloadavg()}
+    info = {**host(), 'versions': versions(packages), 'git_commit': git_commit(), 'loadavg_start': os.getloadavg()}
     if dirty_paths:
         info['git_dirty'] = git_dirty(*dirty_paths)
     return info
