@@ -311,6 +311,9 @@ class HandDetectorNode(Node):
         for k, v in self.detector.counts.items():
             d.set(f'detector.{k}', v)
         d.set('frames_skipped', self.gaps.skipped)
+        if getattr(self, 'sync', None) is not None:
+            for k, v in self.sync.counts.items():
+                d.set(f'depth.{k}', v)
         if self.capture_loop is not None:
             d.set('capture_frames', self.captured)
             d.set('capture_dropped', self.dropped)

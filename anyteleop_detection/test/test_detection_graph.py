@@ -1,6 +1,7 @@
 """camera_driver and hand_detector as real processes over DDS, on the real video; bad inputs; missing devices."""
 import glob
 import math
+import os
 
 import cv2
 import numpy as np
@@ -12,11 +13,17 @@ from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 from anyteleop_bringup.node_common import (QOS_DIAGNOSTICS, QOS_IMAGE, QOS_PREVIEW, parse_diagnostic_values,
                                            stamp_to_ns)
 from anyteleop_bringup.testing import NodeProcess, TopicProbe, shared_data, wait_for
+from anyteleop_detection import image_transport
 from anyteleop_detection.camera_model import CameraIntrinsics
 from anyteleop_detection.ros_convert import fill_camera_info, fill_image
 
+# the probe publishes images too: the same large-segment SHM profile as the nodes (if no DDS participant
+# exists yet in this pytest process; otherwise it keeps the defaults, which also work)
+image_transport.configure_fastdds()
+
 pytestmark = pytest.mark.graph
-NS = '/operator0'
+# a namespace of our own: other sessions' graphs on this host may share the random ROS_DOMAIN_ID
+NS = f'/detection_test_{os.getpid()}'
 DET = f'{NS}/cam0/hand_detection'
 
 
@@ -41,7 +48,7 @@ def _check_detections(msgs):
     assert len(found) >= 0.9 * len(msgs)
     for m in found:
         assert m.handedness == 'right' and m.camera_id == 'cam0'
-        assert m.header.frame_id == 'operator0/cam0_optical_frame'
+        assert m.header.frame_id == f'{NS[1:]}/cam0_optical_frame'
         assert m.wrist_pose_source == HandDetection.POSE_SOURCE_RGB
         assert 0.2 < m.wrist_pose.position.z < 2.0
         assert 0.08 < np.linalg.norm(np.asarray(m.keypoints_wrist).reshape(21, 3)[9]) < 0.115
@@ -60,9 +67,12 @@ def test_driver_and_detector_processes_on_the_real_video():
                 NodeProcess('anyteleop_detection', 'hand_detector', name='detector',
                             ros_args=['-r', f'__ns:={NS}', '-p', 'model:=lite']) as det:
             wait_for(lambda: probe.count(DET) >= 60, 90, '60 detections', cam, det)
+            wait_for(lambda: probe.count(f'{NS}/cam0/color/image_raw') >= 1, 30, 'an image', cam, det)
             wait_for(lambda: probe.count(f'{NS}/cam0/hand_preview/compressed') >= 2, 30, 'previews', cam, det)
             wait_for(lambda: (_diag(probe, f'{NS}/hand_detector') or {}).get('count', 0) >= 30, 30,
                      'detector diagnostics', cam, det)
+            wait_for(lambda: 'intrinsics_source' in (_diag(probe, f'{NS}/camera_driver') or {}), 30,
+                     'camera driver diagnostics', cam, det)
             img = probe.last(f'{NS}/cam0/color/image_raw')
             assert (img.width, img.height, img.encoding) == (640, 480, 'rgb8')
             msgs = probe.get(DET)
@@ -130,7 +140,7 @@ def test_bad_inputs_are_rejected_counted_and_the_node_survives():
                 stamp[0] += 1
                 m = fill_image(Image(), array, enc) if array is not None else Image(**fields)
                 m.header.stamp.sec, m.header.stamp.nanosec = 1_700_000_000 + stamp[0], 0
-                m.header.frame_id = 'operator0/cam0_optical_frame'
+                m.header.frame_id = f'{NS[1:]}/cam0_optical_frame'
                 return m
 
             cases = []
