@@ -106,6 +106,10 @@ class MotionGenerator:
         q = np.asarray(q_measured, dtype=float).reshape(self.robot.nq)
         if not np.all(np.isfinite(q)):
             raise TargetRejected('non_finite', 'joint state')
+        # a simulator or driver may report a joint a hair outside its limit (pybullet: float32
+        # rounding, contact push): the command never leaves the limits, so start from the closest
+        # state inside them
+        q = np.clip(q, self.robot.lower, self.robot.upper)
         self.state = MotionState.rest(q)
         self.filter.reset(self.state)
         self.collision.reset_cache()

@@ -376,3 +376,17 @@ def test_finger_collision_option_keeps_the_fingers_apart(robot):
         assert np.all(d >= gen.margin - 1e-9)            # per pair (finger pairs: finger_margin)
     # the fingers did move (they are not frozen by the constraint)
     assert np.ptp(Q[:, r.hand_idx], axis=0).max() > 0.5
+
+
+def test_start_from_a_measured_state_just_outside_a_limit_commands_inside_it():
+    """pybullet reports the Allegro thumb at 0.26299999 for a lower limit of 0.263: the first
+    command (the start state at rest) must still be inside the limits."""
+    from anyteleop_motion.generator import MotionGenerator
+    gen = MotionGenerator('ur5_allegro')
+    q = gen.robot.home.copy()
+    j = gen.joint_names.index('joint_12.0')
+    q[j] = gen.robot.lower[j] - 8e-9
+    gen.start(q)
+    cmd = gen.step(0.0)
+    assert np.all(cmd.state.q >= gen.robot.lower) and np.all(cmd.state.q <= gen.robot.upper)
+    assert abs(cmd.state.q[j] - gen.robot.lower[j]) < 1e-6
