@@ -35,13 +35,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import benchlib  # noqa: E402
 
 SETUPS = {
-    'one_operator': ('config/graphs/demo.yaml', ['/robot0/motion']),
-    'two_operators': ('config/graphs/collaborative.yaml', ['/robot0/motion', '/robot1/motion']),
+    'one_operator': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0']),
+    'two_operators': ('config/graphs/collaborative.yaml', ['/robot0/motion', '/robot1/motion'],
+                      ['/operator0', '/operator1']),
 }
 
 
-def run_setup(name: str, graph_file: str, motion_nodes: list[str], duration: float, warmup: float,
-              tmp: Path) -> dict:
+def run_setup(name: str, graph_file: str, motion_nodes: list[str], operators: list[str], duration: float,
+              warmup: float, tmp: Path) -> dict:
     from diagnostic_msgs.msg import DiagnosticArray
 
     from anyteleop_bringup import executables
@@ -73,14 +74,14 @@ def run_setup(name: str, graph_file: str, motion_nodes: list[str], duration: flo
                 latency[st.name]['median'].append(values['target_to_command_ms_median'])
                 latency[st.name]['p99'].append(values['target_to_command_ms_p99'])
     probe.node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, QOS_DIAGNOSTICS)
-    from sensor_msgs.msg import JointState
-    for m in motion_nodes:
-        probe.subscribe(m.rsplit('/', 1)[0] + '/joint_states', JointState)
+    from anyteleop_msgs.msg import OperatorHand
+    for op in operators:
+        probe.subscribe(f'{op}/operator_hand', OperatorHand)
     try:
-        first_js = motion_nodes[0].rsplit('/', 1)[0] + '/joint_states'
-        print(f'[{name}] starting {len(graph.nodes)} nodes; waiting for the pipeline (the first run renders the '
-              f'synthetic operator frames, ~1-2 min)', flush=True)
-        wait_for(lambda: probe.count(first_js) > 0, 600, 'joint states')
+        print(f'[{name}] starting {len(graph.nodes)} nodes; waiting for every operator\'s hand (the first run '
+              f'renders the synthetic operator frames, ~1-2 min per operator)', flush=True)
+        for op in operators:
+            wait_for(lambda op=op: probe.count(f'{op}/operator_hand') > 0, 900, f'{op}/operator_hand')
         time.sleep(warmup)
         procs = {n.label: psutil.Process(n.proc.pid) for n in launcher.nodes if n.alive()}
         cpu0 = {k: sum(p.cpu_times()[:2]) for k, p in procs.items()}
@@ -134,8 +135,8 @@ def main() -> int:
     per = {}
     with tempfile.TemporaryDirectory(prefix='bench_e2e_') as tmp:
         for name in args.setups:
-            graph_file, motion = SETUPS[name]
-            per[name] = run_setup(name, graph_file, motion, args.duration, args.warmup, Path(tmp))
+            graph_file, motion, operators = SETUPS[name]
+            per[name] = run_setup(name, graph_file, motion, operators, args.duration, args.warmup, Path(tmp))
     for key in ('e2e_latency_ms', 'modules', 'rates_hz', 'cpu_percent'):
         result[key] = {name: r[key] for name, r in per.items()}
     result['e2e_latency_per_robot_ms'] = {name: r['e2e_latency_per_robot_ms'] for name, r in per.items()}
