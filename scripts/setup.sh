@@ -30,7 +30,7 @@ stamp_set() { mkdir -p "$STAMPS"; printf '%s' "$2" > "$STAMPS/$1"; }
 hash_of() { cat "$@" 2>/dev/null | sha256sum | cut -c1-16; }
 
 # --- 1. Debian packages ----------------------------------------------------
-DEB_PKGS="cmake ninja-build g++ libegl1 libegl-mesa0 libgl1-mesa-dri libgles2 chromium iproute2"
+DEB_PKGS="cmake ninja-build g++ libegl1 libegl-mesa0 libgl1-mesa-dri libgles2 chromium iproute2 libusb-1.0-0"
 missing=""
 for p in $DEB_PKGS; do dpkg -s "$p" >/dev/null 2>&1 || missing="$missing $p"; done
 if [ -n "$missing" ]; then
