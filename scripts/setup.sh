@@ -3,7 +3,8 @@
 #
 #   1. Debian packages the build and the tests need (only if missing):
 #      cmake, ninja-build, g++ (anyteleop_msgs), Mesa EGL (synthetic operator
-#      rendering), chromium (web viewer browser tests), iproute2 (netns test).
+#      rendering), chromium (web viewer browser tests), iproute2 (netns test),
+#      libusb-1.0-0 (pyrealsense2 imports it).
 #   2. A project-local venv (.venv) on python3.11 with the pinned Python
 #      dependencies (requirements*.txt, constraints.txt).
 #   3. The ROS wheels' cmake exports fixed for this venv, anyteleop_msgs
