@@ -17,6 +17,7 @@ one teleoperation setup::
         env: {FOO: bar}            # optional extra environment
         respawn: false             # optional: restart when it dies
         respawn_delay: 1.0         # optional, seconds
+        nice: 10                   # optional, 0-19: lower CPU priority (nodes off the critical path)
         shutdown_on_exit: false    # optional: a clean exit (code 0) ends the graph
         enabled: true              # optional: a bool or "${arg:...}" that is true/false
     include:                       # optional: other graph files whose nodes are added
@@ -50,7 +51,7 @@ _SUBST = re.compile(r'\$\{([^}]*)\}')
 _NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
 _NAMESPACE = re.compile(r'^(/[A-Za-z][A-Za-z0-9_]*)*/?$')
 NODE_KEYS = {'name', 'package', 'executable', 'namespace', 'parameters', 'params_files', 'remappings',
-             'arguments', 'env', 'respawn', 'respawn_delay', 'shutdown_on_exit', 'enabled'}
+             'arguments', 'env', 'respawn', 'respawn_delay', 'shutdown_on_exit', 'enabled', 'nice'}
 TOP_KEYS = {'args', 'nodes', 'description', 'include'}
 MAX_INCLUDE_DEPTH = 8
 
@@ -73,6 +74,7 @@ class NodeSpec:
     respawn: bool = False
     respawn_delay: float = 1.0
     shutdown_on_exit: bool = False
+    nice: int = 0
 
     @property
     def fqn(self) -> str:
@@ -211,6 +213,12 @@ def _typed(d: dict, key: str, types: tuple, where: str, path: Path, default: Any
     return value
 
 
+def _nice(value: Any, where: str, path: Path) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 19:
+        raise GraphError(f'{path}: {where}: expected an integer niceness 0-19, got {value!r}')
+    return value
+
+
 def _truthy(value: Any, where: str, path: Path) -> bool:
     if isinstance(value, bool):
         return value
@@ -292,6 +300,7 @@ def load_graph(path: str | Path, overrides: Mapping[str, object] | None = None,
             respawn=_truthy(raw.get('respawn', False), f'{where}.respawn', path),
             respawn_delay=float(_typed(raw, 'respawn_delay', (int, float), where, path, 1.0)),
             shutdown_on_exit=_truthy(raw.get('shutdown_on_exit', False), f'{where}.shutdown_on_exit', path),
+            nice=_nice(raw.get('nice', 0), f'{where}.nice', path),
         )
         if spec.fqn in seen:
             raise GraphError(f'{path}: {where}: duplicate node {spec.fqn}')

@@ -67,7 +67,7 @@ class ManagedNode:
         env.setdefault('PYTHONUNBUFFERED', '1')
         env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
         env.update(self.spec.env)
-        self.proc = process.spawn(self.argv, env=env)
+        self.proc = process.spawn(self.argv, env=env, nice=self.spec.nice)
         self.reader = threading.Thread(target=self._read, args=(self.proc,), daemon=True)
         self.reader.start()
 

@@ -29,16 +29,19 @@ def tie_to_parent(sig: int = signal.SIGKILL) -> None:
         raise OSError(ctypes.get_errno(), 'prctl(PR_SET_PDEATHSIG) failed')
 
 
-def _child_setup() -> None:
+def _child_setup(nice: int = 0) -> None:
     os.setpgid(0, 0)
     tie_to_parent()
+    if nice:
+        os.nice(nice)
 
 
 def spawn(argv: Sequence[str], env: dict | None = None, cwd: str | None = None,
-          stdout=subprocess.PIPE, stderr=subprocess.STDOUT) -> subprocess.Popen:
-    """Start argv in its own process group, killed if this process dies."""
+          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, nice: int = 0) -> subprocess.Popen:
+    """Start argv in its own process group, killed if this process dies; ``nice`` > 0 lowers
+    its CPU priority (for processes off the critical path, e.g. a recorder)."""
     return subprocess.Popen(list(argv), env=env, cwd=cwd, stdout=stdout, stderr=stderr,
-                            stdin=subprocess.DEVNULL, preexec_fn=_child_setup,
+                            stdin=subprocess.DEVNULL, preexec_fn=lambda: _child_setup(nice),
                             text=True, bufsize=1, errors='replace')
 
 

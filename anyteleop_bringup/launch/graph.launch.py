@@ -23,7 +23,8 @@ def _nodes(context):
             parameters=[str(f) for f in spec.params_files] + ([spec.parameters] if spec.parameters else []),
             remappings=list(spec.remappings.items()), arguments=spec.arguments,
             additional_env=spec.env, respawn=spec.respawn, respawn_delay=spec.respawn_delay,
-            on_exit=Shutdown() if spec.shutdown_on_exit else None, output='screen'))
+            on_exit=Shutdown() if spec.shutdown_on_exit else None, output='screen',
+            prefix=f'nice -n {spec.nice}' if spec.nice else None))
     return actions
 
 

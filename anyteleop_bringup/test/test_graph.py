@@ -122,3 +122,10 @@ def test_list_args_keep_their_type(tmp_path):
     g = load_graph(write(tmp_path, {'args': {'topics': ['/a', '/b']},
                                     'nodes': [dict(NODE, parameters={'topics': '${arg:topics}'})]}))
     assert g.nodes[0].parameters['topics'] == ['/a', '/b']
+
+
+def test_nice(tmp_path):
+    g = load_graph(write(tmp_path, {'nodes': [dict(NODE, nice=10)]}))
+    assert g.nodes[0].nice == 10
+    with pytest.raises(GraphError, match='niceness 0-19'):
+        load_graph(write(tmp_path, {'nodes': [dict(NODE, nice=-5)]}))

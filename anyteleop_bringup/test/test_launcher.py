@@ -98,6 +98,17 @@ def test_respawned_node_restarts_instead_of_failing_the_graph(tmp_path):
     assert 'respawned flaky' in la.text()
 
 
+def test_nice_lowers_a_nodes_priority(tmp_path):
+    g = graph_file(tmp_path, [dict(PUB, name='low', nice=7,
+                                   parameters={'joint_states_count': 100000, 'wait_for_subscribers': 0})])
+    la = LauncherProcess(g, '--duration', '20')
+    wait_for(lambda: 'publishing' in la.text(), 30, 'the node up')
+    (pid,) = [p for p in node_pids(la) if 'sequence_publisher' in ' '.join(psutil.Process(p).cmdline())]
+    assert psutil.Process(pid).nice() == 7
+    la.proc.send_signal(signal.SIGINT)
+    assert la.wait() == 0
+
+
 def test_sigkill_of_the_launcher_leaves_no_node_behind(tmp_path):
     g = graph_file(tmp_path, [
         dict(PUB, name=f'p{i}', parameters={'joint_states_count': 100000, 'wait_for_subscribers': 0})

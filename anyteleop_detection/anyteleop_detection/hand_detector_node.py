@@ -62,6 +62,7 @@ PARAMETERS = {
     'max_gap_s': 0.5,                # longer frame gaps re-acquire
     'reacquire_frames': 1,           # consecutive detections before a new hand is reported
     'image_qos': 'reliable',         # reliable | best_effort (match an external driver's publisher)
+    'image_queue_depth': 2,          # images kept while busy; 1 = always the newest frame (lowest latency)
     'preview_rate': 10.0,            # Hz, 0 = no preview
     'preview_max_width': 640,
     'preview_jpeg_quality': 70,
@@ -92,6 +93,8 @@ class HandDetectorNode(Node):
             depth_outlier_m=float(p['depth_outlier_m']), pnp_refine=bool(p['pnp_refine']), tracker=tracker)
         if float(p['preview_rate']) < 0:
             raise ValueError(f"preview_rate must be >= 0, got {p['preview_rate']}")
+        if not 1 <= int(p['image_queue_depth']) <= 100:
+            raise ValueError(f"image_queue_depth must be 1-100, got {p['image_queue_depth']!r}")
         if str(p['image_qos']) not in ('reliable', 'best_effort'):
             raise ValueError(f"image_qos must be 'reliable' or 'best_effort', got {p['image_qos']!r}")
         self.detector = HandDetector(self.config)
@@ -123,10 +126,9 @@ class HandDetectorNode(Node):
     # ------------------------------------------------------------------ subscribed mode
     def _start_subscriptions(self) -> None:
         cam = self.camera_id
-        qos = QOS_IMAGE
-        if self.p['image_qos'] == 'best_effort':
-            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=QOS_IMAGE.depth,
-                             reliability=ReliabilityPolicy.BEST_EFFORT)
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(self.p['image_queue_depth']),
+                         reliability=ReliabilityPolicy.BEST_EFFORT if self.p['image_qos'] == 'best_effort'
+                         else QOS_IMAGE.reliability, durability=QOS_IMAGE.durability)
         self.create_subscription(Image, f'{cam}/color/image_raw', self._on_image, qos)
         self.create_subscription(CameraInfo, f'{cam}/color/camera_info', self._on_camera_info, qos)
         self.sync = None

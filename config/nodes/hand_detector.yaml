@@ -21,6 +21,7 @@
     max_gap_s: 0.5                # frame gap that re-acquires
     reacquire_frames: 1
     image_qos: reliable           # reliable | best_effort (match an external driver's publisher)
+    image_queue_depth: 2          # images queued while the detector is busy; 1 = always the newest frame
     preview_rate: 10.0            # Hz (0 = off); encoded only while someone subscribes
     preview_max_width: 640
     preview_jpeg_quality: 70

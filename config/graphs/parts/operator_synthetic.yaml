@@ -22,7 +22,7 @@ nodes:
     executable: hand_detector
     namespace: "${arg:operator}"
     params_files: [config/nodes/hand_detector.yaml]
-    parameters: {camera_id: cam0, hands: "${arg:hand}", use_depth: "${arg:depth}"}
+    parameters: {camera_id: cam0, hands: "${arg:hand}", use_depth: "${arg:depth}", image_queue_depth: 1}
   - name: fusion
     package: anyteleop_fusion
     executable: fusion_node

@@ -29,9 +29,11 @@ nodes:
     package: anyteleop_bringup
     executable: recorder
     parameters: {output: "${arg:bag}", topics: "${arg:record_topics}"}
+    nice: 10                         # off the critical path: the detector and motion come first
   - name: monitor
     package: anyteleop_bringup
     executable: monitor
+    nice: 10
     parameters: {summary_path: "${arg:summary}", status_period: 2.0, duration: "${arg:duration}",
                  banner: "web viewer: http://127.0.0.1:${arg:port}/"}
     shutdown_on_exit: true
