@@ -58,6 +58,15 @@ pipq() {
   printf '%s\n' "$out" | grep -v -e "is ignored: it is neither" -e '^$' || true
   return $rc
 }
+# pip itself first: the packages' editable installs need a pip that does PEP 660 editable
+# installs (pip 23's legacy 'setup.py develop' egg-links let pytest's importlib mode shadow
+# the packages with their source folders)
+PIP_VERSION=26.3
+if ! stamp_ok pipself "$PIP_VERSION"; then
+  pipq install "pip==$PIP_VERSION"
+  stamp_set pipself "$PIP_VERSION"
+  rm -f "$STAMPS/pkgs"
+fi
 h=$(hash_of requirements.txt requirements-nodeps.txt constraints.txt)
 if ! stamp_ok pip "$h"; then
   say "installing Python dependencies (first run: a few minutes)"
