@@ -83,6 +83,15 @@ def _geometry_radius(geom: coal.CollisionGeometry) -> float:
     return float(max(np.linalg.norm(a.min_), np.linalg.norm(a.max_)))
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (k, 3) arrays (np.cross is slow on small arrays)."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
 def srdf_disabled_pairs(srdf_path) -> list[tuple[str, str]]:
     root = ET.parse(srdf_path).getroot()
     return [(e.get('link1'), e.get('link2')) for e in root.iter('disable_collisions')]
@@ -113,6 +122,13 @@ class CollisionModel:
             gm.addGeometryObject(go)
             self.link_of.append(ob.name)
         self.joint_of = np.array([g.parentJoint for g in gm.geometryObjects])
+        #: (njoints, nv): the velocity indices of the joints that move joint j's body
+        self._support = np.zeros((m.njoints, m.nv))
+        for j in range(1, m.njoints):
+            for s in m.supports[j]:
+                if s > 0:
+                    jm = m.joints[s]
+                    self._support[j, jm.idx_v:jm.idx_v + jm.nv] = 1.0
 
         self._hand_links = self._links_below(robot.ee_frame)
         self._moving = self._moving_joint_sets()
@@ -297,37 +313,25 @@ class CollisionModel:
     def distance_jacobians(self, idx, data: pin.Data | None = None) -> np.ndarray:
         """Rows d(distance)/dq of pairs ``idx`` from their last distance results (nearest points, normal).
 
-        ``data`` must hold ``pin.computeJointJacobians`` at the q of those results.
+        ``data`` must hold ``pin.computeJointJacobians`` at the q of those results (its ``J``).
         """
         data = data or self.data
         idx = np.asarray(idx, dtype=int)
-        J = np.zeros((len(idx), self.robot.nq))
         if len(idx) == 0:
-            return J
+            return np.zeros((0, self.robot.nq))
         res = self.geom_data.distanceResults
         results = [res[int(k)] for k in idx]
         N = np.array([r.normal for r in results])
         P1 = np.array([r.getNearestPoint1() for r in results])
         P2 = np.array([r.getNearestPoint2() for r in results])
-        j1 = self.joint_of[self._g1[idx]]
-        j2 = self.joint_of[self._g2[idx]]
-        Jall = np.zeros((self.robot.model.njoints, 6, self.robot.nq))
-        origin = np.zeros((self.robot.model.njoints, 3))
-        for j in set(j1.tolist()) | set(j2.tolist()):
-            if j:
-                Jall[j] = pin.getJointJacobian(self.robot.model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-                origin[j] = data.oMi[j].translation
-        # d' = n . (v_p2 - v_p1) with v_p = v_o + w x (p - o), and n . (w x l) = w . (l x n)
-        nx, ny, nz = N[:, 0:1], N[:, 1:2], N[:, 2:3]
-        for sign, jj, P in ((1.0, j2, P2), (-1.0, j1, P1)):
-            L = P - origin[jj]
-            lx, ly, lz = L[:, 0:1], L[:, 1:2], L[:, 2:3]
-            Jj = Jall[jj]
-            # n . v + (l x n) . w, written out (np.cross is slow on small arrays)
-            J += sign * (nx * Jj[:, 0] + ny * Jj[:, 1] + nz * Jj[:, 2]
-                         + (ly * nz - lz * ny) * Jj[:, 3] + (lz * nx - lx * nz) * Jj[:, 4]
-                         + (lx * ny - ly * nx) * Jj[:, 5])
-        return J
+        # data.J (WORLD): spatial velocity at the world origin, so a point p moves with
+        # v + w x p, and n . (v + w x p) = n . v + (p x n) . w; each side only through the
+        # joints that support its body
+        Jv, Jw = data.J[:3], data.J[3:]
+        nJv = N @ Jv
+        s1 = self._support[self.joint_of[self._g1[idx]]]
+        s2 = self._support[self.joint_of[self._g2[idx]]]
+        return (nJv + _cross(P2, N) @ Jw) * s2 - (nJv + _cross(P1, N) @ Jw) * s1
 
     # ------------------------------------------------------------------ cached lower bounds
     def reset_cache(self) -> None:

@@ -84,22 +84,20 @@ class SafetyFilter:
         if len(unsure) == 0:
             return None
         # conservative advancement along the samples: a pair's distance evaluated at sample r
-        # certifies every later sample s with d_r - P_k |q_s - q_r| >= margin_k
+        # certifies every later sample s with d_r - P_k |q_s - q_r| >= margin_k. ``first[k]`` is the
+        # first sample that pair k's current reference does not certify; the next evaluation is at
+        # the smallest of them, for the pairs due there, which then get a new reference (and only
+        # their ``first`` is recomputed).
         Pu = P[unsure]
         margin = self.margin[unsure] + self.tolerance
-        d_ref = d0[unsure].copy()
-        q_ref = np.broadcast_to(q0, (len(unsure), len(q0))).copy()
+        n_s = len(Q)
+        first = self._first_uncertified(d0[unsure] - np.abs(Q - q0) @ Pu.T, margin, 0, n_s)
         evaluations = 0
-        s = 0
-        while s < len(Q):
-            # for the remaining samples at once: which (sample, pair) the references do not certify
-            lower = d_ref[None, :] - np.einsum('kj,skj->sk', Pu, np.abs(Q[s:, None, :] - q_ref[None, :, :]))
-            bad = lower < margin[None, :]
-            rows = np.flatnonzero(bad.any(axis=1))
-            if len(rows) == 0:
+        while True:
+            s = int(first.min())
+            if s >= n_s:
                 break
-            s += int(rows[0])
-            need = np.flatnonzero(bad[rows[0]])
+            need = np.flatnonzero(first == s)
             evaluations += len(need)
             if evaluations > self.sample_budget:
                 self.stats.sampled_pairs += evaluations
@@ -109,11 +107,20 @@ class SafetyFilter:
             if np.any(d < margin[need]):
                 self.stats.sampled_pairs += evaluations
                 return 'collision'
-            d_ref[need] = d
-            q_ref[need] = Q[s]
-            s += 1
+            if s + 1 < n_s:
+                lower = d[None, :] - np.abs(Q[s + 1:] - Q[s]) @ Pu[need].T
+                first[need] = self._first_uncertified(lower, margin[need], s + 1, n_s)
+            else:
+                first[need] = n_s
         self.stats.sampled_pairs += evaluations
         return None
+
+    @staticmethod
+    def _first_uncertified(lower: np.ndarray, margin: np.ndarray, offset: int, n_s: int) -> np.ndarray:
+        """Per column (pair) of ``lower`` (samples offset.., pairs), the first sample whose bound is
+        below the pair's margin, or n_s when every sample is certified."""
+        bad = lower < margin[None, :]
+        return np.where(bad.any(axis=0), offset + bad.argmax(axis=0), n_s)
 
     def step(self, q0: np.ndarray, d0: np.ndarray, proposal: MotionState | None) -> tuple[MotionState, bool]:
         """The state to publish this cycle and whether it is the proposal.
