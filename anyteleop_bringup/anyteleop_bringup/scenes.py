@@ -191,7 +191,9 @@ def _parse_object(d: dict, where: str) -> ObjectSpec:
             _float(d, 'radius', where, positive=True)
     rgba = d.get('rgba', d.get('color'))
     if rgba is not None:
-        rgba = _floats(rgba if len(rgba) == 4 else list(rgba) + [1.0], 4, f'{where}.rgba')
+        if not isinstance(rgba, (list, tuple)) or len(rgba) not in (3, 4):
+            raise SceneConfigError(f'{where}.rgba: expected [r, g, b] or [r, g, b, a] (0..1), got {rgba!r}')
+        rgba = _floats(list(rgba) + [1.0] * (4 - len(rgba)), 4, f'{where}.rgba')
     known = {'name', 'shape', 'model', 'pose', 'randomize', 'mass', 'friction', 'rgba', 'color', 'fixed',
              'visual_only'}
     params = {k: v for k, v in d.items() if k not in known}

@@ -51,6 +51,9 @@ def _broken(path, value):
     (('robots', 0, 'robot'), KeyError, "robots[0]: missing key 'robot'"),
     (('table', 'size'), [1, 1], 'table.size'),
     (('colour',), 1, "unknown top-level keys ['colour']"),
+    (('objects', 0, 'rgba'), 0.5, 'objects[0].rgba: expected [r, g, b] or [r, g, b, a]'),
+    (('objects', 0, 'rgba'), [1, 0], 'objects[0].rgba'),
+    (('objects', 0, 'rgba'), [1, 0, 'x'], 'objects[0].rgba'),
 ])
 def test_errors_name_the_key(path, value, needle):
     with pytest.raises(SceneConfigError, match=None) as e:
