@@ -19,13 +19,13 @@ import time
 from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.node import Node
 
-from anyteleop_bringup.node_common import QOS_DIAGNOSTICS, declare_number, parse_diagnostic_values, run_node
+from anyteleop_bringup.node_common import (AnyteleopNode, QOS_DIAGNOSTICS, declare_number, parse_diagnostic_values,
+                                           run_node)
 from anyteleop_bringup.profiling import GraphProfile
 
 
-class MonitorNode(Node):
+class MonitorNode(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('monitor')
         period = declare_number(self, 'status_period', 2.0, 'seconds between status lines (0: none)')

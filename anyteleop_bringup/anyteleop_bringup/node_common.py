@@ -5,6 +5,7 @@ there and here together.
 """
 from __future__ import annotations
 
+import copy
 import math
 import sys
 import time
@@ -76,6 +77,45 @@ def matrix_to_pose(T: np.ndarray, pose: Pose | None = None) -> Pose:
         float(x), float(y), float(z), float(w)
     pose.position.x, pose.position.y, pose.position.z = (float(v) for v in np.asarray(T)[:3, 3])
     return pose
+
+
+class AnyteleopNode(Node):
+    """``rclpy.node.Node`` whose float parameters also accept integers.
+
+    ROS types a parameter by its value: ``duration:=20`` on a command line or
+    ``rate_hz: 30`` in a params file is an INTEGER, and a parameter declared
+    with a float default rejects it (InvalidParameterTypeException) - a
+    surprise for every user. Here a parameter whose default is a float (or a
+    non-empty list of floats) takes any number (list of numbers), stored and
+    returned as DOUBLE (DOUBLE_ARRAY); anything else (a string, a bool) is a
+    ValueError naming the parameter. Every AnyTeleop node derives from this.
+    """
+
+    def declare_parameter(self, name, value=None, descriptor=None, ignore_override=False):
+        is_float = isinstance(value, float)
+        is_float_list = (isinstance(value, (list, tuple)) and len(value) > 0
+                         and all(isinstance(v, float) for v in value))
+        if not (is_float or is_float_list) or (descriptor is not None and descriptor.dynamic_typing):
+            return super().declare_parameter(name, value, descriptor, ignore_override)
+        from rcl_interfaces.msg import ParameterDescriptor
+        from rclpy.parameter import Parameter
+        d = ParameterDescriptor() if descriptor is None else copy.deepcopy(descriptor)
+        d.dynamic_typing = True
+        got = super().declare_parameter(name, value, d, ignore_override).value
+
+        def number(v) -> bool:
+            return isinstance(v, (int, float)) and not isinstance(v, bool)
+        if is_float:
+            if not number(got):
+                raise ValueError(f'parameter {name!r} must be a number, got {got!r}')
+            fixed = Parameter(name, Parameter.Type.DOUBLE, float(got))
+        else:
+            if not isinstance(got, (list, tuple, np.ndarray)) or not all(number(v) for v in got):
+                raise ValueError(f'parameter {name!r} must be a list of numbers, got {got!r}')
+            fixed = Parameter(name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in got])
+        if type(got) is not type(fixed.value) or (is_float_list and not all(isinstance(v, float) for v in got)):
+            self.set_parameters([fixed])
+        return self.get_parameter(name)
 
 
 def declare_number(node: Node, name: str, default: float, description: str = '') -> float:

@@ -28,12 +28,11 @@ import time
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from anyteleop_bringup.bag import BagError, BagWriter, qos_to_rosbags
-from anyteleop_bringup.node_common import DiagnosticsReporter
+from anyteleop_bringup.node_common import AnyteleopNode, DiagnosticsReporter
 
 
 def message_class(typename: str):
@@ -42,7 +41,7 @@ def message_class(typename: str):
     return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
 
 
-class RecorderNode(Node):
+class RecorderNode(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('recorder')
         stamp = datetime.datetime.now().strftime('%Y%m%d_%H%M%S')

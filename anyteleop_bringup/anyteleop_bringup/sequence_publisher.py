@@ -19,10 +19,9 @@ import time
 
 import numpy as np
 from anyteleop_msgs.msg import HandDetection
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from anyteleop_bringup.node_common import QOS_STREAM, run_node
+from anyteleop_bringup.node_common import AnyteleopNode, QOS_STREAM, run_node
 
 JOINTS = [f'joint_{i}' for i in range(22)]
 
@@ -35,7 +34,7 @@ def expected_detection_keypoints(seq: int) -> np.ndarray:
     return np.sin(seq * 0.1 + np.arange(63) * 0.05) * 0.1
 
 
-class SequencePublisher(Node):
+class SequencePublisher(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('sequence_publisher')
         self.n_js = self.declare_parameter('joint_states_count', 300).value

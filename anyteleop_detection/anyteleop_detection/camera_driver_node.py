@@ -17,7 +17,8 @@ from anyteleop_msgs.msg import HandDetection
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image
 
-from anyteleop_bringup.node_common import QOS_IMAGE, QOS_STREAM, DiagnosticsReporter, run_node, stamp_to_ns
+from anyteleop_bringup.node_common import (AnyteleopNode, QOS_IMAGE, QOS_STREAM, DiagnosticsReporter, run_node,
+                                           stamp_to_ns)
 from anyteleop_detection import image_transport
 from anyteleop_detection.capture_params import (capture_setup, declare_source_parameters, make_executor,
                                                 optical_frame_id, resolve_intrinsics)
@@ -71,7 +72,7 @@ class CameraPublisher:
         self.color.publish(img)
 
 
-class CameraDriver(Node):
+class CameraDriver(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('camera_driver')
         self.declare_parameter('camera_id', 'cam0')

@@ -19,12 +19,11 @@ import time
 
 import numpy as np
 from anyteleop_msgs.msg import HandDetection
-from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 
-from anyteleop_bringup.node_common import (QOS_IMAGE, QOS_PREVIEW, QOS_STREAM, DiagnosticsReporter, run_node,
-                                           stamp_to_ns)
+from anyteleop_bringup.node_common import (AnyteleopNode, QOS_IMAGE, QOS_PREVIEW, QOS_STREAM, DiagnosticsReporter,
+                                           run_node, stamp_to_ns)
 from anyteleop_bringup.stats import RollingStats
 from anyteleop_detection import image_transport
 from anyteleop_detection.camera_driver_node import CameraPublisher, stamp_msg
@@ -72,7 +71,7 @@ PARAMETERS = {
 }
 
 
-class HandDetectorNode(Node):
+class HandDetectorNode(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('hand_detector')
         for name, default in PARAMETERS.items():

@@ -30,10 +30,10 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.node import Node
 from std_srvs.srv import Trigger
 
-from anyteleop_bringup.node_common import QOS_STREAM, DiagnosticsReporter, matrix_to_pose, run_node, stamp_to_ns
+from anyteleop_bringup.node_common import (AnyteleopNode, QOS_STREAM, DiagnosticsReporter, matrix_to_pose, run_node,
+                                           stamp_to_ns)
 from anyteleop_fusion.calibration import load_calibration, save_calibration
 from anyteleop_fusion.fusion import FusedHand, FusionConfig, Fuser
 from anyteleop_fusion.observation import CALIBRATION_IN_PROGRESS, observation_from_msg
@@ -99,7 +99,7 @@ def fused_to_msg(f: FusedHand, frame_id: str, operator_id: str) -> OperatorHand:
     return m
 
 
-class FusionNode(Node):
+class FusionNode(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('fusion_node')
         p = {}

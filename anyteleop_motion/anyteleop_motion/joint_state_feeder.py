@@ -15,17 +15,16 @@ import math
 import time
 
 import numpy as np
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
-from anyteleop_bringup.node_common import QOS_STREAM, run_node
+from anyteleop_bringup.node_common import AnyteleopNode, QOS_STREAM, run_node
 
 from anyteleop_motion.model import RobotModel
 
 
-class JointStateFeeder(Node):
+class JointStateFeeder(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('joint_state_feeder')
         from anyteleop_bringup.robots import load_robot_config

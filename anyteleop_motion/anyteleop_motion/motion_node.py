@@ -28,12 +28,12 @@ import numpy as np
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from anyteleop_bringup.node_common import QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, run_node, stamp_to_sec
+from anyteleop_bringup.node_common import (AnyteleopNode, QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, run_node,
+                                           stamp_to_sec)
 from anyteleop_bringup.stats import RollingStats
 
 from anyteleop_motion.generator import DEVIATION, MotionGenerator
@@ -42,7 +42,7 @@ from anyteleop_motion.targets import TargetRejected
 OUTPUT_FORMATS = ('trajectory', 'forward_position')
 
 
-class MotionNode(Node):
+class MotionNode(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('motion_node')
         robot = self.declare_parameter('robot', 'ur5_allegro').value

@@ -17,11 +17,10 @@ from pathlib import Path
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from anyteleop_bringup.node_common import (QOS_STREAM, DiagnosticsReporter, matrix_to_pose, pose_to_matrix,
-                                           run_node)
+from anyteleop_bringup.node_common import (AnyteleopNode, QOS_STREAM, DiagnosticsReporter, matrix_to_pose,
+                                           pose_to_matrix, run_node)
 from anyteleop_bringup.stats import RollingStats
 from anyteleop_msgs.msg import OperatorHand
 from anyteleop_retargeting.config import load_config, resolve_hand
@@ -29,7 +28,7 @@ from anyteleop_retargeting.retargeter import Retargeter
 from anyteleop_retargeting.wrist_mapping import WristMapper, WristMappingConfig
 
 
-class RetargetingNode(Node):
+class RetargetingNode(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('retargeting_node')
         p = self.declare_parameter

@@ -24,18 +24,17 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
-from anyteleop_bringup.node_common import QOS_STREAM, DiagnosticsReporter, run_node
+from anyteleop_bringup.node_common import AnyteleopNode, QOS_STREAM, DiagnosticsReporter, run_node
 
 from anyteleop_sim_bridge.commands import points_from_msg
 from anyteleop_sim_bridge.real_bridge import load_real_config
 
 
-class FakeControllerNode(Node):
+class FakeControllerNode(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('fake_ros2_control')
         config = self.declare_parameter('config', 'ur5_allegro').value

@@ -30,12 +30,12 @@ import time
 
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticStatus
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from anyteleop_bringup.node_common import QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, run_node, stamp_to_sec
+from anyteleop_bringup.node_common import (AnyteleopNode, QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, run_node,
+                                           stamp_to_sec)
 
 from anyteleop_sim_bridge.commands import Rejection, points_from_msg
 from anyteleop_sim_bridge.real_bridge import CommandForwarder, DriverState, Watchdog, load_real_config
@@ -46,7 +46,7 @@ def _duration(seconds: float) -> Duration:
     return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-class RealBridgeNode(Node):
+class RealBridgeNode(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('real_bridge')
         config = self.declare_parameter('config', 'ur5_allegro').value

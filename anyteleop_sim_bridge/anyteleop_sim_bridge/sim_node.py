@@ -32,12 +32,11 @@ import time
 
 import numpy as np
 from geometry_msgs.msg import Pose
-from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
-from anyteleop_bringup.node_common import (QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, run_node,
+from anyteleop_bringup.node_common import (AnyteleopNode, QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, run_node,
                                            stamp_to_sec)
 from anyteleop_bringup.scenes import load_scene, override_robots
 from anyteleop_bringup.stats import RollingStats
@@ -71,7 +70,7 @@ class PacedClock:
             self.anchor(sim_time)
 
 
-class SimBridgeNode(Node):
+class SimBridgeNode(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('sim_bridge')
         p = self.declare_parameter

@@ -31,12 +31,11 @@ from anyteleop_msgs.msg import ObjectPoses, OperatorHand, TaskState
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.node import Node
 from sensor_msgs.msg import CompressedImage, JointState
 from std_srvs.srv import Trigger
 
 from anyteleop_bringup import robots as robot_registry
-from anyteleop_bringup.node_common import (QOS_DIAGNOSTICS, QOS_LATCHED, QOS_PREVIEW, QOS_STREAM,
+from anyteleop_bringup.node_common import (AnyteleopNode, QOS_DIAGNOSTICS, QOS_LATCHED, QOS_PREVIEW, QOS_STREAM,
                                            DiagnosticsReporter, all_finite, pose_to_matrix, run_node,
                                            stamp_to_ns)
 from anyteleop_msgs.msg import HandDetection
@@ -69,7 +68,7 @@ def _level(v) -> int:
     return v[0] if isinstance(v, (bytes, bytearray)) and v else int(v) if not isinstance(v, bytes) else 0
 
 
-class WebViewerNode(Node):
+class WebViewerNode(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('web_viewer')
         p = self._declare_parameters()

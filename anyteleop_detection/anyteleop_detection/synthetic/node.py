@@ -24,9 +24,9 @@ import time
 
 import numpy as np
 from anyteleop_msgs.msg import HandDetection, HandGroundTruth
-from rclpy.node import Node
 
-from anyteleop_bringup.node_common import QOS_STREAM, DiagnosticsReporter, matrix_to_pose, run_node, stamp_to_ns
+from anyteleop_bringup.node_common import (AnyteleopNode, QOS_STREAM, DiagnosticsReporter, matrix_to_pose, run_node,
+                                           stamp_to_ns)
 from anyteleop_detection.camera_driver_node import CameraPublisher, stamp_msg
 from anyteleop_detection.camera_model import PIXEL_CENTER_OFFSET, CameraIntrinsics
 from anyteleop_detection.sources import Frame
@@ -85,7 +85,7 @@ def truth_msg(truth: HandTruth, view: CameraView, camera_id: str, frame_id: str,
     return m
 
 
-class SyntheticCameraNode(Node):
+class SyntheticCameraNode(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('synthetic_camera')
         for name, default in PARAMETERS.items():
