@@ -13,7 +13,10 @@ Measures, in one run:
   closing and opening, 30 Hz targets) and ``adversarial`` (random targets
   jumping every cycle, inside the table, inside the robot, out of reach); ``cycle_cpu_ms``
   the same cycles' thread CPU time (what the wall time is on an idle core; the
-  machine is shared, so preemption inflates the wall-time p99);
+  machine is shared, so preemption inflates the wall-time p99); ``cycle_ms_intrinsic``
+  the teleop workload run twice (it is deterministic: ``identical_commands``), per
+  cycle the smaller thread CPU time of the two runs (the shared machine's spikes,
+  up to 100+ ms of CPU time in one cycle, rarely hit the same cycle twice);
 * ``limit_violations``: position/velocity/acceleration/jerk samples outside the
   limits in all those command streams (reported values and finite differences);
 * ``margin_violations``: commands whose minimum pair distance is below the
@@ -305,6 +308,13 @@ def main() -> int:
     for robot in ([] if args.only_rate else robots):
         rec, info = run_teleop(robot, teleop_s)
         adv, ainfo = run_adversarial(robot, n_adv)
+        # the teleop workload is deterministic: a second identical run, and per cycle the smaller of
+        # the two times, removes most of the shared machine's spikes (rarely the same cycle twice)
+        rec2, _ = run_teleop(robot, teleop_s)
+        same = bool(np.array_equal(np.array(rec.Q), np.array(rec2.Q)))
+        intrinsic = np.minimum(rec.cpu_ms, rec2.cpu_ms)[10:]
+        out.setdefault('cycle_ms_intrinsic', {})[robot] = {**summarize_ms(intrinsic.tolist()),
+                                                           'identical_commands': same}
         out['cycle_ms'][robot] = summarize_ms(rec.ms[10:])
         out['cycle_ms_adversarial'][robot] = summarize_ms(adv.ms[10:])
         out.setdefault('cycle_cpu_ms', {})[robot] = summarize_ms(rec.cpu_ms[10:])
@@ -335,13 +345,15 @@ def main() -> int:
 
     print()
     print(f'{"robot":16s} {"workload":12s} {"median ms":>10s} {"p99 ms":>8s} {"max ms":>8s} '
-          f'{"cpu median":>10s} {"cpu p99":>8s} {"n":>6s}')
+          f'{"cpu median":>10s} {"cpu p99":>8s} {"n":>6s} {"intrinsic p99":>13s}')
     for robot in out['cycle_ms']:
         for wl, key in (('teleop', 'cycle_ms'), ('adversarial', 'cycle_ms_adversarial')):
             s = out[key][robot]
             c = out[key.replace('cycle_ms', 'cycle_cpu_ms')][robot]
+            i = out['cycle_ms_intrinsic'][robot] if wl == 'teleop' else None
             print(f'{robot:16s} {wl:12s} {s["median"]:10.3f} {s["p99"]:8.3f} {s["max"]:8.2f} '
-                  f'{c["median"]:10.3f} {c["p99"]:8.3f} {s["n"]:6d}')
+                  f'{c["median"]:10.3f} {c["p99"]:8.3f} {s["n"]:6d} '
+                  + (f'{i["p99"]:13.3f}' if i else f'{"":13s}'))
     print()
     print(f'{"robot":16s} {"speed m/s":>9s} {"median mm":>10s} {"p95 mm":>8s} {"max mm":>8s} {"lag ms":>7s}')
     for robot in out['tracking_error_mm']:
