@@ -14,6 +14,8 @@ args:
   motion: teleop_demo
   hand: right
   background: plain
+  model: lite                   # MediaPipe hand model: lite (default here: as accurate as full on the
+                                #   synthetic operator, ~5 ms faster; docs/detection.md) | full
   scene: relocate
   bag: "bags/demo_{stamp}"
   summary: results/demo_summary.json
@@ -22,7 +24,7 @@ args:
 include:
   - file: config/graphs/parts/operator_synthetic.yaml
     args: {operator: /operator0, motion: "${arg:motion}", hand: "${arg:hand}", background: "${arg:background}",
-           depth: true}
+           depth: true, model: "${arg:model}"}
   - file: config/graphs/parts/robot.yaml
     args: {robot_ns: /robot0, robot: "${arg:robot}", operator: /operator0}
   - file: config/graphs/parts/sim_scene.yaml

@@ -15,6 +15,9 @@ and a warm-up, one measurement window of ``--duration`` seconds records:
 * ``rates_hz``: per node output rate;
 * ``cpu_percent``: per node process CPU use (100 = one core) over the window.
 
+Setups: ``one_operator`` (demo.yaml: MediaPipe's lite hand model), ``one_operator_full``
+(the same with the full model), ``two_operators`` (collaborative.yaml, full model).
+
 Targets (issue 9): e2e median <= 30 ms, p99 <= 60 ms with everything running.
 """
 from __future__ import annotations
@@ -34,15 +37,17 @@ import psutil
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import benchlib  # noqa: E402
 
+#: name -> (graph file, motion nodes, operators, graph args)
 SETUPS = {
-    'one_operator': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0']),
+    'one_operator': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0'], {}),
+    'one_operator_full': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0'], {'model': 'full'}),
     'two_operators': ('config/graphs/collaborative.yaml', ['/robot0/motion', '/robot1/motion'],
-                      ['/operator0', '/operator1']),
+                      ['/operator0', '/operator1'], {}),
 }
 
 
-def run_setup(name: str, graph_file: str, motion_nodes: list[str], operators: list[str], duration: float,
-              warmup: float, tmp: Path) -> dict:
+def run_setup(name: str, graph_file: str, motion_nodes: list[str], operators: list[str], graph_args: dict,
+              duration: float, warmup: float, tmp: Path) -> dict:
     from diagnostic_msgs.msg import DiagnosticArray
 
     from anyteleop_bringup import executables
@@ -53,7 +58,8 @@ def run_setup(name: str, graph_file: str, motion_nodes: list[str], operators: li
     from anyteleop_bringup.testing import TopicProbe, wait_for
 
     graph = load_graph(benchlib.REPO / graph_file, {'bag': str(tmp / f'{name}_bag'),
-                                                    'summary': str(tmp / f'{name}_summary.json'), 'port': 0},
+                                                    'summary': str(tmp / f'{name}_summary.json'), 'port': 0,
+                                                    **graph_args},
                        executable_check=executables.resolve)
     log = io.StringIO()
     launcher = Launcher(graph, out=log)
@@ -125,7 +131,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--duration', type=float, default=60.0)
     ap.add_argument('--warmup', type=float, default=10.0)
-    ap.add_argument('--setups', nargs='*', default=list(SETUPS), choices=list(SETUPS))
+    ap.add_argument('--setups', nargs='*', default=['one_operator', 'two_operators'], choices=list(SETUPS))
     ap.add_argument('--json', default=None)
     args = ap.parse_args()
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(100, 200)))
@@ -135,8 +141,9 @@ def main() -> int:
     per = {}
     with tempfile.TemporaryDirectory(prefix='bench_e2e_') as tmp:
         for name in args.setups:
-            graph_file, motion, operators = SETUPS[name]
-            per[name] = run_setup(name, graph_file, motion, operators, args.duration, args.warmup, Path(tmp))
+            graph_file, motion, operators, graph_args = SETUPS[name]
+            per[name] = run_setup(name, graph_file, motion, operators, graph_args, args.duration, args.warmup,
+                                  Path(tmp))
     for key in ('e2e_latency_ms', 'modules', 'rates_hz', 'cpu_percent'):
         result[key] = {name: r[key] for name, r in per.items()}
     result['e2e_latency_per_robot_ms'] = {name: r['e2e_latency_per_robot_ms'] for name, r in per.items()}

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Benchmark of the synthetic operator (anyteleop_detection.synthetic) through the project's hand detector.
 
-    .venv/bin/python test/bench/bench_synthetic.py [--json PATH] [--fps 10] [--full] [--quick]
+    .venv/bin/python test/bench/bench_synthetic.py [--json PATH] [--fps 10] [--full] [--quick] [--model lite]
 
 For each run (hand x background x camera distance) the scripted motion
 ``teleop_demo`` is rendered frame by frame and fed, in time order, to
@@ -137,6 +137,7 @@ def main(argv=None) -> int:
     ap.add_argument('--json', type=Path, help='write the results as one JSON object')
     ap.add_argument('--fps', type=float, default=10.0, help='frames per second of motion fed to the detector')
     ap.add_argument('--motion', default='teleop_demo')
+    ap.add_argument('--model', choices=('full', 'lite'), default='full', help='MediaPipe hand model')
     ap.add_argument('--full', action='store_true', help='all 12 hand x background x distance runs')
     ap.add_argument('--quick', action='store_true', help='4 runs at 5 fps')
     ap.add_argument('--no-graph', action='store_true', help='skip the real-graph measurement')
@@ -155,7 +156,7 @@ def main(argv=None) -> int:
         op = SyntheticOperator(args.motion, hand, rig=rig, background=bg, background_seed=len(per_run))
         t0 = time.monotonic()
         try:
-            res = evaluate(op, fps=fps, progress=sys.stderr.isatty())
+            res = evaluate(op, fps=fps, model=args.model, progress=sys.stderr.isatty())
         finally:
             op.close()
         s = summarize(res)
@@ -197,6 +198,7 @@ def main(argv=None) -> int:
     for r in all_results:
         seg_rates.setdefault(r.segment, []).append(r.detected)
     out = {
+        'model': args.model,
         'detection_rate': total['detection_rate'],
         'detection_rate_all_segments': total['detection_rate_all_segments'],
         'detection_rate_stress': {s: float(np.mean(v)) for s, v in seg_rates.items() if s in ('fast', 'edge_on')},

@@ -8,6 +8,7 @@ args:
   background: plain
   depth: true                    # RGB-D (true) or RGB only (false)
   hand_scale: 1.0
+  model: full                    # MediaPipe hand model: full | lite (faster, less accurate)
 nodes:
   - name: synthetic_camera
     package: anyteleop_detection
@@ -22,7 +23,8 @@ nodes:
     executable: hand_detector
     namespace: "${arg:operator}"
     params_files: [config/nodes/hand_detector.yaml]
-    parameters: {camera_id: cam0, hands: "${arg:hand}", use_depth: "${arg:depth}", image_queue_depth: 1}
+    parameters: {camera_id: cam0, hands: "${arg:hand}", use_depth: "${arg:depth}", image_queue_depth: 1,
+                 model: "${arg:model}"}
   - name: fusion
     package: anyteleop_fusion
     executable: fusion_node
