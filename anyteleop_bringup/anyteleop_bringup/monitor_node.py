@@ -19,19 +19,21 @@ import time
 from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import ParameterDescriptor
 
-from anyteleop_bringup.node_common import (AnyteleopNode, QOS_DIAGNOSTICS, declare_number, parse_diagnostic_values,
-                                           run_node)
+from anyteleop_bringup.node_common import AnyteleopNode, QOS_DIAGNOSTICS, parse_diagnostic_values, run_node
 from anyteleop_bringup.profiling import GraphProfile
 
 
 class MonitorNode(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('monitor')
-        period = declare_number(self, 'status_period', 2.0, 'seconds between status lines (0: none)')
+        period = self.declare_parameter('status_period', 2.0, ParameterDescriptor(
+            description='seconds between status lines (0: none)')).value
         self.summary_path = self.declare_parameter('summary_path', '').value
         banner = self.declare_parameter('banner', '').value
-        self.duration = declare_number(self, 'duration', 0.0, 'seconds to run once the pipeline is up (0: no limit)')
+        self.duration = self.declare_parameter('duration', 0.0, ParameterDescriptor(
+            description='seconds to run once the pipeline is up (0: no limit)')).value
         self.ready_module = self.declare_parameter('ready_module', 'detection').value
         self.ready_at: float | None = None
         self.profile = GraphProfile()

@@ -89,6 +89,8 @@ class AnyteleopNode(Node):
     non-empty list of floats) takes any number (list of numbers), stored and
     returned as DOUBLE (DOUBLE_ARRAY); anything else (a string, a bool) is a
     ValueError naming the parameter. Every AnyTeleop node derives from this.
+    (Such a parameter is declared with dynamic typing, so a later ``set_parameters``
+    is not type-checked by rclpy; the nodes read their parameters once, at start.)
     """
 
     def declare_parameter(self, name, value=None, descriptor=None, ignore_override=False):
@@ -108,25 +110,14 @@ class AnyteleopNode(Node):
         if is_float:
             if not number(got):
                 raise ValueError(f'parameter {name!r} must be a number, got {got!r}')
-            fixed = Parameter(name, Parameter.Type.DOUBLE, float(got))
+            if not isinstance(got, float):
+                self.set_parameters([Parameter(name, Parameter.Type.DOUBLE, float(got))])
         else:
             if not isinstance(got, (list, tuple, np.ndarray)) or not all(number(v) for v in got):
                 raise ValueError(f'parameter {name!r} must be a list of numbers, got {got!r}')
-            fixed = Parameter(name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in got])
-        if type(got) is not type(fixed.value) or (is_float_list and not all(isinstance(v, float) for v in got)):
-            self.set_parameters([fixed])
+            if not all(isinstance(v, float) for v in got):
+                self.set_parameters([Parameter(name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in got])])
         return self.get_parameter(name)
-
-
-def declare_number(node: Node, name: str, default: float, description: str = '') -> float:
-    """Declare a float parameter that also accepts an integer (``duration:=20`` from a graph or the
-    command line is an INTEGER to ROS, which a plain DOUBLE declaration rejects)."""
-    from rcl_interfaces.msg import ParameterDescriptor
-    value = node.declare_parameter(name, float(default),
-                                   ParameterDescriptor(description=description, dynamic_typing=True)).value
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f'parameter {name} must be a number, got {value!r}')
-    return float(value)
 
 
 def all_finite(*arrays) -> bool:
