@@ -41,8 +41,10 @@ def test_synthetic_camera_feeds_the_hand_detector(probe):
     """Frame by frame (lockstep): every frame detected, its stamp = the truth's, errors small."""
     cam_args = ['-r', f'__ns:={NS}', '-p', 'cameras:=[cam0]', '-p', 'motion:=calibration', '-p', 'mode:=live',
                 '-p', 'pacing:=lockstep', '-p', 'rate:=15.0', '-p', 'background:=office', '-p', 'loop:=false']
+    # lockstep pacing: the camera waits for each detection, so the colour frame may wait as long as it
+    # takes for its depth frame (the 50 ms default falls back to RGB-only on a loaded machine)
     det_args = ['-r', f'__ns:={NS}', '-p', 'camera_id:=cam0', '-p', 'hands:=right', '-p', 'use_depth:=true',
-                '-p', 'preview_rate:=0.0']
+                '-p', 'preview_rate:=0.0', '-p', 'depth_wait_s:=1.0']
     gt_topic, det_topic = f'{NS}/cam0/ground_truth', f'{NS}/cam0/hand_detection'
     probe.subscribe(gt_topic, HandGroundTruth)
     probe.subscribe(det_topic, HandDetection)
