@@ -17,6 +17,8 @@ args:
   model: lite                   # MediaPipe hand model: lite (default here: as accurate as full on the
                                 #   synthetic operator, ~5 ms faster; docs/detection.md) | full
   scene: relocate
+  sim_nice: 0                   # niceness of the simulator and of the synthetic camera (stand-ins for
+  camera_nice: 0                #   the robot's and the camera's own hardware)
   bag: "bags/demo_{stamp}"
   summary: results/demo_summary.json
   port: 7070
@@ -24,11 +26,12 @@ args:
 include:
   - file: config/graphs/parts/operator_synthetic.yaml
     args: {operator: /operator0, motion: "${arg:motion}", hand: "${arg:hand}", background: "${arg:background}",
-           depth: true, model: "${arg:model}"}
+           depth: true, model: "${arg:model}", camera_nice: "${arg:camera_nice}"}
   - file: config/graphs/parts/robot.yaml
     args: {robot_ns: /robot0, robot: "${arg:robot}", operator: /operator0}
   - file: config/graphs/parts/sim_scene.yaml
     args: {duration: "${arg:duration}", scene: "${arg:scene}", robots: ["robot0:${arg:robot}"], bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}", viewer_host: "${arg:viewer_host}",
+           sim_nice: "${arg:sim_nice}",
            record_topics: [/operator0/cam0/hand_detection, /operator0/cam0/ground_truth, /operator0/operator_hand,
                            /robot0/hand_target, /robot0/wrist_target, /robot0/joint_command, /robot0/joint_states,
                            /scene/object_poses, /scene/task_state, /diagnostics]}

@@ -16,7 +16,9 @@ and a warm-up, one measurement window of ``--duration`` seconds records:
 * ``cpu_percent``: per node process CPU use (100 = one core) over the window.
 
 Setups: ``one_operator`` (demo.yaml: MediaPipe's lite hand model), ``one_operator_full``
-(the same with the full model), ``two_operators`` (collaborative.yaml, full model).
+(the same with the full model), ``one_operator_niced`` (the simulator and the synthetic
+camera, stand-ins for other hardware, at niceness 5), ``two_operators`` (collaborative.yaml,
+full model).
 
 Targets (issue 9): e2e median <= 30 ms, p99 <= 60 ms with everything running.
 """
@@ -41,6 +43,8 @@ import benchlib  # noqa: E402
 SETUPS = {
     'one_operator': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0'], {}),
     'one_operator_full': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0'], {'model': 'full'}),
+    'one_operator_niced': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0'],
+                           {'sim_nice': 5, 'camera_nice': 5}),
     'two_operators': ('config/graphs/collaborative.yaml', ['/robot0/motion', '/robot1/motion'],
                       ['/operator0', '/operator1'], {}),
 }

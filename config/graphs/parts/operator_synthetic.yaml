@@ -9,6 +9,7 @@ args:
   depth: true                    # RGB-D (true) or RGB only (false)
   hand_scale: 1.0
   model: full                    # MediaPipe hand model: full | lite (faster, less accurate)
+  camera_nice: 0                 # niceness of the synthetic camera (it stands in for camera hardware)
 nodes:
   - name: synthetic_camera
     package: anyteleop_detection
@@ -18,6 +19,7 @@ nodes:
     parameters: {cameras: [cam0], rig: "${arg:rig}", motion: "${arg:motion}", handedness: "${arg:hand}",
                  background: "${arg:background}", mode: cached, publish_depth: "${arg:depth}",
                  hand_scale: "${arg:hand_scale}"}
+    nice: "${arg:camera_nice}"
   - name: cam0_detector
     package: anyteleop_detection
     executable: hand_detector

@@ -13,12 +13,14 @@ args:
   viewer_host: 127.0.0.1        # 0.0.0.0 only inside a container whose port is published on loopback
   seed: 0
   duration: 0                     # s of demo once the pipeline is up (0 = until stopped); then the graph ends
+  sim_nice: 0                     # niceness of the simulator (it stands in for the robot's own computer)
 nodes:
   - name: sim
     package: anyteleop_sim_bridge
     executable: sim_bridge
     params_files: [config/nodes/sim_bridge.yaml]
     parameters: {scene: "${arg:scene}", seed: "${arg:seed}", robots: "${arg:robots}"}
+    nice: "${arg:sim_nice}"
   - name: web_viewer
     package: anyteleop_web
     executable: web_viewer
