@@ -71,6 +71,8 @@ class RetargetingNode(AnyteleopNode):
         self.diag.set('hand', spec.name)
         self.diag.set('config', str(config))
         self.tracking = False
+        self.last_error_m = float('nan')
+        self.create_timer(diag_period, self._update_diagnostics)
         self.create_subscription(OperatorHand, 'operator_hand', self.on_hand, QOS_STREAM)
         self.get_logger().info(f'retargeting {spec.name} ({len(self.joint_names)} joints, '
                                f'{self.retargeter.config.type}) from {config}; wrist targets in {base_frame} '
@@ -125,13 +127,19 @@ class RetargetingNode(AnyteleopNode):
         self.solve_ms.add(out.solve_ms)
         self.residual.add(out.error_m)
         self.iterations.add(float(out.iterations))
+        self.last_error_m = float(out.error_m)
         self.diag.tick((time.perf_counter() - t0) * 1e3, msg.header.stamp)
+
+    def _update_diagnostics(self) -> None:
+        """Solver statistics for /diagnostics, once per diagnostics period (not per frame: the
+        percentiles over the rolling windows cost more than the rest of the frame's bookkeeping)."""
         s, r, it = self.solve_ms.summary(), self.residual.summary(), self.iterations.summary()
-        self.diag.set('solve_ms_median', s['median'])
-        self.diag.set('solve_ms_p99', s['p99'])
-        self.diag.set('residual_m_mean', r['mean'])
-        self.diag.set('residual_m_last', float(out.error_m))
-        self.diag.set('iterations_median', it['median'])
+        if s['n']:
+            self.diag.set('solve_ms_median', s['median'])
+            self.diag.set('solve_ms_p99', s['p99'])
+            self.diag.set('residual_m_mean', r['mean'])
+            self.diag.set('residual_m_last', self.last_error_m)
+            self.diag.set('iterations_median', it['median'])
         self.diag.set('reanchors', self.mapper.anchors)
 
 

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import threading
+from collections import deque
 import time
 
 import numpy as np
@@ -131,7 +132,8 @@ class SimBridgeNode(AnyteleopNode):
         self._last_task: tuple | None = None
         self._physics_error: BaseException | None = None
         self.create_timer(0.5, self._check_physics)
-        self._rtf_window: list[tuple[float, float]] = []
+        self._rtf_window: deque[tuple[float, float]] = deque()
+        self._rtf_next = 0.0
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._physics_loop, name='physics', daemon=True)
         self._thread.start()
@@ -227,13 +229,14 @@ class SimBridgeNode(AnyteleopNode):
         w = self._rtf_window
         w.append((now, sim_time))
         while len(w) > 2 and now - w[0][0] > 2.0:
-            w.pop(0)
-        if len(w) >= 2 and w[-1][0] > w[0][0] and len(w) % 20 == 0:
+            w.popleft()
+        self.diag.set('sim_time', sim_time)     # current with the diagnostics' count (tests compare them)
+        if len(w) >= 2 and w[-1][0] > w[0][0] and now >= self._rtf_next:
+            self._rtf_next = now + 0.5          # the diagnostics go out at 1 Hz: twice as often is plenty
             s = self.step_ms.summary()
             self.diag.set('real_time_factor', (w[-1][1] - w[0][1]) / (w[-1][0] - w[0][0]))
             self.diag.set('step_ms_median', s['median'])
             self.diag.set('step_ms_p99', s['p99'])
-            self.diag.set('sim_time', sim_time)
             self.diag.set('overruns', self._pacer.overruns)
             self.diag.set('episode', self.episode.index)
             self.diag.set('episode_state', STATE_NAMES[self.episode.state])
