@@ -232,6 +232,37 @@ def versions() -> dict:
     return v
 
 
+def node_overhead(kp: np.ndarray) -> dict:
+    """The real ``retargeting_node`` in this process (rclpy, its publishers, no subscribers): the time of
+    its whole message callback ``on_hand`` vs the solve inside it, per OperatorHand message."""
+    import rclpy
+    from anyteleop_msgs.msg import OperatorHand
+
+    from anyteleop_retargeting.retargeting_node import RetargetingNode
+    rclpy.init(args=['--ros-args', '-p', 'robot:=ur5_allegro'])
+    node = None
+    try:
+        node = RetargetingNode()
+        callback = []
+        for k in kp:
+            m = OperatorHand()
+            m.state = OperatorHand.STATE_TRACKING
+            m.handedness = 'right'
+            m.keypoints_wrist = np.asarray(k, dtype=float).reshape(-1).tolist()
+            m.wrist_pose.orientation.w = 1.0
+            m.wrist_pose.position.z = 0.5
+            t0 = time.perf_counter()
+            node.on_hand(m)
+            callback.append((time.perf_counter() - t0) * 1e3)
+        cb = summarize_ms(callback[10:])
+        solve = node.solve_ms.summary()['median']
+        return {'on_hand_ms': cb, 'solve_ms_median': solve, 'overhead_ms_median': cb['median'] - solve}
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.shutdown()
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--json', help='write the results as one JSON object to this path')
@@ -258,12 +289,13 @@ def main() -> int:
         vector = compare('vector', urdf, kp, with_peer)
         dexpilot = compare('dexpilot', urdf, kp, with_peer)
     hands = per_hand(kp)
+    node = node_overhead(kp)
     result = {
         'benchmark': 'retargeting', 'frames': int(len(kp)), 'input': str(DATA.name),
         'case': 'allegro_right vector (same URDF, input, scaling 1.6, huber 0.02, smoothness 4e-3)',
         'ours': vector['ours'], 'peer': vector.get('peer'),
         'frames_ours_not_worse_pct': vector.get('frames_ours_not_worse_pct'),
-        'vector': vector, 'dexpilot': dexpilot, 'per_hand': hands,
+        'vector': vector, 'dexpilot': dexpilot, 'per_hand': hands, 'node': node,
         'targets': {'median_ms_max': 1.0, 'p99_ms_max': 3.0, 'frames_ours_not_worse_pct_min': 95.0},
         'peer_note': peer_note,
         'machine': {'processor': platform.processor(), 'machine': platform.machine(), 'cpu_count': os.cpu_count(),
@@ -296,6 +328,10 @@ def print_table(r: dict) -> None:
                   f"{c['frames_ours_lower_objective_pct']:.1f} %, median speed-up {c['speedup_median']:.1f}x")
     if r['peer_note']:
         print(f"peer: {r['peer_note']}")
+    n = r['node']
+    print(f"\nretargeting_node.on_hand (whole message callback, in process): median {n['on_hand_ms']['median']:.3f} "
+          f"ms, p99 {n['on_hand_ms']['p99']:.3f} ms; solve median {n['solve_ms_median']:.3f} ms; node overhead "
+          f"{n['overhead_ms_median']:.3f} ms")
     print(f"\n{'hand config':<28} {'type':<9} {'dof':>4} {'median ms':>10} {'p99 ms':>8} {'cpu med':>8} "
           f"{'cpu p99':>8} {'mean err m':>11} {'iters':>6}")
     for name, h in r['per_hand'].items():
