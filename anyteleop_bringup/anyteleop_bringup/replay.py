@@ -49,7 +49,9 @@ def wrist_mapping_defaults() -> dict:
     return dict(mode=p['wrist_mode'], operator_to_base_rpy=tuple(p['operator_to_base_rpy']),
                 offset=tuple(p['operator_offset']), scale=float(p['workspace_scale']),
                 workspace_min=tuple(p['workspace_min']), workspace_max=tuple(p['workspace_max']),
-                home_position=tuple(p['home_position']), home_rpy=tuple(p['home_rpy']))
+                home_position=tuple(p['home_position']), home_rpy=tuple(p['home_rpy']),
+                reanchor_after_s=float(p['reanchor_after_s']), reanchor_max_jump_m=float(p['reanchor_max_jump_m']),
+                reanchor_max_jump_deg=float(p['reanchor_max_jump_deg']))
 
 
 def _pose_matrix(pose) -> np.ndarray:
@@ -169,7 +171,8 @@ def replay(in_bag: str | Path, out_bag: str | Path, robot: str, operator_ns: str
             continue
         try:
             res = retargeter.retarget(kp, (msg.handedness or 'right').lower())
-            T_base = mapper.map(_pose_matrix(msg.wrist_pose), reanchor=msg.state == STATE_REACQUIRED or not tracking)
+            T_base = mapper.map(_pose_matrix(msg.wrist_pose), reanchor=msg.state == STATE_REACQUIRED or not tracking,
+                                stamp=stamp)
             gen.set_hand_target(retargeter.joint_names, res.q, t)
             q = matrix_to_quat(T_base[:3, :3])
             gen.set_wrist_target(T_base[:3, 3], q, stamp, t)

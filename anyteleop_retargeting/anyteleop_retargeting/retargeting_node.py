@@ -20,7 +20,7 @@ from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
 
 from anyteleop_bringup.node_common import (AnyteleopNode, QOS_STREAM, DiagnosticsReporter, matrix_to_pose,
-                                           pose_to_matrix, run_node)
+                                           pose_to_matrix, run_node, stamp_to_sec)
 from anyteleop_bringup.stats import RollingStats
 from anyteleop_msgs.msg import OperatorHand
 from anyteleop_retargeting.config import load_config, resolve_hand
@@ -45,7 +45,10 @@ class RetargetingNode(AnyteleopNode):
             workspace_min=tuple(p('workspace_min', [0.15, -0.5, 0.05]).value),
             workspace_max=tuple(p('workspace_max', [0.75, 0.5, 0.8]).value),
             home_position=tuple(p('home_position', [0.4, 0.0, 0.4]).value),
-            home_rpy=tuple(p('home_rpy', [0.0, math.pi / 2, 0.0]).value))
+            home_rpy=tuple(p('home_rpy', [0.0, math.pi / 2, 0.0]).value),
+            reanchor_after_s=float(p('reanchor_after_s', 2.0).value),
+            reanchor_max_jump_m=float(p('reanchor_max_jump_m', 0.15).value),
+            reanchor_max_jump_deg=float(p('reanchor_max_jump_deg', 30.0).value))
         diag_period = float(p('diagnostics_period', 1.0).value)
 
         target = resolve_hand(robot, hand, config)
@@ -109,7 +112,7 @@ class RetargetingNode(AnyteleopNode):
             self.diag.reject('solver_failed', f'{type(e).__name__}: {e}')
             return
         reanchor = msg.state == OperatorHand.STATE_REACQUIRED or not self.tracking
-        T_base = self.mapper.map(T_op, reanchor=reanchor)
+        T_base = self.mapper.map(T_op, reanchor=reanchor, stamp=stamp_to_sec(msg.header.stamp))
         if not (np.all(np.isfinite(out.q)) and np.all(np.isfinite(T_base))):
             self.diag.reject('solver_failed', 'non-finite output')
             return
@@ -141,6 +144,7 @@ class RetargetingNode(AnyteleopNode):
             self.diag.set('residual_m_last', self.last_error_m)
             self.diag.set('iterations_median', it['median'])
         self.diag.set('reanchors', self.mapper.anchors)
+        self.diag.set('anchors_kept', self.mapper.anchors_kept)
 
 
 def main(args=None) -> int:

@@ -8,6 +8,10 @@ relative mode:  at an anchor (the first frame, and whenever tracking resumes) re
                 wrist (p0, R0) and the robot target at that moment (the last target, or the home pose);
                 then p = clamp(p_r0 + s R_bo (p_ow - p0)),  R = (R_bo R_ow R0^T R_bo^T) R_r0,
                 so the robot does not jump when tracking resumes.
+                A short gap (under ``reanchor_after_s``, e.g. a detector starved of CPU for a moment)
+                keeps the anchor when the catch-up it implies is small (``reanchor_max_jump_m`` /
+                ``_deg``): re-anchoring there would shift the robot's hand against the operator's
+                by however far the hand moved during the gap, and those shifts add up.
 """
 from __future__ import annotations
 
@@ -15,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from anyteleop_bringup.transforms import make_transform, project_to_so3, rpy_to_matrix
+from anyteleop_bringup.transforms import make_transform, project_to_so3, rotation_angle_deg, rpy_to_matrix
 
 
 @dataclass
@@ -29,6 +33,9 @@ class WristMappingConfig:
     home_position: tuple = (0.4, 0.0, 0.4)
     home_rpy: tuple = (0.0, np.pi / 2, 0.0)
     wrist_to_root: np.ndarray = field(default_factory=lambda: np.eye(3))
+    reanchor_after_s: float = 2.0
+    reanchor_max_jump_m: float = 0.15
+    reanchor_max_jump_deg: float = 30.0
 
     def __post_init__(self) -> None:
         if self.mode not in ('relative', 'absolute'):
@@ -39,6 +46,10 @@ class WristMappingConfig:
             v = getattr(self, name)
             if len(v) != 3 or not np.all(np.isfinite(np.asarray(v, dtype=float))):
                 raise ValueError(f'{name} must be 3 finite numbers, got {list(v)}')
+        for name in ('reanchor_after_s', 'reanchor_max_jump_m', 'reanchor_max_jump_deg'):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0):
+                raise ValueError(f'{name} must be a finite number >= 0, got {v}')
         if np.any(np.asarray(self.workspace_min) > np.asarray(self.workspace_max)):
             raise ValueError(f'workspace_min {list(self.workspace_min)} exceeds workspace_max '
                              f'{list(self.workspace_max)}')
@@ -56,6 +67,8 @@ class WristMapper:
         self._anchor_op: np.ndarray | None = None
         self._anchor_robot: np.ndarray | None = None
         self.anchors = 0
+        self.anchors_kept = 0          # resumptions that kept the anchor (short gap, small catch-up)
+        self._last_stamp: float | None = None
 
     def clamp(self, p: np.ndarray) -> np.ndarray:
         return np.minimum(np.maximum(p, self.lo), self.hi)
@@ -63,26 +76,57 @@ class WristMapper:
     def reset(self) -> None:
         self.last = None
         self._anchor_op = None
+        self._last_stamp = None
 
     def anchor(self, T_op_wrist: np.ndarray) -> None:
         self._anchor_op = np.array(T_op_wrist, dtype=float)
         self._anchor_robot = self.last.copy() if self.last is not None else self.home.copy()
         self.anchors += 1
 
-    def map(self, T_op_wrist: np.ndarray, reanchor: bool = False) -> np.ndarray:
-        """4x4 target pose of the hand root in the base frame; the position always inside the box."""
+    def map(self, T_op_wrist: np.ndarray, reanchor: bool = False, stamp: float | None = None) -> np.ndarray:
+        """4x4 target pose of the hand root in the base frame; the position always inside the box.
+
+        ``reanchor``: tracking resumes with this frame (relative mode); ``stamp`` (s): its capture
+        time, which lets a short gap keep the anchor (see the module doc); without it every
+        ``reanchor`` re-anchors."""
         T = np.asarray(T_op_wrist, dtype=float)
         R_ow, p_ow = project_to_so3(T[:3, :3]), T[:3, 3]
         if self.cfg.mode == 'absolute':
             out = make_transform(self.R_bo @ R_ow @ self.R_wr, self.clamp(self.R_bo @ (self.cfg.scale * p_ow)
                                                                           + np.asarray(self.cfg.offset)))
         else:
-            if reanchor or self._anchor_op is None:
+            if self._anchor_op is None:
                 self.anchor(T)
-            R0, p0 = self._anchor_op[:3, :3], self._anchor_op[:3, 3]
-            Rr0, pr0 = self._anchor_robot[:3, :3], self._anchor_robot[:3, 3]
-            p = self.clamp(pr0 + self.cfg.scale * self.R_bo @ (p_ow - p0))
-            R = project_to_so3(self.R_bo @ R_ow @ R0.T @ self.R_bo.T @ Rr0)
-            out = make_transform(R, p)
+                out = self._relative(R_ow, p_ow)
+            elif reanchor:
+                out = self._relative(R_ow, p_ow)
+                if not self._keep_anchor(out, stamp):
+                    self.anchor(T)
+                    out = self._relative(R_ow, p_ow)
+            else:
+                out = self._relative(R_ow, p_ow)
+        if stamp is not None:
+            self._last_stamp = float(stamp)
         self.last = out
         return out.copy()
+
+    def _relative(self, R_ow: np.ndarray, p_ow: np.ndarray) -> np.ndarray:
+        R0, p0 = self._anchor_op[:3, :3], self._anchor_op[:3, 3]
+        Rr0, pr0 = self._anchor_robot[:3, :3], self._anchor_robot[:3, 3]
+        p = self.clamp(pr0 + self.cfg.scale * self.R_bo @ (p_ow - p0))
+        R = project_to_so3(self.R_bo @ R_ow @ R0.T @ self.R_bo.T @ Rr0)
+        return make_transform(R, p)
+
+    def _keep_anchor(self, candidate: np.ndarray, stamp: float | None) -> bool:
+        """After a gap: keep the anchor when the gap was short and the catch-up small."""
+        if stamp is None or self._last_stamp is None or self.last is None:
+            return False
+        gap = float(stamp) - self._last_stamp
+        if not 0.0 <= gap < self.cfg.reanchor_after_s:
+            return False
+        jump = float(np.linalg.norm(candidate[:3, 3] - self.last[:3, 3]))
+        turn = rotation_angle_deg(candidate[:3, :3], self.last[:3, :3])
+        if jump <= self.cfg.reanchor_max_jump_m and turn <= self.cfg.reanchor_max_jump_deg:
+            self.anchors_kept += 1
+            return True
+        return False

@@ -43,8 +43,45 @@ def test_relative_mode_starts_at_home_and_does_not_jump_on_reanchor():
     assert rotation_angle_deg(turned[:3, :3], moved[:3, :3]) > 1.0
 
 
+def test_short_gap_with_a_small_catch_up_keeps_the_anchor():
+    """A detector starved for 0.8 s while the hand moved 4 cm: the target follows the hand (no drift)."""
+    m = WristMapper(WristMappingConfig(mode='relative'))
+    start = m.map(pose([0.0, 0.0, 0.5]), stamp=10.0)
+    m.map(pose([0.02, 0.0, 0.5]), stamp=10.1)
+    resumed = m.map(pose([0.06, 0.0, 0.5]), reanchor=True, stamp=10.9)
+    assert np.allclose(resumed[:3, 3] - start[:3, 3], m.R_bo @ [0.06, 0, 0])
+    assert m.anchors == 1 and m.anchors_kept == 1
+
+
+@pytest.mark.parametrize('later, moved', [(3.5, 0.04),    # a long gap: re-anchored whatever the motion
+                                          (10.9, 0.30)])  # a short gap but a 30 cm catch-up: re-anchored
+def test_long_gap_or_big_catch_up_re_anchors_without_a_jump(later, moved):
+    m = WristMapper(WristMappingConfig(mode='relative'))
+    m.map(pose([0.0, 0.0, 0.5]), stamp=10.0)
+    before = m.map(pose([0.02, 0.0, 0.5]), stamp=10.1)
+    resumed = m.map(pose([0.02 + moved, 0.0, 0.5]), reanchor=True, stamp=later)
+    assert np.allclose(resumed, before)
+    assert m.anchors == 2 and m.anchors_kept == 0
+
+
+def test_big_rotation_after_a_short_gap_re_anchors():
+    m = WristMapper(WristMappingConfig(mode='relative'))
+    m.map(pose([0.0, 0.0, 0.5]), stamp=10.0)
+    before = m.map(pose([0.0, 0.0, 0.5]), stamp=10.1)
+    resumed = m.map(pose([0.0, 0.0, 0.5], [0.0, 0.0, 1.0]), reanchor=True, stamp=10.6)   # 57 deg turn
+    assert np.allclose(resumed, before) and m.anchors == 2
+
+
+def test_without_stamps_every_resumption_re_anchors():
+    m = WristMapper(WristMappingConfig(mode='relative'))
+    m.map(pose([0.0, 0.0, 0.5]))
+    before = m.map(pose([0.02, 0.0, 0.5]))
+    assert np.allclose(m.map(pose([0.03, 0.0, 0.5]), reanchor=True), before) and m.anchors == 2
+
+
 @pytest.mark.parametrize('kw', [dict(mode='teleport'), dict(scale=0.0), dict(workspace_min=(1, 1, 1)),
-                                dict(offset=(0, np.nan, 0))])
+                                dict(offset=(0, np.nan, 0)), dict(reanchor_after_s=-1.0),
+                                dict(reanchor_max_jump_m=np.inf)])
 def test_bad_mapping_config(kw):
     with pytest.raises(ValueError):
         WristMappingConfig(**kw)

@@ -14,4 +14,7 @@
     workspace_max: [0.75, 0.5, 0.8]
     home_position: [0.4, 0.0, 0.4]       # relative mode: the target before the first anchor
     home_rpy: [0.0, 1.5707963267948966, 0.0]   # fingers along base +x, palm down
+    reanchor_after_s: 2.0                # relative mode: a tracking gap shorter than this keeps the anchor ...
+    reanchor_max_jump_m: 0.15            # ... when the catch-up it implies is at most this far
+    reanchor_max_jump_deg: 30.0          # ... and this much rotation (else re-anchored: no jump)
     diagnostics_period: 1.0
