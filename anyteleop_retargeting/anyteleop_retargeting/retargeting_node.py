@@ -37,18 +37,22 @@ class RetargetingNode(AnyteleopNode):
         config = p('config', '').value
         urdf_dir = p('urdf_dir', '').value
         base_frame = p('base_frame', '').value
+        d = WristMappingConfig()                    # its defaults are the parameters' defaults
+
+        def floats(v) -> list[float]:
+            return [float(x) for x in v]
         wcfg = dict(
-            mode=p('wrist_mode', 'relative').value,
-            operator_to_base_rpy=tuple(p('operator_to_base_rpy', [-math.pi / 2, 0.0, math.pi / 2]).value),
-            offset=tuple(p('operator_offset', [0.4, 0.0, 0.4]).value),
-            scale=float(p('workspace_scale', 1.0).value),
-            workspace_min=tuple(p('workspace_min', [0.15, -0.5, 0.05]).value),
-            workspace_max=tuple(p('workspace_max', [0.75, 0.5, 0.8]).value),
-            home_position=tuple(p('home_position', [0.4, 0.0, 0.4]).value),
-            home_rpy=tuple(p('home_rpy', [0.0, math.pi / 2, 0.0]).value),
-            reanchor_after_s=float(p('reanchor_after_s', 2.0).value),
-            reanchor_max_jump_m=float(p('reanchor_max_jump_m', 0.15).value),
-            reanchor_max_jump_deg=float(p('reanchor_max_jump_deg', 30.0).value))
+            mode=p('wrist_mode', d.mode).value,
+            operator_to_base_rpy=tuple(p('operator_to_base_rpy', floats(d.operator_to_base_rpy)).value),
+            offset=tuple(p('operator_offset', floats(d.offset)).value),
+            scale=float(p('workspace_scale', d.scale).value),
+            workspace_min=tuple(p('workspace_min', floats(d.workspace_min)).value),
+            workspace_max=tuple(p('workspace_max', floats(d.workspace_max)).value),
+            home_position=tuple(p('home_position', floats(d.home_position)).value),
+            home_rpy=tuple(p('home_rpy', floats(d.home_rpy)).value),
+            reanchor_after_s=float(p('reanchor_after_s', d.reanchor_after_s).value),
+            reanchor_max_jump_m=float(p('reanchor_max_jump_m', d.reanchor_max_jump_m).value),
+            reanchor_max_jump_deg=float(p('reanchor_max_jump_deg', d.reanchor_max_jump_deg).value))
         diag_period = float(p('diagnostics_period', 1.0).value)
 
         target = resolve_hand(robot, hand, config)

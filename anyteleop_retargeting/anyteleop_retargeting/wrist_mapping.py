@@ -95,16 +95,9 @@ class WristMapper:
             out = make_transform(self.R_bo @ R_ow @ self.R_wr, self.clamp(self.R_bo @ (self.cfg.scale * p_ow)
                                                                           + np.asarray(self.cfg.offset)))
         else:
-            if self._anchor_op is None:
+            if self._anchor_op is None or (reanchor and not self._keep_anchor(self._relative(R_ow, p_ow), stamp)):
                 self.anchor(T)
-                out = self._relative(R_ow, p_ow)
-            elif reanchor:
-                out = self._relative(R_ow, p_ow)
-                if not self._keep_anchor(out, stamp):
-                    self.anchor(T)
-                    out = self._relative(R_ow, p_ow)
-            else:
-                out = self._relative(R_ow, p_ow)
+            out = self._relative(R_ow, p_ow)
         if stamp is not None:
             self._last_stamp = float(stamp)
         self.last = out

@@ -28,8 +28,8 @@ from __future__ import annotations
 
 import math
 import threading
-from collections import deque
 import time
+from collections import deque
 
 import numpy as np
 from geometry_msgs.msg import Pose
