@@ -44,14 +44,9 @@ class ReplayStats:
 
 def wrist_mapping_defaults() -> dict:
     """The retargeting node's wrist-mapping defaults (config/nodes/retargeting_node.yaml)."""
+    from anyteleop_retargeting.wrist_mapping import config_kwargs
     data = yaml.safe_load((project_root() / 'config' / 'nodes' / 'retargeting_node.yaml').read_text())
-    p = data['/**']['ros__parameters']
-    return dict(mode=p['wrist_mode'], operator_to_base_rpy=tuple(p['operator_to_base_rpy']),
-                offset=tuple(p['operator_offset']), scale=float(p['workspace_scale']),
-                workspace_min=tuple(p['workspace_min']), workspace_max=tuple(p['workspace_max']),
-                home_position=tuple(p['home_position']), home_rpy=tuple(p['home_rpy']),
-                reanchor_after_s=float(p['reanchor_after_s']), reanchor_max_jump_m=float(p['reanchor_max_jump_m']),
-                reanchor_max_jump_deg=float(p['reanchor_max_jump_deg']))
+    return config_kwargs(data['/**']['ros__parameters'])
 
 
 def _pose_matrix(pose) -> np.ndarray:

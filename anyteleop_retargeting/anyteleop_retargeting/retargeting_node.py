@@ -25,7 +25,7 @@ from anyteleop_bringup.stats import RollingStats
 from anyteleop_msgs.msg import OperatorHand
 from anyteleop_retargeting.config import load_config, resolve_hand
 from anyteleop_retargeting.retargeter import Retargeter
-from anyteleop_retargeting.wrist_mapping import WristMapper, WristMappingConfig
+from anyteleop_retargeting.wrist_mapping import WristMapper, WristMappingConfig, config_kwargs, parameter_defaults
 
 
 class RetargetingNode(AnyteleopNode):
@@ -37,22 +37,7 @@ class RetargetingNode(AnyteleopNode):
         config = p('config', '').value
         urdf_dir = p('urdf_dir', '').value
         base_frame = p('base_frame', '').value
-        d = WristMappingConfig()                    # its defaults are the parameters' defaults
-
-        def floats(v) -> list[float]:
-            return [float(x) for x in v]
-        wcfg = dict(
-            mode=p('wrist_mode', d.mode).value,
-            operator_to_base_rpy=tuple(p('operator_to_base_rpy', floats(d.operator_to_base_rpy)).value),
-            offset=tuple(p('operator_offset', floats(d.offset)).value),
-            scale=float(p('workspace_scale', d.scale).value),
-            workspace_min=tuple(p('workspace_min', floats(d.workspace_min)).value),
-            workspace_max=tuple(p('workspace_max', floats(d.workspace_max)).value),
-            home_position=tuple(p('home_position', floats(d.home_position)).value),
-            home_rpy=tuple(p('home_rpy', floats(d.home_rpy)).value),
-            reanchor_after_s=float(p('reanchor_after_s', d.reanchor_after_s).value),
-            reanchor_max_jump_m=float(p('reanchor_max_jump_m', d.reanchor_max_jump_m).value),
-            reanchor_max_jump_deg=float(p('reanchor_max_jump_deg', d.reanchor_max_jump_deg).value))
+        wrist = {name: p(name, default).value for name, default in parameter_defaults().items()}
         diag_period = float(p('diagnostics_period', 1.0).value)
 
         target = resolve_hand(robot, hand, config)
@@ -67,7 +52,8 @@ class RetargetingNode(AnyteleopNode):
             link = base_link or spec.root_link
             base_frame = f'{ns}/{link}' if ns else link
         self.base_frame = base_frame
-        self.mapper = WristMapper(WristMappingConfig(wrist_to_root=self.retargeter.config.wrist_to_root, **wcfg))
+        self.mapper = WristMapper(WristMappingConfig(wrist_to_root=self.retargeter.config.wrist_to_root,
+                                                     **config_kwargs(wrist)))
 
         self.pub_hand = self.create_publisher(JointState, 'hand_target', QOS_STREAM)
         self.pub_wrist = self.create_publisher(PoseStamped, 'wrist_target', QOS_STREAM)
@@ -83,7 +69,7 @@ class RetargetingNode(AnyteleopNode):
         self.create_subscription(OperatorHand, 'operator_hand', self.on_hand, QOS_STREAM)
         self.get_logger().info(f'retargeting {spec.name} ({len(self.joint_names)} joints, '
                                f'{self.retargeter.config.type}) from {config}; wrist targets in {base_frame} '
-                               f'({wcfg["mode"]} mode)')
+                               f'({wrist["wrist_mode"]} mode)')
 
     def on_hand(self, msg: OperatorHand) -> None:
         t0 = time.perf_counter()

@@ -55,6 +55,34 @@ class WristMappingConfig:
                              f'{list(self.workspace_max)}')
 
 
+#: retargeting_node parameter name -> WristMappingConfig field (config/nodes/retargeting_node.yaml)
+PARAMETERS = {'wrist_mode': 'mode', 'operator_to_base_rpy': 'operator_to_base_rpy', 'operator_offset': 'offset',
+              'workspace_scale': 'scale', 'workspace_min': 'workspace_min', 'workspace_max': 'workspace_max',
+              'home_position': 'home_position', 'home_rpy': 'home_rpy', 'reanchor_after_s': 'reanchor_after_s',
+              'reanchor_max_jump_m': 'reanchor_max_jump_m', 'reanchor_max_jump_deg': 'reanchor_max_jump_deg'}
+
+
+def parameter_defaults() -> dict:
+    """The wrist-mapping parameters of retargeting_node with WristMappingConfig's defaults (ROS types)."""
+    d = WristMappingConfig()
+    out = {}
+    for name, f in PARAMETERS.items():
+        v = getattr(d, f)
+        out[name] = v if isinstance(v, str) else [float(x) for x in v] if isinstance(v, tuple) else float(v)
+    return out
+
+
+def config_kwargs(parameters: dict) -> dict:
+    """WristMappingConfig keyword arguments from parameter values (missing ones keep the defaults)."""
+    out = {}
+    for name, f in PARAMETERS.items():
+        if name in parameters:
+            v = parameters[name]
+            out[f] = v if isinstance(v, str) else tuple(float(x) for x in v) if isinstance(v, (list, tuple)) \
+                else float(v)
+    return out
+
+
 class WristMapper:
     def __init__(self, cfg: WristMappingConfig) -> None:
         self.cfg = cfg

@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from anyteleop_bringup.transforms import make_transform, rotation_angle_deg, so3_exp
-from anyteleop_retargeting.wrist_mapping import WristMapper, WristMappingConfig
+from anyteleop_retargeting.wrist_mapping import (PARAMETERS, WristMapper, WristMappingConfig, config_kwargs,
+                                                  parameter_defaults)
 
 
 def pose(p, w=(0, 0, 0)):
@@ -85,3 +86,18 @@ def test_without_stamps_every_resumption_re_anchors():
 def test_bad_mapping_config(kw):
     with pytest.raises(ValueError):
         WristMappingConfig(**kw)
+
+
+def test_node_parameters_file_and_config_defaults_agree():
+    """config/nodes/retargeting_node.yaml, the node's parameter defaults and WristMappingConfig say the same."""
+    import os
+
+    import yaml
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    params = yaml.safe_load(open(os.path.join(root, 'config/nodes/retargeting_node.yaml')))['/**']['ros__parameters']
+    assert set(PARAMETERS) <= set(params)
+    defaults = WristMappingConfig()
+    for values in (parameter_defaults(), {k: params[k] for k in PARAMETERS}):
+        cfg = WristMappingConfig(**config_kwargs(values))
+        for f in PARAMETERS.values():
+            assert np.allclose(getattr(cfg, f), getattr(defaults, f)) if f != 'mode' else cfg.mode == defaults.mode
