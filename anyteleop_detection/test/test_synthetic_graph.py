@@ -63,8 +63,16 @@ def test_synthetic_camera_feeds_the_hand_detector(probe):
     np.testing.assert_allclose(K, [[600, 0, 319.5], [0, 600, 239.5], [0, 0, 1]])
     assert info.header.frame_id == 'operator0/cam0_optical_frame' and (info.width, info.height) == (640, 480)
     assert depth.encoding == '16UC1' and depth.header.frame_id == info.header.frame_id
-    # every detection answers a published frame, and nearly all report the hand with an RGB-D wrist pose
-    assert all(_stamp(d) in gts for d in dets)
+    # every detection answers a published frame, and nearly all report the hand with an RGB-D wrist pose.
+    # The camera holds its first frame until the detector is connected; the probe may still match a
+    # frame or two later than the detector did, so detections older than the probe's first truth are
+    # not compared (and there are few of them).
+    first_truth = min(gts)
+    early = [d for d in dets if _stamp(d) < first_truth]
+    assert len(early) <= 2, f'{len(early)} detections before the first ground truth the probe received'
+    dets = [d for d in dets if _stamp(d) >= first_truth]
+    unanswered = [_stamp(d) for d in dets if _stamp(d) not in gts]
+    assert not unanswered, f'{len(unanswered)} of {len(dets)} detections carry no published frame\'s stamp'
     later = dets[3:]   # the detector confirms a new hand over its first frames
     tracked = [d for d in later if d.state != HandDetection.STATE_LOST]
     assert len(tracked) >= 0.95 * len(later)

@@ -17,6 +17,7 @@
     cache_dir: ""                # "" = ~/.cache/anyteleop/synthetic/frames ($ANYTELEOP_CACHE)
     pacing: realtime             # realtime | lockstep (next frame when every camera's hand_detection arrived)
     lockstep_timeout_s: 2.0
+    lockstep_connect_s: 30.0
     time_scale: 1.0
     start_time: 0.0
     loop: true

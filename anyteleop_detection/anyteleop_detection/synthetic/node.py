@@ -15,7 +15,10 @@ and plays it back. ``pacing``: ``realtime`` (the motion runs at wall-clock
 speed; a slow renderer drops frames like a real camera), or ``lockstep``
 (frame by frame: the next frame is published once every camera's
 ``<camera>/hand_detection`` for the current stamp arrived, or after
-``lockstep_timeout_s``), for offline evaluation without drops.
+``lockstep_timeout_s``), for offline evaluation without drops; the first
+frame waits (up to ``lockstep_connect_s``) until every camera's image has a
+subscriber and its ``hand_detection`` a publisher, so that no frame is lost
+to DDS discovery.
 """
 from __future__ import annotations
 
@@ -50,6 +53,7 @@ PARAMETERS = {
     'cache_dir': '',                # '' = ~/.cache/anyteleop/synthetic/frames ($ANYTELEOP_CACHE)
     'pacing': 'realtime',           # realtime | lockstep
     'lockstep_timeout_s': 2.0,
+    'lockstep_connect_s': 30.0,     # lockstep: wait this long for the detectors before the first frame
     'time_scale': 1.0,              # motion speed factor (0.5 = slow motion)
     'start_time': 0.0,              # s into the motion
     'loop': True,                   # restart the motion at its end
@@ -199,8 +203,28 @@ class SyntheticCameraNode(AnyteleopNode):
         finally:
             self.op.close()   # the GL context belongs to this thread
 
+    def _wait_for_detectors(self) -> None:
+        """Lockstep: hold the first frame until every camera's detector is connected (or the wait expires)."""
+        deadline = time.monotonic() + self.p['lockstep_connect_s']
+
+        def missing() -> list[str]:
+            return [cid for cid in self.camera_ids
+                    if self.count_subscribers(f'{cid}/color/image_raw') < 1
+                    or self.count_publishers(f'{cid}/hand_detection') < 1]
+        waiting = missing()
+        if waiting:
+            self.get_logger().info(f'lockstep: waiting for the detector(s) of {waiting}')
+        while waiting and time.monotonic() < deadline and not self._stop.is_set():
+            self._stop.wait(0.05)
+            waiting = missing()
+        if waiting:
+            self.get_logger().warning(f'lockstep: no detector connected for {waiting} after '
+                                      f'{self.p["lockstep_connect_s"]} s; starting anyway')
+
     def _loop(self) -> None:
         p = self.p
+        if p['pacing'] == 'lockstep':
+            self._wait_for_detectors()
         period = 1.0 / p['rate']
         dur = self.op.duration
         wall0 = time.monotonic()
