@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 import sys
 import time
 import traceback
@@ -231,6 +232,41 @@ class Timer:
 
 
 # ----------------------------------------------------------------------------- main()
+
+class _EventsExecutorLoop:
+    """rclpy's experimental EventsExecutor, spun in ``spin_once`` steps.
+
+    Its ``spin()`` does not return when the context is shut down by SIGINT /
+    SIGTERM (measured: the process stays alive), so spin until the context
+    is no longer ok.
+    """
+
+    def __init__(self) -> None:
+        from rclpy.experimental import EventsExecutor
+        self._executor = EventsExecutor()
+        self._contexts = []
+
+    def add_node(self, node) -> None:
+        self._executor.add_node(node)
+        self._contexts.append(node.context)
+
+    def spin(self) -> None:
+        while all(c.ok() for c in self._contexts):
+            self._executor.spin_once(timeout_sec=0.2)
+
+
+def make_executor():
+    """The EventsExecutor: lower dispatch latency and less CPU per message than the
+    SingleThreadedExecutor (docs/detection.md, docs/motion.md). For ``run_node(executor_factory=...)``.
+
+    ``ANYTELEOP_EXECUTOR=single`` selects the SingleThreadedExecutor instead.
+    """
+    if os.environ.get('ANYTELEOP_EXECUTOR', 'events') == 'single':
+        from rclpy.executors import SingleThreadedExecutor
+        return SingleThreadedExecutor()
+    return _EventsExecutorLoop()
+
+
 
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
              executor_factory: Callable | None = None) -> int:

@@ -17,10 +17,10 @@ from anyteleop_msgs.msg import HandDetection
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image
 
-from anyteleop_bringup.node_common import (AnyteleopNode, QOS_IMAGE, QOS_STREAM, DiagnosticsReporter, run_node,
-                                           stamp_to_ns)
+from anyteleop_bringup.node_common import (AnyteleopNode, QOS_IMAGE, QOS_STREAM, DiagnosticsReporter, make_executor,
+                                           run_node, stamp_to_ns)
 from anyteleop_detection import image_transport
-from anyteleop_detection.capture_params import (capture_setup, declare_source_parameters, make_executor,
+from anyteleop_detection.capture_params import (capture_setup, declare_source_parameters,
                                                 optical_frame_id, resolve_intrinsics)
 from anyteleop_detection.ros_convert import fill_camera_info, fill_image
 from anyteleop_detection.sources import CaptureLoop, Frame, make_source

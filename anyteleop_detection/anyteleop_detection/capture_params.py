@@ -94,37 +94,3 @@ def optical_frame_id(node: Node, camera_id: str, frame_id: str = '') -> str:
         return frame_id
     ns = node.get_namespace().strip('/')
     return f'{ns}/{camera_id}_optical_frame' if ns else f'{camera_id}_optical_frame'
-
-
-class _EventsExecutorLoop:
-    """rclpy's experimental EventsExecutor, spun in ``spin_once`` steps.
-
-    Its ``spin()`` does not return when the context is shut down by SIGINT /
-    SIGTERM (measured: the process stays alive), so spin until the context
-    is no longer ok.
-    """
-
-    def __init__(self) -> None:
-        from rclpy.experimental import EventsExecutor
-        self._executor = EventsExecutor()
-        self._contexts = []
-
-    def add_node(self, node) -> None:
-        self._executor.add_node(node)
-        self._contexts.append(node.context)
-
-    def spin(self) -> None:
-        while all(c.ok() for c in self._contexts):
-            self._executor.spin_once(timeout_sec=0.2)
-
-
-def make_executor():
-    """The EventsExecutor (lower dispatch latency than the SingleThreadedExecutor, docs/detection.md).
-
-    ``ANYTELEOP_EXECUTOR=single`` selects the SingleThreadedExecutor instead.
-    """
-    import os
-    if os.environ.get('ANYTELEOP_EXECUTOR', 'events') == 'single':
-        from rclpy.executors import SingleThreadedExecutor
-        return SingleThreadedExecutor()
-    return _EventsExecutorLoop()

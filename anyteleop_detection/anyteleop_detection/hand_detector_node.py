@@ -23,11 +23,11 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 
 from anyteleop_bringup.node_common import (AnyteleopNode, QOS_IMAGE, QOS_PREVIEW, QOS_STREAM, DiagnosticsReporter,
-                                           run_node, stamp_to_ns)
+                                           make_executor, run_node, stamp_to_ns)
 from anyteleop_bringup.stats import RollingStats
 from anyteleop_detection import image_transport
 from anyteleop_detection.camera_driver_node import CameraPublisher, stamp_msg
-from anyteleop_detection.capture_params import (capture_setup, declare_source_parameters, make_executor,
+from anyteleop_detection.capture_params import (capture_setup, declare_source_parameters,
                                                 optical_frame_id, resolve_intrinsics)
 from anyteleop_detection.depth import depth_to_metres
 from anyteleop_detection.detector import DetectorConfig, HandDetector, HandResult

@@ -32,8 +32,8 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
 from std_srvs.srv import Trigger
 
-from anyteleop_bringup.node_common import (AnyteleopNode, QOS_STREAM, DiagnosticsReporter, matrix_to_pose, run_node,
-                                           stamp_to_ns)
+from anyteleop_bringup.node_common import (AnyteleopNode, QOS_STREAM, DiagnosticsReporter, make_executor,
+                                           matrix_to_pose, run_node, stamp_to_ns)
 from anyteleop_fusion.calibration import load_calibration, save_calibration
 from anyteleop_fusion.fusion import FusedHand, FusionConfig, Fuser
 from anyteleop_fusion.observation import CALIBRATION_IN_PROGRESS, observation_from_msg
@@ -252,7 +252,7 @@ class FusionNode(AnyteleopNode):
 
 
 def main(args=None) -> int:
-    return run_node(FusionNode, args)
+    return run_node(FusionNode, args, executor_factory=make_executor)
 
 
 if __name__ == '__main__':

@@ -19,7 +19,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
-from anyteleop_bringup.node_common import AnyteleopNode, QOS_STREAM, run_node
+from anyteleop_bringup.node_common import AnyteleopNode, QOS_STREAM, make_executor, run_node
 
 from anyteleop_motion.model import RobotModel
 
@@ -77,7 +77,7 @@ class JointStateFeeder(AnyteleopNode):
 
 
 def main(args=None) -> int:
-    return run_node(JointStateFeeder, args)
+    return run_node(JointStateFeeder, args, executor_factory=make_executor)
 
 
 if __name__ == '__main__':

@@ -32,8 +32,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from anyteleop_bringup.node_common import (AnyteleopNode, QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, run_node,
-                                           stamp_to_sec)
+from anyteleop_bringup.node_common import (AnyteleopNode, QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, make_executor,
+                                           run_node, stamp_to_sec)
 from anyteleop_bringup.stats import RollingStats
 
 from anyteleop_motion.generator import DEVIATION, MotionGenerator
@@ -276,7 +276,7 @@ class MotionNode(AnyteleopNode):
 
 
 def main(args=None) -> int:
-    return run_node(MotionNode, args)
+    return run_node(MotionNode, args, executor_factory=make_executor)
 
 
 if __name__ == '__main__':

@@ -19,8 +19,8 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
 
-from anyteleop_bringup.node_common import (AnyteleopNode, QOS_STREAM, DiagnosticsReporter, matrix_to_pose,
-                                           pose_to_matrix, run_node, stamp_to_sec)
+from anyteleop_bringup.node_common import (AnyteleopNode, QOS_STREAM, DiagnosticsReporter, make_executor,
+                                           matrix_to_pose, pose_to_matrix, run_node, stamp_to_sec)
 from anyteleop_bringup.stats import RollingStats
 from anyteleop_msgs.msg import OperatorHand
 from anyteleop_retargeting.config import load_config, resolve_hand
@@ -138,7 +138,7 @@ class RetargetingNode(AnyteleopNode):
 
 
 def main(args=None) -> int:
-    return run_node(RetargetingNode, args)
+    return run_node(RetargetingNode, args, executor_factory=make_executor)
 
 
 if __name__ == '__main__':

@@ -37,8 +37,8 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
-from anyteleop_bringup.node_common import (AnyteleopNode, QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, run_node,
-                                           stamp_to_sec)
+from anyteleop_bringup.node_common import (AnyteleopNode, QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, make_executor,
+                                           run_node, stamp_to_sec)
 from anyteleop_bringup.scenes import load_scene, override_robots
 from anyteleop_bringup.stats import RollingStats
 from anyteleop_msgs.msg import ObjectPoses, TaskState
@@ -316,7 +316,7 @@ class SimBridgeNode(AnyteleopNode):
 
 
 def main(args=None) -> int:
-    return run_node(SimBridgeNode, args)
+    return run_node(SimBridgeNode, args, executor_factory=make_executor)
 
 
 if __name__ == '__main__':

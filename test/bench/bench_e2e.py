@@ -17,8 +17,9 @@ and a warm-up, one measurement window of ``--duration`` seconds records:
 
 Setups: ``one_operator`` (demo.yaml: MediaPipe's lite hand model), ``one_operator_full``
 (the same with the full model), ``one_operator_niced`` (the simulator and the synthetic
-camera, stand-ins for other hardware, at niceness 5), ``two_operators`` (collaborative.yaml,
-full model).
+camera, stand-ins for other hardware, at niceness 5), ``one_operator_single_executor``
+(every node on rclpy's SingleThreadedExecutor, ``ANYTELEOP_EXECUTOR=single``: the default
+before the EventsExecutor), ``two_operators`` (collaborative.yaml, full model).
 
 Targets (issue 9): e2e median <= 30 ms, p99 <= 60 ms with everything running.
 """
@@ -39,19 +40,21 @@ import psutil
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import benchlib  # noqa: E402
 
-#: name -> (graph file, motion nodes, operators, graph args)
+#: name -> (graph file, motion nodes, operators, graph args[, environment of the nodes])
 SETUPS = {
     'one_operator': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0'], {}),
     'one_operator_full': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0'], {'model': 'full'}),
     'one_operator_niced': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0'],
                            {'sim_nice': 5, 'camera_nice': 5}),
+    'one_operator_single_executor': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0'], {},
+                                     {'ANYTELEOP_EXECUTOR': 'single'}),
     'two_operators': ('config/graphs/collaborative.yaml', ['/robot0/motion', '/robot1/motion'],
                       ['/operator0', '/operator1'], {}),
 }
 
 
 def run_setup(name: str, graph_file: str, motion_nodes: list[str], operators: list[str], graph_args: dict,
-              duration: float, warmup: float, tmp: Path) -> dict:
+              duration: float, warmup: float, tmp: Path, env: dict | None = None) -> dict:
     from diagnostic_msgs.msg import DiagnosticArray
 
     from anyteleop_bringup import executables
@@ -65,6 +68,8 @@ def run_setup(name: str, graph_file: str, motion_nodes: list[str], operators: li
                                                     'summary': str(tmp / f'{name}_summary.json'), 'port': 0,
                                                     **graph_args},
                        executable_check=executables.resolve)
+    for node in graph.nodes:
+        node.env.update(env or {})
     log = io.StringIO()
     launcher = Launcher(graph, out=log)
     thread = threading.Thread(target=launcher.run, kwargs={'install_signal_handlers': False}, daemon=True)
@@ -145,9 +150,9 @@ def main() -> int:
     per = {}
     with tempfile.TemporaryDirectory(prefix='bench_e2e_') as tmp:
         for name in args.setups:
-            graph_file, motion, operators, graph_args = SETUPS[name]
+            graph_file, motion, operators, graph_args, *env = SETUPS[name]
             per[name] = run_setup(name, graph_file, motion, operators, graph_args, args.duration, args.warmup,
-                                  Path(tmp))
+                                  Path(tmp), env[0] if env else None)
     for key in ('e2e_latency_ms', 'modules', 'rates_hz', 'cpu_percent'):
         result[key] = {name: r[key] for name, r in per.items()}
     result['e2e_latency_per_robot_ms'] = {name: r['e2e_latency_per_robot_ms'] for name, r in per.items()}

@@ -28,8 +28,8 @@ import time
 import numpy as np
 from anyteleop_msgs.msg import HandDetection, HandGroundTruth
 
-from anyteleop_bringup.node_common import (AnyteleopNode, QOS_STREAM, DiagnosticsReporter, matrix_to_pose, run_node,
-                                           stamp_to_ns)
+from anyteleop_bringup.node_common import (AnyteleopNode, QOS_STREAM, DiagnosticsReporter, make_executor,
+                                           matrix_to_pose, run_node, stamp_to_ns)
 from anyteleop_detection.camera_driver_node import CameraPublisher, stamp_msg
 from anyteleop_detection.camera_model import PIXEL_CENTER_OFFSET, CameraIntrinsics
 from anyteleop_detection.sources import Frame
@@ -285,7 +285,7 @@ class SyntheticCameraNode(AnyteleopNode):
 
 
 def main(args=None) -> int:
-    return run_node(SyntheticCameraNode, args)
+    return run_node(SyntheticCameraNode, args, executor_factory=make_executor)
 
 
 if __name__ == '__main__':
