@@ -5,8 +5,8 @@ the real launcher; then its bag is checked, replayed onto another robot, and exp
 Asserted: detections flow; the robot in the sim moves with the operator's hand (its hand-root
 trajectory correlates with the ground-truth wrist motion mapped into the robot base frame);
 no joint command outside the position and velocity limits; the bag holds every recorded topic;
-replay and export work on that bag. (The first run renders the synthetic operator's frames:
-about 1-2 minutes.)"""
+replay and export work on that bag; every node stops cleanly at the end. (The first run
+renders the synthetic operator's frames: about 1-2 minutes.)"""
 import os
 import subprocess
 import sys
@@ -54,6 +54,8 @@ def test_demo_runs_and_prints_status_and_summary(demo_run):
     assert 'end-to-end latency /robot0/motion' in out
     assert summary.exists()
     assert f'bag {bag} finalised' in out
+    # every node stops cleanly at the end (SIGINT from the launcher): no exception, no error exit
+    assert 'during shutdown' not in out and 'Traceback' not in out and 'FATAL' not in out, out[-5000:]
 
 
 def test_bag_holds_every_recorded_topic(demo_run):

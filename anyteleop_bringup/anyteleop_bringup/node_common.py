@@ -8,6 +8,7 @@ from __future__ import annotations
 import copy
 import math
 import os
+import signal
 import sys
 import time
 import traceback
@@ -254,6 +255,12 @@ class _EventsExecutorLoop:
         while all(c.ok() for c in self._contexts):
             self._executor.spin_once(timeout_sec=0.2)
 
+    def spin_once(self, timeout_sec: float | None = None) -> None:
+        self._executor.spin_once(timeout_sec=timeout_sec)
+
+    def shutdown(self) -> None:
+        self._executor.shutdown()
+
 
 def make_executor():
     """The EventsExecutor: lower dispatch latency and less CPU per message than the
@@ -268,15 +275,50 @@ def make_executor():
 
 
 
+class _StopSignals:
+    """SIGINT / SIGTERM while a node spins: finish the callback that runs, then stop.
+
+    rclpy's own handlers shut the context down at once (callbacks still running
+    then fail to publish: "publisher's context is invalid") and Python's SIGINT
+    handler raises KeyboardInterrupt wherever the main thread is (inside a callback,
+    which the EventsExecutor reports as a FATAL exception). These handlers only ask
+    the spin loop to stop; ``run_node`` then stops the node's threads
+    (``on_shutdown``), destroys the node and shuts rclpy down, in that order. Before
+    spinning (a long constructor) a signal interrupts as usual.
+    """
+
+    def __init__(self) -> None:
+        self.requested = False
+        self.spinning = False
+        self.installed = False
+        try:
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(sig, self._handle)
+            self.installed = True
+        except ValueError:          # not the main thread: rclpy's default handling
+            pass
+
+    def _handle(self, signum, frame) -> None:
+        if not self.spinning:
+            raise KeyboardInterrupt
+        self.requested = True
+
+
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
              executor_factory: Callable | None = None) -> int:
     """The standard node main: init, build, spin, clean shutdown on Ctrl-C/SIGTERM.
 
     A constructor error (bad parameter, missing file) is printed as one clear
     line and the process exits with code 2, without a traceback flood.
+    ``executor_factory``: e.g. :func:`make_executor`; default rclpy's SingleThreadedExecutor.
     """
-    rclpy.init(args=list(args) if args is not None else sys.argv)
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+    stop = _StopSignals()
+    rclpy.init(args=list(args) if args is not None else sys.argv,
+               signal_handler_options=SignalHandlerOptions.NO if stop.installed else SignalHandlerOptions.ALL)
     node = None
+    executor = None
     code = 0
     try:
         try:
@@ -285,18 +327,19 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
             print(f'[FATAL] {type(e).__name__}: {e}', file=sys.stderr, flush=True)
             code = 2
             return code
-        if executor_factory is not None:
-            executor = executor_factory()
-            executor.add_node(node)
-            executor.spin()
-        else:
-            rclpy.spin(node)
+        executor = executor_factory() if executor_factory is not None else SingleThreadedExecutor()
+        executor.add_node(node)
+        stop.spinning = True
+        # short waits: a Python signal handler runs only when the wait returns to the interpreter
+        while node.context.ok() and not stop.requested:
+            executor.spin_once(timeout_sec=0.2)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:  # noqa: BLE001 - report, then exit non-zero
         traceback.print_exc()
         code = 1
     finally:
+        stop.spinning = False
         if node is not None:
             shutdown = getattr(node, 'on_shutdown', None)
             if callable(shutdown):
@@ -305,6 +348,11 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
                 except Exception:  # noqa: BLE001
                     traceback.print_exc()
                     code = code or 1
+            if executor is not None:
+                try:
+                    executor.shutdown()
+                except Exception:  # noqa: BLE001 - already shutting down
+                    pass
             node.destroy_node()
         if rclpy.ok():
             rclpy.try_shutdown()

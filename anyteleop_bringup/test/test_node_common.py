@@ -55,3 +55,46 @@ def test_other_types_keep_rclpy_behaviour(context):
         assert node.declare_parameter('name', '').value == 'x'
     finally:
         node.destroy_node()
+
+
+_BUSY_NODE = '''
+import sys, time
+from anyteleop_bringup.node_common import AnyteleopNode, make_executor, run_node
+
+
+class Busy(AnyteleopNode):
+    def __init__(self):
+        super().__init__('busy_node')
+        self.create_timer(0.002, self.work)
+        print('ready', flush=True)
+
+    def work(self):                       # Python code running almost all the time, inside callbacks
+        t = time.perf_counter()
+        while time.perf_counter() - t < 0.05:
+            pass
+
+
+sys.exit(run_node(Busy, executor_factory=make_executor if sys.argv[1] == 'events' else None))
+'''
+
+
+@pytest.mark.parametrize('executor', ['events', 'single'])
+@pytest.mark.parametrize('sig', ['SIGINT', 'SIGTERM'])
+def test_a_signal_during_a_callback_stops_the_node_cleanly(executor, sig):
+    """Ctrl-C / SIGTERM while a callback runs: exit code 0, no exception report, no traceback."""
+    import signal
+    import subprocess
+    import sys
+    import time
+    proc = subprocess.Popen([sys.executable, '-c', _BUSY_NODE, executor], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    try:
+        assert proc.stdout.readline().strip() == 'ready'
+        time.sleep(0.5)
+        proc.send_signal(getattr(signal, sig))
+        out, _ = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, out
+    assert 'Traceback' not in out and 'Exception in' not in out and 'FATAL' not in out, out
