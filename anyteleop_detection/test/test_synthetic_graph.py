@@ -1,4 +1,6 @@
 """synthetic_camera in a real graph: separate processes over DDS, the real hand_detector downstream."""
+import time
+
 import numpy as np
 import pytest
 from anyteleop_msgs.msg import HandDetection, HandGroundTruth
@@ -19,7 +21,6 @@ def _stamp(m):
 
 def _settled(probe, topics, quiet_s=0.5, timeout=10.0):
     """Wait (after the publisher stopped) until no more messages arrive on the topics."""
-    import time
     state = {'counts': None, 'since': time.monotonic()}
 
     def quiet():
@@ -40,7 +41,7 @@ def probe():
 def test_synthetic_camera_feeds_the_hand_detector(probe):
     """Frame by frame (lockstep): every frame detected, its stamp = the truth's, errors small."""
     cam_args = ['-r', f'__ns:={NS}', '-p', 'cameras:=[cam0]', '-p', 'motion:=calibration', '-p', 'mode:=live',
-                '-p', 'pacing:=lockstep', '-p', 'rate:=15.0', '-p', 'background:=office', '-p', 'loop:=false']
+                '-p', 'pacing:=lockstep', '-p', 'rate:=15.0', '-p', 'background:=office']
     # lockstep pacing: the camera waits for each detection, so the colour frame may wait as long as it
     # takes for its depth frame (the 50 ms default falls back to RGB-only on a loaded machine)
     det_args = ['-r', f'__ns:={NS}', '-p', 'camera_id:=cam0', '-p', 'hands:=right', '-p', 'use_depth:=true',
@@ -50,9 +51,20 @@ def test_synthetic_camera_feeds_the_hand_detector(probe):
     probe.subscribe(det_topic, HandDetection)
     probe.subscribe(f'{NS}/cam0/color/camera_info', CameraInfo)
     probe.subscribe(f'{NS}/cam0/aligned_depth_to_color/image_raw', Image)
-    with NodeProcess('anyteleop_detection', 'hand_detector', ros_args=det_args, name='detector') as det, \
-            NodeProcess('anyteleop_detection', 'synthetic_camera', ros_args=cam_args, name='synthetic') as cam:
-        wait_for(lambda: probe.count(det_topic) >= 45, 240, '45 hand detections', cam, det)
+
+    def answered():          # detections of frames whose ground truth the probe has
+        gts = {_stamp(m) for m in probe.get(gt_topic)}
+        return sum(_stamp(d) in gts for d in probe.get(det_topic))
+    # The lockstep camera holds its first frame until the detector is connected (lockstep_connect_s),
+    # not until this probe is: start the camera first and the detector once the probe sees the
+    # camera, so that DDS discovery (up to seconds on a loaded machine) loses the probe no frame.
+    with NodeProcess('anyteleop_detection', 'synthetic_camera', ros_args=cam_args, name='synthetic') as cam:
+        probe.wait_for_publishers(gt_topic, timeout=120)
+        wait_for(lambda: probe.node.count_publishers(f'{NS}/cam0/aligned_depth_to_color/image_raw') >= 1, 60,
+                 'the depth publisher', cam)
+        time.sleep(1.0)
+        with NodeProcess('anyteleop_detection', 'hand_detector', ros_args=det_args, name='detector') as det:
+            wait_for(lambda: answered() >= 45, 240, '45 hand detections of frames with ground truth', cam, det)
     _settled(probe, [gt_topic, det_topic])
     gts = {_stamp(m): m for m in probe.get(gt_topic)}
     dets = probe.get(det_topic)
@@ -63,10 +75,8 @@ def test_synthetic_camera_feeds_the_hand_detector(probe):
     np.testing.assert_allclose(K, [[600, 0, 319.5], [0, 600, 239.5], [0, 0, 1]])
     assert info.header.frame_id == 'operator0/cam0_optical_frame' and (info.width, info.height) == (640, 480)
     assert depth.encoding == '16UC1' and depth.header.frame_id == info.header.frame_id
-    # every detection answers a published frame, and nearly all report the hand with an RGB-D wrist pose.
-    # The camera holds its first frame until the detector is connected; the probe may still match a
-    # frame or two later than the detector did, so detections older than the probe's first truth are
-    # not compared (and there are few of them).
+    # every detection answers a published frame, and nearly all report the hand with an RGB-D wrist pose
+    # (detections older than the probe's first truth would be frames it was not yet connected for)
     first_truth = min(gts)
     early = [d for d in dets if _stamp(d) < first_truth]
     assert len(early) <= 2, f'{len(early)} detections before the first ground truth the probe received'
