@@ -115,7 +115,10 @@ def test_robot_follows_the_operator_hand_within_limits(demo_run):
         '/**']['ros__parameters']['operator_to_base_rpy']
     R_bo = rpy_to_matrix(*rpy)
     by_stamp = {round(_stamp(m), 4): m for _, m in msgs['/operator0/operator_hand']}
-    wt = msgs['/robot0/wrist_target']
+    # the recorder subscribes to each topic when it discovers it (like ros2 bag record), so the first
+    # wrist targets of the bag may come from operator hands it was not yet subscribed to
+    wt = [(ts, m) for ts, m in msgs['/robot0/wrist_target'] if round(_stamp(m), 4) in by_stamp]
+    assert len(wt) > 0.9 * len(msgs['/robot0/wrist_target'])
     p_wt = np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z] for _, m in wt])
     p_op = np.array([[by_stamp[round(_stamp(m), 4)].wrist_pose.position.x,
                       by_stamp[round(_stamp(m), 4)].wrist_pose.position.y,
