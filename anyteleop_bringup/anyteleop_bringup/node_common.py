@@ -234,34 +234,6 @@ class Timer:
 
 # ----------------------------------------------------------------------------- main()
 
-class _EventsExecutorLoop:
-    """rclpy's experimental EventsExecutor, spun in ``spin_once`` steps.
-
-    Its ``spin()`` does not return when the context is shut down by SIGINT /
-    SIGTERM (measured: the process stays alive), so spin until the context
-    is no longer ok.
-    """
-
-    def __init__(self) -> None:
-        from rclpy.experimental import EventsExecutor
-        self._executor = EventsExecutor()
-        self._contexts = []
-
-    def add_node(self, node) -> None:
-        self._executor.add_node(node)
-        self._contexts.append(node.context)
-
-    def spin(self) -> None:
-        while all(c.ok() for c in self._contexts):
-            self._executor.spin_once(timeout_sec=0.2)
-
-    def spin_once(self, timeout_sec: float | None = None) -> None:
-        self._executor.spin_once(timeout_sec=timeout_sec)
-
-    def shutdown(self) -> None:
-        self._executor.shutdown()
-
-
 def make_executor():
     """The EventsExecutor: lower dispatch latency and less CPU per message than the
     SingleThreadedExecutor (docs/detection.md, docs/motion.md). For ``run_node(executor_factory=...)``.
@@ -271,8 +243,8 @@ def make_executor():
     if os.environ.get('ANYTELEOP_EXECUTOR', 'events') == 'single':
         from rclpy.executors import SingleThreadedExecutor
         return SingleThreadedExecutor()
-    return _EventsExecutorLoop()
-
+    from rclpy.experimental import EventsExecutor
+    return EventsExecutor()
 
 
 class _StopSignals:
@@ -330,7 +302,8 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
         executor = executor_factory() if executor_factory is not None else SingleThreadedExecutor()
         executor.add_node(node)
         stop.spinning = True
-        # short waits: a Python signal handler runs only when the wait returns to the interpreter
+        # short waits: a Python signal handler runs only when the wait returns to the interpreter;
+        # and the EventsExecutor's own spin() would not return when the context is shut down
         while node.context.ok() and not stop.requested:
             executor.spin_once(timeout_sec=0.2)
     except (KeyboardInterrupt, ExternalShutdownException):

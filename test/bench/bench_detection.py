@@ -174,11 +174,10 @@ def hop_subscriber(args) -> None:
     node.create_subscription(Image, args.topic, cb, qos)
     ex = make_executor()
     ex.add_node(node)
-    spinner = getattr(ex, '_executor', ex)
     deadline = time.monotonic() + args.n / 30.0 + 60
     last_change, last_n = time.monotonic(), 0
     while time.monotonic() < deadline and len(stamps) < args.n:
-        spinner.spin_once(timeout_sec=0.1)
+        ex.spin_once(timeout_sec=0.1)
         if len(stamps) != last_n:
             last_change, last_n = time.monotonic(), len(stamps)
         elif last_n and time.monotonic() - last_change > 3.0:
