@@ -156,8 +156,7 @@ def hop_subscriber(args) -> None:
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import Image
 
-    from anyteleop_bringup.node_common import QOS_IMAGE, stamp_to_ns
-    from anyteleop_bringup.node_common import make_executor
+    from anyteleop_bringup.node_common import QOS_IMAGE, make_executor, stamp_to_ns
     rclpy.init()
     node = rclpy.create_node('hop_subscriber')
     qos = QOS_IMAGE if args.qos == 'reliable' else QoSProfile(depth=QOS_IMAGE.depth,

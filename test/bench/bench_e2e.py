@@ -40,21 +40,21 @@ import psutil
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import benchlib  # noqa: E402
 
-#: name -> (graph file, motion nodes, operators, graph args[, environment of the nodes])
+#: name -> (graph file, motion nodes, operators, graph args, environment of the nodes)
 SETUPS = {
-    'one_operator': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0'], {}),
-    'one_operator_full': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0'], {'model': 'full'}),
+    'one_operator': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0'], {}, {}),
+    'one_operator_full': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0'], {'model': 'full'}, {}),
     'one_operator_niced': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0'],
-                           {'sim_nice': 5, 'camera_nice': 5}),
+                           {'sim_nice': 5, 'camera_nice': 5}, {}),
     'one_operator_single_executor': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0'], {},
                                      {'ANYTELEOP_EXECUTOR': 'single'}),
     'two_operators': ('config/graphs/collaborative.yaml', ['/robot0/motion', '/robot1/motion'],
-                      ['/operator0', '/operator1'], {}),
+                      ['/operator0', '/operator1'], {}, {}),
 }
 
 
 def run_setup(name: str, graph_file: str, motion_nodes: list[str], operators: list[str], graph_args: dict,
-              duration: float, warmup: float, tmp: Path, env: dict | None = None) -> dict:
+              env: dict, duration: float, warmup: float, tmp: Path) -> dict:
     from diagnostic_msgs.msg import DiagnosticArray
 
     from anyteleop_bringup import executables
@@ -69,7 +69,7 @@ def run_setup(name: str, graph_file: str, motion_nodes: list[str], operators: li
                                                     **graph_args},
                        executable_check=executables.resolve)
     for node in graph.nodes:
-        node.env.update(env or {})
+        node.env.update(env)
     log = io.StringIO()
     launcher = Launcher(graph, out=log)
     thread = threading.Thread(target=launcher.run, kwargs={'install_signal_handlers': False}, daemon=True)
@@ -150,9 +150,7 @@ def main() -> int:
     per = {}
     with tempfile.TemporaryDirectory(prefix='bench_e2e_') as tmp:
         for name in args.setups:
-            graph_file, motion, operators, graph_args, *env = SETUPS[name]
-            per[name] = run_setup(name, graph_file, motion, operators, graph_args, args.duration, args.warmup,
-                                  Path(tmp), env[0] if env else None)
+            per[name] = run_setup(name, *SETUPS[name], args.duration, args.warmup, Path(tmp))
     for key in ('e2e_latency_ms', 'modules', 'rates_hz', 'cpu_percent'):
         result[key] = {name: r[key] for name, r in per.items()}
     result['e2e_latency_per_robot_ms'] = {name: r['e2e_latency_per_robot_ms'] for name, r in per.items()}
