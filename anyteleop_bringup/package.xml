@@ -3,7 +3,7 @@
 <package format="3">
   <name>anyteleop_bringup</name>
   <version>0.1.0</version>
-  <description>Graph launcher, demo recorder, robot registry and the shared runtime helpers of the AnyTeleop graph.</description>
+  <description>Bringup: the anyteleop launcher and ROS launch file, graphs, the recorder and monitor nodes, demo export and replay. Depended on by nothing.</description>
   <maintainer email="anyteleop@example.com">AnyTeleop developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -12,6 +12,10 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>anyteleop_core</exec_depend>
+  <exec_depend>anyteleop_ros</exec_depend>
+  <exec_depend>anyteleop_retargeting</exec_depend>
+  <exec_depend>anyteleop_motion</exec_depend>
   <exec_depend>anyteleop_msgs</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>launch</exec_depend>

@@ -15,7 +15,7 @@ setup(
     zip_safe=True,
     maintainer='AnyTeleop developers',
     maintainer_email='anyteleop@example.com',
-    description='Graph launcher, demo recorder, robot registry and the shared runtime helpers of the AnyTeleop graph.',
+    description='Bringup: the anyteleop launcher, graphs, the recorder and monitor nodes, demo export and replay.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -14,7 +14,8 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>anyteleop_msgs</exec_depend>
-  <exec_depend>anyteleop_bringup</exec_depend>
+  <exec_depend>anyteleop_core</exec_depend>
+  <exec_depend>anyteleop_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

@@ -23,6 +23,8 @@ RUN grep -v -e '^ros-jazzy' -e '^catkin-pkg' -e '^colcon-common-extensions' requ
     && pip install --no-cache-dir --no-deps -r requirements-nodeps.txt
 
 COPY anyteleop_msgs ./anyteleop_msgs
+COPY anyteleop_core ./anyteleop_core
+COPY anyteleop_ros ./anyteleop_ros
 COPY anyteleop_bringup ./anyteleop_bringup
 COPY anyteleop_detection ./anyteleop_detection
 COPY anyteleop_fusion ./anyteleop_fusion

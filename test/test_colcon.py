@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from anyteleop_bringup import executables
+from anyteleop_core import executables
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = sorted(p.parent.name for p in ROOT.glob('anyteleop_*/package.xml'))

@@ -17,11 +17,11 @@ import pinocchio as pin
 import pytest
 import yaml
 
-from anyteleop_bringup import process
-from anyteleop_bringup.bag import read_bag
+from anyteleop_core import process
+from anyteleop_core.bag import read_bag
 from anyteleop_bringup.replay import replay
-from anyteleop_bringup.robots import composed_urdf_path, load_robot_config
-from anyteleop_bringup.transforms import rpy_to_matrix
+from anyteleop_core.robots import composed_urdf_path, load_robot_config
+from anyteleop_core.transforms import rpy_to_matrix
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import yaml
 
-from anyteleop_bringup import executables
+from anyteleop_core import executables
 from anyteleop_bringup.graph import load_graph
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -10,8 +10,8 @@ import os
 import pytest
 
 import netns
-from anyteleop_bringup import executables, process
-from anyteleop_bringup.bag import read_bag
+from anyteleop_core import executables, process
+from anyteleop_core.bag import read_bag
 
 pytestmark = [pytest.mark.graph,
               pytest.mark.skipif(netns.available() is not None, reason=str(netns.available()))]

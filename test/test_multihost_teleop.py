@@ -11,9 +11,9 @@ import pytest
 import yaml
 
 import netns
-from anyteleop_bringup import process
-from anyteleop_bringup.bag import read_bag
-from anyteleop_bringup.testing import shared_data
+from anyteleop_core import process
+from anyteleop_core.bag import read_bag
+from anyteleop_ros.testing import shared_data
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow,
               pytest.mark.skipif(netns.available() is not None, reason=str(netns.available()))]

@@ -13,11 +13,11 @@ import yaml
 from anyteleop_msgs.msg import HandDetection
 from sensor_msgs.msg import JointState
 
-from anyteleop_bringup import process
-from anyteleop_bringup.bag import read_bag
+from anyteleop_core import process
+from anyteleop_core.bag import read_bag
 from anyteleop_bringup.sequence_publisher import (JOINTS, expected_detection_keypoints,
                                                   expected_joint_state_positions)
-from anyteleop_bringup.testing import NodeProcess, TopicProbe, wait_for
+from anyteleop_ros.testing import NodeProcess, TopicProbe, wait_for
 
 pytestmark = pytest.mark.graph
 N_JS, N_DET = 300, 90     # 3 s at 100 Hz and 30 Hz

@@ -5,10 +5,10 @@ copied byte for byte."""
 import numpy as np
 import pytest
 
-from anyteleop_bringup.bag import BagWriter, read_bag
+from anyteleop_core.bag import BagWriter, read_bag
 from anyteleop_bringup.replay import replay
-from anyteleop_bringup.testing import shared_data
-from anyteleop_bringup.transforms import matrix_to_quat, so3_exp
+from anyteleop_ros.testing import shared_data
+from anyteleop_core.transforms import matrix_to_quat, so3_exp
 
 FPS = 30.0
 N = 240            # 8 s of the recorded hand

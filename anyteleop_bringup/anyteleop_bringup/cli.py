@@ -13,9 +13,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from anyteleop_bringup import executables
+from anyteleop_core import executables
 from anyteleop_bringup.graph import GraphError, load_graph
-from anyteleop_bringup.robots import RobotConfigError, list_robots, load_registry, project_root
+from anyteleop_core.robots import RobotConfigError, list_robots, load_registry, project_root
 
 
 def _parse_overrides(items: list[str]) -> dict[str, str]:

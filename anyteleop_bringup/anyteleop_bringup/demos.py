@@ -20,8 +20,8 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from anyteleop_bringup.bag import read_bag
-from anyteleop_bringup.transforms import matrix_to_quat, matrix_to_rpy, quat_to_matrix
+from anyteleop_core.bag import read_bag
+from anyteleop_core.transforms import matrix_to_quat, matrix_to_rpy, quat_to_matrix
 
 EPISODE_RUNNING = 1  # anyteleop_msgs/TaskState.EPISODE_RUNNING
 
@@ -265,7 +265,7 @@ def to_floating_hand(joint_positions: np.ndarray, joint_names: list[str],
     float_y, float_z (m), float_roll, float_pitch, float_yaw (rad, the URDF
     rpy convention, unwrapped over time), then the hand joints.
     """
-    from anyteleop_bringup.robots import FLOATING_JOINTS
+    from anyteleop_core.robots import FLOATING_JOINTS
     idx = [joint_names.index(n) for n in hand_joint_names]
     out = np.zeros((len(joint_positions), 6 + len(idx)))
     for i, q in enumerate(joint_positions):

@@ -44,8 +44,8 @@ from typing import Any, Callable, Mapping
 
 import yaml
 
-from anyteleop_bringup.robots import project_root
-from anyteleop_bringup.yamlio import read_yaml
+from anyteleop_core.robots import project_root
+from anyteleop_core.config import read_yaml
 
 _SUBST = re.compile(r'\$\{([^}]*)\}')
 _NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')

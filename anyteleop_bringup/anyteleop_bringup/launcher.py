@@ -9,7 +9,7 @@
 * a node that exits cleanly (code 0) is reported; the graph keeps running
   unless the node is marked ``shutdown_on_exit``;
 * node processes die with the launcher even when it is SIGKILLed
-  (``PR_SET_PDEATHSIG``, see :mod:`anyteleop_bringup.process`).
+  (``PR_SET_PDEATHSIG``, see :mod:`anyteleop_core.process`).
 """
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 from typing import TextIO
 
-from anyteleop_bringup import executables, process
+from anyteleop_core import executables, process
 from anyteleop_bringup.graph import Graph, NodeSpec
 
 LAST_LINES = 20

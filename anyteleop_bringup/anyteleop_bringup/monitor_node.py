@@ -21,8 +21,8 @@ from pathlib import Path
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterDescriptor
 
-from anyteleop_bringup.node_common import AnyteleopNode, QOS_DIAGNOSTICS, parse_diagnostic_values, run_node
-from anyteleop_bringup.profiling import GraphProfile
+from anyteleop_ros.node_common import AnyteleopNode, QOS_DIAGNOSTICS, parse_diagnostic_values, run_node
+from anyteleop_core.profiling import GraphProfile
 
 
 class MonitorNode(AnyteleopNode):

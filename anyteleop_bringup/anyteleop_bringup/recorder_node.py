@@ -31,8 +31,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from anyteleop_bringup.bag import BagError, BagWriter, qos_to_rosbags
-from anyteleop_bringup.node_common import AnyteleopNode, DiagnosticsReporter
+from anyteleop_core.bag import BagError, BagWriter, qos_to_rosbags
+from anyteleop_ros.node_common import AnyteleopNode, DiagnosticsReporter
 
 
 def message_class(typename: str):

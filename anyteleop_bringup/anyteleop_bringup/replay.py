@@ -20,9 +20,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from anyteleop_bringup.bag import BagWriter, read_bag
-from anyteleop_bringup.robots import project_root
-from anyteleop_bringup.transforms import matrix_to_quat, quat_to_matrix
+from anyteleop_core.bag import BagWriter, read_bag
+from anyteleop_core.robots import project_root
+from anyteleop_core.transforms import matrix_to_quat, quat_to_matrix
 
 STATE_LOST, STATE_REACQUIRED = 0, 2          # anyteleop_msgs/OperatorHand
 

@@ -21,7 +21,7 @@ import numpy as np
 from anyteleop_msgs.msg import HandDetection
 from sensor_msgs.msg import JointState
 
-from anyteleop_bringup.node_common import AnyteleopNode, QOS_STREAM, run_node
+from anyteleop_ros.node_common import AnyteleopNode, QOS_STREAM, run_node
 
 JOINTS = [f'joint_{i}' for i in range(22)]
 

@@ -10,8 +10,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from anyteleop_bringup import demos
-from anyteleop_bringup.bag import BagWriter
-from anyteleop_bringup.robots import composed_urdf_path, load_robot_config
+from anyteleop_core.bag import BagWriter
+from anyteleop_core.robots import composed_urdf_path, load_robot_config
 
 JOINTS = ['j0', 'j1', 'j2']
 
@@ -93,7 +93,7 @@ def test_floating_hand_conversion_keeps_the_hand_pose(tmp_path):
     traj = np.array([pin.randomConfiguration(model) * 0.3 + 0.01 * i for i in range(50)])
     out, out_names = demos.to_floating_hand(traj, names, fk, hand_names)
     assert out_names[:6] == ['float_x', 'float_y', 'float_z', 'float_roll', 'float_pitch', 'float_yaw']
-    from anyteleop_bringup.transforms import rpy_to_matrix
+    from anyteleop_core.transforms import rpy_to_matrix
     for q, row in zip(traj[::7], out[::7]):
         T = fk(q)
         np.testing.assert_allclose(row[:3], T[:3, 3], atol=1e-9)
@@ -103,6 +103,6 @@ def test_floating_hand_conversion_keeps_the_hand_pose(tmp_path):
 
 @pytest.mark.parametrize('rpy', [(0.1, 0.2, 0.3), (-2.0, 1.2, 3.0), (0.5, np.pi / 2, 0.1)])
 def test_matrix_to_rpy_inverts_rpy_to_matrix(rpy):
-    from anyteleop_bringup.transforms import rpy_to_matrix
+    from anyteleop_core.transforms import rpy_to_matrix
     R = rpy_to_matrix(*rpy)
     np.testing.assert_allclose(rpy_to_matrix(*demos.matrix_to_rpy(R)), R, atol=1e-9)

@@ -4,7 +4,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from anyteleop_bringup import executables
+from anyteleop_core import executables
 from anyteleop_bringup.graph import GraphError, load_graph
 
 

@@ -11,9 +11,9 @@ import psutil
 import pytest
 import yaml
 
-from anyteleop_bringup import process
-from anyteleop_bringup.bag import read_bag
-from anyteleop_bringup.testing import wait_for
+from anyteleop_core import process
+from anyteleop_core.bag import read_bag
+from anyteleop_ros.testing import wait_for
 
 pytestmark = pytest.mark.graph
 

@@ -17,7 +17,7 @@ from anyteleop_msgs.msg import HandDetection
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image
 
-from anyteleop_bringup.node_common import (AnyteleopNode, QOS_IMAGE, QOS_STREAM, DiagnosticsReporter, make_executor,
+from anyteleop_ros.node_common import (AnyteleopNode, QOS_IMAGE, QOS_STREAM, DiagnosticsReporter, make_executor,
                                            run_node, stamp_to_ns)
 from anyteleop_detection import image_transport
 from anyteleop_detection.capture_params import (capture_setup, declare_source_parameters,

@@ -6,7 +6,7 @@
         r.state, r.handedness, r.keypoints_wrist, r.wrist_pose, r.pose_source, r.confidence
 
 Per frame: MediaPipe Hands (``mediapipe_hands``) -> the configured hand(s)
--> 21 keypoints in the wrist frame (``anyteleop_bringup.hand``) -> wrist pose
+-> 21 keypoints in the wrist frame (``anyteleop_core.hand``) -> wrist pose
 in the camera optical frame (``wrist_pose``: RGB-D rigid fit when a depth
 image is given, else RGB-only PnP with a weak-perspective fallback) -> shape
 descriptor and confidence -> tracking state (``tracking``). Results hold
@@ -24,7 +24,7 @@ import time
 
 import numpy as np
 
-from anyteleop_bringup.hand import MIDDLE_MCP, NUM_KEYPOINTS, WRIST, shape_descriptor, to_wrist_frame
+from anyteleop_core.hand import MIDDLE_MCP, NUM_KEYPOINTS, WRIST, shape_descriptor, to_wrist_frame
 from anyteleop_detection.camera_model import CameraIntrinsics
 from anyteleop_detection.depth import DepthLookup
 from anyteleop_detection.mediapipe_hands import MODELS, MediaPipeHands, RawHand

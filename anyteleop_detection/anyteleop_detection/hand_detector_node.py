@@ -22,9 +22,9 @@ from anyteleop_msgs.msg import HandDetection
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 
-from anyteleop_bringup.node_common import (AnyteleopNode, QOS_IMAGE, QOS_PREVIEW, QOS_STREAM, DiagnosticsReporter,
+from anyteleop_ros.node_common import (AnyteleopNode, QOS_IMAGE, QOS_PREVIEW, QOS_STREAM, DiagnosticsReporter,
                                            make_executor, run_node, stamp_to_ns)
-from anyteleop_bringup.stats import RollingStats
+from anyteleop_core.stats import RollingStats
 from anyteleop_detection import image_transport
 from anyteleop_detection.camera_driver_node import CameraPublisher, stamp_msg
 from anyteleop_detection.capture_params import (capture_setup, declare_source_parameters,

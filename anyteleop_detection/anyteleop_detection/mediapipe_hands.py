@@ -24,7 +24,7 @@ import dataclasses
 
 import numpy as np
 
-from anyteleop_bringup.hand import NUM_KEYPOINTS
+from anyteleop_core.hand import NUM_KEYPOINTS
 
 MODELS = {'lite': 0, 'full': 1}
 

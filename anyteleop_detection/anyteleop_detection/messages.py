@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 from anyteleop_msgs.msg import HandDetection
 
-from anyteleop_bringup.transforms import matrix_to_quat
+from anyteleop_core.transforms import matrix_to_quat
 from anyteleop_detection.detector import HandResult
 
 

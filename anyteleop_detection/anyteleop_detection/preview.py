@@ -4,7 +4,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from anyteleop_bringup.hand import BONES
+from anyteleop_core.hand import BONES
 from anyteleop_detection.tracking import STATE_LOST, STATE_NAMES
 
 #: BGR colours per hand

@@ -3,7 +3,7 @@
 Inputs common to both estimators:
 
 * ``keypoints_wrist`` (21, 3): the hand's metric keypoints in its wrist frame
-  (from MediaPipe's world landmarks, ``anyteleop_bringup.hand.to_wrist_frame``);
+  (from MediaPipe's world landmarks, ``anyteleop_core.hand.to_wrist_frame``);
 * ``uv`` (21, 2): the image keypoints, pixels, corner origin;
 * ``intrinsics``: :class:`anyteleop_detection.camera_model.CameraIntrinsics`.
 
@@ -24,8 +24,8 @@ import math
 
 import numpy as np
 
-from anyteleop_bringup.hand import NUM_KEYPOINTS, WRIST
-from anyteleop_bringup.transforms import make_transform, rigid_fit, rotation_angle_deg
+from anyteleop_core.hand import NUM_KEYPOINTS, WRIST
+from anyteleop_core.transforms import make_transform, rigid_fit, rotation_angle_deg
 from anyteleop_detection.camera_model import PIXEL_CENTER_OFFSET, CameraIntrinsics
 from anyteleop_detection.depth import DepthLookup
 

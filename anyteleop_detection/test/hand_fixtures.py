@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from anyteleop_bringup.hand import BONES, NUM_KEYPOINTS
-from anyteleop_bringup.transforms import make_transform, so3_exp
+from anyteleop_core.hand import BONES, NUM_KEYPOINTS
+from anyteleop_core.transforms import make_transform, so3_exp
 from anyteleop_detection.camera_model import CameraIntrinsics
 
 # (y across towards the thumb, z along) of the MCPs in metres; middle MCP on the z axis

@@ -10,9 +10,9 @@ from anyteleop_msgs.msg import HandDetection
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 
-from anyteleop_bringup.node_common import (QOS_DIAGNOSTICS, QOS_IMAGE, QOS_PREVIEW, parse_diagnostic_values,
+from anyteleop_ros.node_common import (QOS_DIAGNOSTICS, QOS_IMAGE, QOS_PREVIEW, parse_diagnostic_values,
                                            stamp_to_ns)
-from anyteleop_bringup.testing import NodeProcess, TopicProbe, shared_data, wait_for
+from anyteleop_ros.testing import NodeProcess, TopicProbe, shared_data, wait_for
 from anyteleop_detection import image_transport
 from anyteleop_detection.camera_model import CameraIntrinsics
 from anyteleop_detection.ros_convert import fill_camera_info, fill_image

@@ -6,8 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from anyteleop_bringup.hand import mirror_keypoints
-from anyteleop_bringup.transforms import rotation_angle_deg
+from anyteleop_core.hand import mirror_keypoints
+from anyteleop_core.transforms import rotation_angle_deg
 from anyteleop_detection.detector import (POSE_SOURCE_NONE, POSE_SOURCE_RGB, POSE_SOURCE_RGBD, STATE_LOST,
                                           STATE_REACQUIRED, STATE_TRACKING, DetectorConfig, HandDetector,
                                           ShapeReference)

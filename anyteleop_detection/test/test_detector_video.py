@@ -3,8 +3,8 @@ import cv2
 import numpy as np
 import pytest
 
-from anyteleop_bringup.hand import MIDDLE_MCP, wrist_frame
-from anyteleop_bringup.testing import shared_data
+from anyteleop_core.hand import MIDDLE_MCP, wrist_frame
+from anyteleop_ros.testing import shared_data
 from anyteleop_detection.camera_model import CameraIntrinsics
 from anyteleop_detection.detector import (POSE_SOURCE_RGB, STATE_LOST, STATE_REACQUIRED, DetectorConfig,
                                           HandDetector)

@@ -7,7 +7,7 @@ import cv2
 import numpy as np
 import pytest
 
-from anyteleop_bringup.testing import shared_data, wait_for
+from anyteleop_ros.testing import shared_data, wait_for
 from anyteleop_detection.camera_model import CameraIntrinsics
 from anyteleop_detection.sources import (CaptureLoop, Frame, FrameResizer, ImageFolderSource, RealSenseSource,
                                          SourceConfig, SourceUnavailable, VideoFileSource, WebcamSource,

@@ -6,9 +6,9 @@ import pytest
 from anyteleop_msgs.msg import HandDetection, HandGroundTruth
 from sensor_msgs.msg import CameraInfo, Image
 
-from anyteleop_bringup.hand import to_wrist_frame
-from anyteleop_bringup.node_common import pose_to_matrix, stamp_to_ns
-from anyteleop_bringup.testing import NodeProcess, TopicProbe, wait_for
+from anyteleop_core.hand import to_wrist_frame
+from anyteleop_ros.node_common import pose_to_matrix, stamp_to_ns
+from anyteleop_ros.testing import NodeProcess, TopicProbe, wait_for
 from anyteleop_detection.synthetic.camera import rig
 
 pytestmark = pytest.mark.graph
@@ -130,7 +130,7 @@ def test_one_node_serves_a_consistent_multi_camera_rig(probe):
             kw = np.array(m.keypoints_world).reshape(21, 3)
             kc = np.array(m.keypoints_camera).reshape(21, 3)
             np.testing.assert_allclose(kc @ Twc[:3, :3].T + Twc[:3, 3], kw, atol=1e-9)
-            # keypoints_wrist is exactly anyteleop_bringup.hand's wrist frame of these keypoints
+            # keypoints_wrist is exactly anyteleop_core.hand's wrist frame of these keypoints
             kp_w, T_cw = to_wrist_frame(kc, 'right')
             np.testing.assert_allclose(kp_w.reshape(-1), m.keypoints_wrist, atol=1e-9)
             np.testing.assert_allclose(T_cw, pose_to_matrix(m.wrist_pose_camera), atol=1e-9)

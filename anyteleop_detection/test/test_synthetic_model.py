@@ -3,8 +3,8 @@ import re
 
 import numpy as np
 import pytest
-from anyteleop_bringup import hand as H
-from anyteleop_bringup.transforms import rotation_angle_deg
+from anyteleop_core import hand as H
+from anyteleop_core.transforms import rotation_angle_deg
 
 from anyteleop_detection.synthetic import camera as C
 from anyteleop_detection.synthetic import hand_model as hm

@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from anyteleop_bringup.hand import to_wrist_frame
-from anyteleop_bringup.transforms import make_transform, rigid_fit, rotation_angle_deg, so3_exp
+from anyteleop_core.hand import to_wrist_frame
+from anyteleop_core.transforms import make_transform, rigid_fit, rotation_angle_deg, so3_exp
 from anyteleop_detection.wrist_pose import (RgbdWristPose, RgbWristPose, translation_given_rotation,
                                             weak_perspective)
 

@@ -32,7 +32,7 @@ from typing import Iterable, Mapping
 import numpy as np
 import yaml
 
-from anyteleop_bringup.transforms import matrix_to_quat, quat_to_matrix, rigid_fit
+from anyteleop_core.transforms import matrix_to_quat, quat_to_matrix, rigid_fit
 from anyteleop_fusion.confidence import ShapeReference, ShapeReferenceBuilder
 from anyteleop_fusion.observation import (CALIBRATION_DONE, CALIBRATION_IN_PROGRESS, CALIBRATION_LOADED,
                                           CALIBRATION_NOT_NEEDED, NUM_DESCRIPTOR, Observation)

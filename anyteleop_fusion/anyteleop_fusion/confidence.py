@@ -1,7 +1,7 @@
 """Per-frame confidence of one camera's detection from the operator's hand shape (pure numpy).
 
 The operator's hand does not change shape: its bone lengths over the palm
-length (``anyteleop_bringup.hand.shape_descriptor``) are constant. A frame
+length (``anyteleop_core.hand.shape_descriptor``) are constant. A frame
 whose descriptor is far from the operator's *reference* descriptor (a robust
 mean over the calibration frames) is a bad detection, and a bad shape tends
 to come with a bad pose. So

@@ -16,7 +16,7 @@ In the operator namespace (``/<operator>``):
 
 Run by hand::
 
-    .venv/bin/python -m anyteleop_bringup.run_entry anyteleop_fusion.fusion_node:main fusion_node \\
+    .venv/bin/python -m anyteleop_core.run_entry anyteleop_fusion.fusion_node:main fusion_node \\
         --ros-args -r __ns:=/operator0 -p "cameras:=[cam0, cam1]" \\
         --params-file config/nodes/fusion_node.yaml
 """
@@ -32,7 +32,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
 from std_srvs.srv import Trigger
 
-from anyteleop_bringup.node_common import (AnyteleopNode, QOS_STREAM, DiagnosticsReporter, make_executor,
+from anyteleop_ros.node_common import (AnyteleopNode, QOS_STREAM, DiagnosticsReporter, make_executor,
                                            matrix_to_pose, run_node, stamp_to_ns)
 from anyteleop_fusion.calibration import load_calibration, save_calibration
 from anyteleop_fusion.fusion import FusedHand, FusionConfig, Fuser

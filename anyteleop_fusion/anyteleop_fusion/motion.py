@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from anyteleop_bringup.transforms import project_to_so3, so3_exp, so3_log
+from anyteleop_core.transforms import project_to_so3, so3_exp, so3_log
 
 
 class MotionAccumulator:

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from anyteleop_bringup.hand import NUM_KEYPOINTS, as_keypoints, shape_descriptor
-from anyteleop_bringup.transforms import quat_to_matrix
+from anyteleop_core.hand import NUM_KEYPOINTS, as_keypoints, shape_descriptor
+from anyteleop_core.transforms import quat_to_matrix
 
 # The constants of anyteleop_msgs/HandDetection and OperatorHand (a test checks they match).
 STATE_LOST = 0

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from anyteleop_bringup.transforms import project_to_so3, so3_exp, so3_log
+from anyteleop_core.transforms import project_to_so3, so3_exp, so3_log
 
 
 @dataclass

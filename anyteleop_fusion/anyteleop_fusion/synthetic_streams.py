@@ -27,8 +27,8 @@ from typing import Iterator, Sequence
 
 import numpy as np
 
-from anyteleop_bringup.hand import PARENTS, shape_descriptor, to_wrist_frame
-from anyteleop_bringup.transforms import matrix_to_quat, so3_exp
+from anyteleop_core.hand import PARENTS, shape_descriptor, to_wrist_frame
+from anyteleop_core.transforms import matrix_to_quat, so3_exp
 from anyteleop_fusion.observation import (POSE_SOURCE_RGB, POSE_SOURCE_RGBD, STATE_LOST, STATE_REACQUIRED,
                                           STATE_TRACKING, Observation)
 

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from anyteleop_bringup.testing import shared_data
+from anyteleop_ros.testing import shared_data
 
 
 @pytest.fixture(scope='session')

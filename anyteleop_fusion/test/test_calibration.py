@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from anyteleop_bringup.transforms import rotation_angle_deg, so3_exp
+from anyteleop_core.transforms import rotation_angle_deg, so3_exp
 from anyteleop_fusion.calibration import (CalibrationResult, CameraExtrinsic, PairCalibrator, SelfCalibration,
                                           load_calibration, save_calibration)
 from anyteleop_fusion.confidence import ShapeReference

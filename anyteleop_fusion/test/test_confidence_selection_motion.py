@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from anyteleop_bringup.hand import shape_descriptor
-from anyteleop_bringup.transforms import rotation_angle_deg, so3_exp
+from anyteleop_core.hand import shape_descriptor
+from anyteleop_core.transforms import rotation_angle_deg, so3_exp
 from anyteleop_fusion.confidence import ShapeReference, ShapeReferenceBuilder, detection_confidence, shape_error
 from anyteleop_fusion.motion import MotionAccumulator
 from anyteleop_fusion.selection import CameraSelector

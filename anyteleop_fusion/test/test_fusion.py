@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from anyteleop_bringup.transforms import rotation_angle_deg
+from anyteleop_core.transforms import rotation_angle_deg
 from anyteleop_fusion.calibration import CalibrationResult, CameraExtrinsic
 from anyteleop_fusion.fusion import FusionConfig, Fuser
 from anyteleop_fusion.observation import (CALIBRATION_DONE, CALIBRATION_IN_PROGRESS, CALIBRATION_LOADED,

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 
-from anyteleop_bringup.node_common import parse_diagnostic_values, stamp_to_ns
-from anyteleop_bringup.testing import NodeProcess, TopicProbe, wait_for
-from anyteleop_bringup.transforms import quat_to_matrix, rotation_angle_deg
+from anyteleop_ros.node_common import parse_diagnostic_values, stamp_to_ns
+from anyteleop_ros.testing import NodeProcess, TopicProbe, wait_for
+from anyteleop_core.transforms import quat_to_matrix, rotation_angle_deg
 from anyteleop_fusion.calibration import load_calibration
 from anyteleop_fusion.observation import (CALIBRATION_DONE, CALIBRATION_IN_PROGRESS, CALIBRATION_LOADED,
                                           CALIBRATION_NOT_NEEDED, STATE_LOST, Observation)

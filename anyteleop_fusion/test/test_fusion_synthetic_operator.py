@@ -6,7 +6,7 @@ about 60 frames per camera.
 """
 import pytest
 
-from anyteleop_bringup.transforms import rotation_angle_deg
+from anyteleop_core.transforms import rotation_angle_deg
 from anyteleop_fusion.fusion import Fuser
 from anyteleop_fusion.observation import CALIBRATION_DONE, observation_from_msg
 from anyteleop_fusion.validation import InputGate

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from anyteleop_bringup.transforms import rotation_angle_deg, so3_exp
+from anyteleop_core.transforms import rotation_angle_deg, so3_exp
 from anyteleop_fusion.rotation_averaging import (angles_to, geodesic_median, karcher_mean, medoid,
                                                  robust_rotation_average)
 

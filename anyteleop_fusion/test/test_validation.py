@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from anyteleop_bringup.hand import shape_descriptor, to_wrist_frame
-from anyteleop_bringup.transforms import so3_exp
+from anyteleop_core.hand import shape_descriptor, to_wrist_frame
+from anyteleop_core.transforms import so3_exp
 from anyteleop_fusion.observation import POSE_SOURCE_NONE, POSE_SOURCE_RGB, STATE_LOST, STATE_TRACKING, Observation
 from anyteleop_fusion.validation import InputGate
 
@@ -21,7 +21,7 @@ def hand():
 
 def good(hand, camera='cam0', stamp=NOW, **kw):
     R = so3_exp(np.array([0.1, 0.2, 0.3]))
-    from anyteleop_bringup.transforms import matrix_to_quat
+    from anyteleop_core.transforms import matrix_to_quat
     fields = dict(camera=camera, camera_id=camera, stamp_ns=stamp, state=STATE_TRACKING, handedness='right',
                   keypoints_wrist=hand.copy(), R=R, p=np.array([0.0, 0.0, 0.5]), pose_source=POSE_SOURCE_RGB,
                   descriptor=shape_descriptor(hand), quat_xyzw=matrix_to_quat(R))

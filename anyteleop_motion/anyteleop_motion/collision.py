@@ -27,8 +27,8 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from anyteleop_bringup.robots import RobotConfigError
-from anyteleop_bringup.transforms import rpy_to_matrix
+from anyteleop_core.robots import RobotConfigError
+from anyteleop_core.transforms import rpy_to_matrix
 
 from anyteleop_motion.config import CollisionConfig, Obstacle
 from anyteleop_motion.model import RobotModel

@@ -55,8 +55,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from anyteleop_bringup.robots import RobotConfig, RobotConfigError, project_root
-from anyteleop_bringup.yamlio import read_yaml
+from anyteleop_core.robots import RobotConfig, RobotConfigError, project_root
+from anyteleop_core.config import read_yaml
 
 
 class _Reader:

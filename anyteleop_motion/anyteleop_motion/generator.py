@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from anyteleop_bringup.robots import RobotConfig, load_robot_config
+from anyteleop_core.robots import RobotConfig, load_robot_config
 
 from anyteleop_motion.collision import CollisionModel, check_links_exist
 from anyteleop_motion.config import MotionConfig

@@ -19,7 +19,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
-from anyteleop_bringup.node_common import AnyteleopNode, QOS_STREAM, make_executor, run_node
+from anyteleop_ros.node_common import AnyteleopNode, QOS_STREAM, make_executor, run_node
 
 from anyteleop_motion.model import RobotModel
 
@@ -27,7 +27,7 @@ from anyteleop_motion.model import RobotModel
 class JointStateFeeder(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('joint_state_feeder')
-        from anyteleop_bringup.robots import load_robot_config
+        from anyteleop_core.robots import load_robot_config
         robot = self.declare_parameter('robot', 'ur5_allegro').value
         self.rate = float(self.declare_parameter('rate_hz', 200.0).value)
         self.tau = float(self.declare_parameter('tau_s', 0.0).value)

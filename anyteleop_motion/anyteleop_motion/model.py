@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from anyteleop_bringup.robots import RobotConfig, RobotConfigError, composed_urdf_path
+from anyteleop_core.robots import RobotConfig, RobotConfigError, composed_urdf_path
 
 from anyteleop_motion.config import MotionConfig, load_motion_config
 

@@ -32,9 +32,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from anyteleop_bringup.node_common import (AnyteleopNode, QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, make_executor,
+from anyteleop_ros.node_common import (AnyteleopNode, QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, make_executor,
                                            run_node, stamp_to_sec)
-from anyteleop_bringup.stats import RollingStats
+from anyteleop_core.stats import RollingStats
 
 from anyteleop_motion.generator import DEVIATION, MotionGenerator
 from anyteleop_motion.targets import TargetRejected

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from anyteleop_bringup.transforms import quat_to_matrix, so3_exp, so3_log
+from anyteleop_core.transforms import quat_to_matrix, so3_exp, so3_log
 
 from anyteleop_motion.config import SafetyConfig, Workspace
 from anyteleop_motion.model import RobotModel

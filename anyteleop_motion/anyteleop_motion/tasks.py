@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from anyteleop_bringup.transforms import so3_log
+from anyteleop_core.transforms import so3_log
 
 from anyteleop_motion.configuration import Configuration
 

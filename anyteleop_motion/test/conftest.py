@@ -5,7 +5,7 @@ import functools
 
 import pytest
 
-from anyteleop_bringup.robots import list_robots
+from anyteleop_core.robots import list_robots
 
 ROBOTS = [r for r in list_robots()]
 

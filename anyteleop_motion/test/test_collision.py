@@ -142,7 +142,7 @@ def test_distance_cache_gives_lower_bounds_exact_near(gen):
 
 def test_table_obstacle_is_in_the_base_frame(cached_generator):
     """A UR5 hand root 5 cm above the table top (z = 0 of the base frame) sees the table ~5 cm away."""
-    from anyteleop_bringup.transforms import matrix_to_quat
+    from anyteleop_core.transforms import matrix_to_quat
     g = cached_generator('floating_allegro')
     q = g.robot.home.copy()
     q[2] = 0.3

@@ -6,7 +6,7 @@ import textwrap
 import pytest
 import yaml
 
-from anyteleop_bringup.robots import RobotConfigError, list_robots, load_robot_config
+from anyteleop_core.robots import RobotConfigError, list_robots, load_robot_config
 from anyteleop_motion.config import load_motion_config, parse_motion_config
 from anyteleop_motion.model import RobotModel
 

@@ -15,7 +15,7 @@ import zlib
 import numpy as np
 import pytest
 
-from anyteleop_bringup.transforms import matrix_to_quat, so3_exp
+from anyteleop_core.transforms import matrix_to_quat, so3_exp
 from anyteleop_motion.generator import DEVIATION, HOLDING, STOPPING, TRACKING, MotionGenerator
 from anyteleop_motion.targets import TargetRejected
 from anyteleop_motion.verify import MeshCollisionChecker
@@ -352,7 +352,7 @@ def test_nan_targets_are_rejected_and_leave_the_state_alone():
 
 @pytest.mark.parametrize('robot', ['ur5_allegro', 'iiwa_inspire'])
 def test_finger_collision_option_keeps_the_fingers_apart(robot):
-    from anyteleop_bringup.robots import load_robot_config
+    from anyteleop_core.robots import load_robot_config
     from anyteleop_motion.config import load_motion_config
     cfg = load_robot_config(robot)
     mc = load_motion_config(cfg)

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from anyteleop_bringup.robots import load_robot_config
+from anyteleop_core.robots import load_robot_config
 from anyteleop_motion.model import RobotModel
 
 ROBOTS = ['ur5_allegro', 'ur10_allegro', 'xarm7_allegro', 'panda_gripper', 'iiwa_inspire', 'floating_allegro']

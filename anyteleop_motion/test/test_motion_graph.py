@@ -16,10 +16,10 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
-from anyteleop_bringup.node_common import matrix_to_pose, parse_diagnostic_values
-from anyteleop_bringup.testing import NodeProcess, TopicProbe, wait_for
+from anyteleop_ros.node_common import matrix_to_pose, parse_diagnostic_values
+from anyteleop_ros.testing import NodeProcess, TopicProbe, wait_for
 from anyteleop_motion.model import RobotModel
-from anyteleop_bringup.robots import load_robot_config
+from anyteleop_core.robots import load_robot_config
 
 pytestmark = pytest.mark.graph
 NS = '/robot0'
@@ -198,7 +198,7 @@ def test_bridge_hold_signal_holds_at_the_measured_state_and_resumes(model):
     at the measured joint state, and ignores the wrist target; false: it follows the target again."""
     from std_msgs.msg import Bool
 
-    from anyteleop_bringup.node_common import QOS_LATCHED
+    from anyteleop_ros.node_common import QOS_LATCHED
     feeder = NodeProcess('anyteleop_motion', 'joint_state_feeder', name='feeder',
                          ros_args=['-r', f'__ns:={NS}', '-p', 'robot:=ur5_allegro', '-p', 'tau_s:=0.02'])
     motion = NodeProcess('anyteleop_motion', 'motion_node', name='motion',

@@ -4,7 +4,7 @@ from __future__ import annotations
 import pinocchio as pin
 import pytest
 
-from anyteleop_bringup.robots import load_registry, load_urdf_tree
+from anyteleop_core.robots import load_registry, load_urdf_tree
 from anyteleop_motion.collision import srdf_disabled_pairs
 
 REGISTRY = load_registry()

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from anyteleop_bringup.transforms import so3_exp
+from anyteleop_core.transforms import so3_exp
 from anyteleop_motion.configuration import Configuration
 from anyteleop_motion.solve_ik import solve_ik
 from anyteleop_motion.tasks import DampingTask, FramePoseTask, PostureTask

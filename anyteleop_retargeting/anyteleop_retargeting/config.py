@@ -42,9 +42,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from anyteleop_bringup.robots import RobotConfigError, resolve_uri
-from anyteleop_bringup.transforms import rpy_to_matrix
-from anyteleop_bringup.yamlio import read_yaml_mapping
+from anyteleop_core.robots import RobotConfigError, resolve_uri
+from anyteleop_core.transforms import rpy_to_matrix
+from anyteleop_core.config import read_yaml_mapping
 
 
 class ConfigError(ValueError):
@@ -371,7 +371,7 @@ def load_config(path: str | Path, urdf_dir: str | Path | None = None) -> Retarge
 @dataclass
 class HandTarget:
     """Which hand a retargeting setup drives and with which config (see :func:`resolve_hand`)."""
-    spec: object                 # anyteleop_bringup.robots.HandSpec
+    spec: object                 # anyteleop_core.robots.HandSpec
     base_link: str | None        # the arm's base link (None for a hand on its own)
     config_path: Path
 
@@ -382,12 +382,12 @@ def resolve_hand(robot: str = '', hand: str = '', config: str = '') -> HandTarge
     Exactly one of ``robot`` and ``hand``. ``config`` overrides the default, which is the
     robot config's ``retargeting.config`` entry, else the hand's registry ``retargeting:``.
     """
-    from anyteleop_bringup.robots import load_registry, load_robot_config
+    from anyteleop_core.robots import load_registry, load_robot_config
     if bool(robot) == bool(hand):
         raise ValueError("set exactly one of 'robot' (config/robots/<name>.yaml) "
                          "and 'hand' (a hand of robots/registry.yaml)")
     if robot:
-        from anyteleop_bringup.robots import HandSpec
+        from anyteleop_core.robots import HandSpec
         rcfg = load_robot_config(robot)
         section = rcfg.section('retargeting')
         if not config and section.get('config'):

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from anyteleop_bringup.hand import MIDDLE_MCP, NUM_KEYPOINTS, WRIST
+from anyteleop_core.hand import MIDDLE_MCP, NUM_KEYPOINTS, WRIST
 
 
 class KeypointValidator:

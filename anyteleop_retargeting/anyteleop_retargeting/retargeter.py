@@ -4,7 +4,7 @@
     out = rt.retarget(keypoints_wrist, handedness='right')   # None when the input is rejected
     out.q, rt.joint_names                                  # every joint of the URDF, mimic joints included
 
-The keypoints are in the wrist frame of ``anyteleop_bringup.hand``. An
+The keypoints are in the wrist frame of ``anyteleop_core.hand``. An
 operator hand of the other side than the robot hand (``hand.side``) is
 mirrored (``mirror_keypoints``), then rotated into the robot root frame
 (``hand.wrist_to_root_rpy``). The optimiser is warm-started from its own last
@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from anyteleop_bringup.hand import check_handedness, mirror_keypoints
+from anyteleop_core.hand import check_handedness, mirror_keypoints
 from anyteleop_retargeting.config import ConfigError, RetargetingConfig, load_config
 from anyteleop_retargeting.filters import LowPassFilter
 from anyteleop_retargeting.input_check import KeypointValidator

@@ -19,9 +19,9 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
 
-from anyteleop_bringup.node_common import (AnyteleopNode, QOS_STREAM, DiagnosticsReporter, make_executor,
+from anyteleop_ros.node_common import (AnyteleopNode, QOS_STREAM, DiagnosticsReporter, make_executor,
                                            matrix_to_pose, pose_to_matrix, run_node, stamp_to_sec)
-from anyteleop_bringup.stats import RollingStats
+from anyteleop_core.stats import RollingStats
 from anyteleop_msgs.msg import OperatorHand
 from anyteleop_retargeting.config import load_config, resolve_hand
 from anyteleop_retargeting.retargeter import Retargeter

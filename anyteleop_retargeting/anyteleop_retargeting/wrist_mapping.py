@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from anyteleop_bringup.transforms import make_transform, project_to_so3, rotation_angle_deg, rpy_to_matrix
+from anyteleop_core.transforms import make_transform, project_to_so3, rotation_angle_deg, rpy_to_matrix
 
 
 @dataclass

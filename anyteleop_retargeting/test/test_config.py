@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from anyteleop_bringup.robots import project_root
+from anyteleop_core.robots import project_root
 from anyteleop_retargeting.config import ConfigError, load_config
 from anyteleop_retargeting.retargeter import Retargeter
 
@@ -39,7 +39,7 @@ DEX_DEXPILOT = '''retargeting:
 
 
 def test_dex_format_with_urdf_dir(tmp_path):
-    from anyteleop_bringup.robots import example_robot_data_dir
+    from anyteleop_core.robots import example_robot_data_dir
     p = write(tmp_path, DEX_DEXPILOT, 'allegro_hand_right_dexpilot.yml')
     cfg = load_config(p, urdf_dir=example_robot_data_dir())
     assert cfg.format == 'dex_retargeting' and cfg.type == 'dexpilot' and cfg.huber_delta == 0.03

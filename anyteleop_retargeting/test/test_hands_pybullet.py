@@ -3,7 +3,7 @@ import numpy as np
 import pybullet as pb
 import pytest
 
-from anyteleop_bringup.robots import load_registry, project_root
+from anyteleop_core.robots import load_registry, project_root
 from anyteleop_retargeting.kinematics import HandModel, JointMap
 
 AUTHORED = ['inspire_right', 'inspire_left', 'leap_right', 'leap_left', 'dclaw', 'parallel_gripper']

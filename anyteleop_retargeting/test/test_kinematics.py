@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from anyteleop_bringup.robots import project_root
+from anyteleop_core.robots import project_root
 from anyteleop_retargeting.config import ConfigError, load_config
 from anyteleop_retargeting.kinematics import HandModel, JointMap, KinematicsError, LinkKinematics
 from anyteleop_retargeting.retargeter import Retargeter

@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from anyteleop_bringup.hand import mirror_keypoints
-from anyteleop_bringup.robots import project_root
-from anyteleop_bringup.testing import shared_data
+from anyteleop_core.hand import mirror_keypoints
+from anyteleop_core.robots import project_root
+from anyteleop_ros.testing import shared_data
 from anyteleop_retargeting.config import load_config
 from anyteleop_retargeting.retargeter import Retargeter
 

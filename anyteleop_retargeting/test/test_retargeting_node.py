@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from anyteleop_bringup.testing import NodeProcess, TopicProbe, shared_data, wait_for
+from anyteleop_ros.testing import NodeProcess, TopicProbe, shared_data, wait_for
 
 pytestmark = pytest.mark.graph
 
@@ -34,11 +34,11 @@ def test_node_publishes_targets_and_rejects_bad_input(human):
     from geometry_msgs.msg import PoseStamped
     from sensor_msgs.msg import JointState
 
-    from anyteleop_bringup.node_common import parse_diagnostic_values
+    from anyteleop_ros.node_common import parse_diagnostic_values
     from anyteleop_msgs.msg import OperatorHand
     from anyteleop_retargeting.retargeter import Retargeter
 
-    from anyteleop_bringup.robots import project_root
+    from anyteleop_core.robots import project_root
     limits = Retargeter.from_file(project_root() / 'config' / 'retargeting' / 'allegro_right.yaml').hand
     with NodeProcess('anyteleop_retargeting', 'retargeting_node',
                      ros_args=['-r', '__ns:=/robot0', '-r', 'operator_hand:=/operator0/operator_hand',

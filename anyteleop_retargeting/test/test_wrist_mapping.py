@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from anyteleop_bringup.transforms import make_transform, rotation_angle_deg, so3_exp
+from anyteleop_core.transforms import make_transform, rotation_angle_deg, so3_exp
 from anyteleop_retargeting.wrist_mapping import (PARAMETERS, WristMapper, WristMappingConfig, config_kwargs,
                                                   parameter_defaults)
 

@@ -28,7 +28,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
-from anyteleop_bringup.node_common import AnyteleopNode, QOS_STREAM, DiagnosticsReporter, run_node
+from anyteleop_ros.node_common import AnyteleopNode, QOS_STREAM, DiagnosticsReporter, run_node
 
 from anyteleop_sim_bridge.commands import points_from_msg
 from anyteleop_sim_bridge.real_bridge import load_real_config

@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pybullet as pb
 
-from anyteleop_bringup.robots import composed_urdf_path
-from anyteleop_bringup.transforms import quat_to_matrix, so3_log
+from anyteleop_core.robots import composed_urdf_path
+from anyteleop_core.transforms import quat_to_matrix, so3_log
 
 from anyteleop_sim_bridge.sim_robot import SimRobot, quiet_stdout
 

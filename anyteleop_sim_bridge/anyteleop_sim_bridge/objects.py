@@ -24,7 +24,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
-from anyteleop_bringup.robots import write_cached_urdf
+from anyteleop_core.robots import write_cached_urdf
 
 
 def _fmt(v) -> str:

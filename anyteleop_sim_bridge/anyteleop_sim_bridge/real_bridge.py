@@ -38,8 +38,8 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
-from anyteleop_bringup.robots import compose_urdf, load_robot_config, project_root
-from anyteleop_bringup.yamlio import read_yaml
+from anyteleop_core.robots import compose_urdf, load_robot_config, project_root
+from anyteleop_core.config import read_yaml
 
 from anyteleop_sim_bridge.commands import CommandValidator, JointCommand, Rejection, TrajectoryPoint
 

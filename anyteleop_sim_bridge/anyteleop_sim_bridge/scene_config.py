@@ -1,5 +1,5 @@
-"""Scene files: moved to :mod:`anyteleop_bringup.scenes` (shared with the web viewer); re-exported here."""
-from anyteleop_bringup.scenes import (MODELS, RANDOM_KEYS, SHAPES, ObjectSpec, PhysicsSpec, Pose, Randomization,
+"""Scene files: moved to :mod:`anyteleop_core.scenes` (shared with the web viewer); re-exported here."""
+from anyteleop_core.scenes import (MODELS, RANDOM_KEYS, SHAPES, ObjectSpec, PhysicsSpec, Pose, Randomization,
                                       RobotSpec, SceneConfigError, SceneSpec, TableSpec, list_scenes, load_scene,
                                       override_robots, parse_pose, parse_randomization, parse_scene, scene_path)
 

@@ -37,10 +37,10 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
-from anyteleop_bringup.node_common import (AnyteleopNode, QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, make_executor,
+from anyteleop_ros.node_common import (AnyteleopNode, QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, make_executor,
                                            run_node, stamp_to_sec)
-from anyteleop_bringup.scenes import load_scene, override_robots
-from anyteleop_bringup.stats import RollingStats
+from anyteleop_core.scenes import load_scene, override_robots
+from anyteleop_core.stats import RollingStats
 from anyteleop_msgs.msg import ObjectPoses, TaskState
 
 from anyteleop_sim_bridge.commands import Rejection, points_from_msg

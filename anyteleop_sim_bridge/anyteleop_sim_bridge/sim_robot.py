@@ -1,7 +1,7 @@
 """One arm-hand robot in a pybullet world: loading, dynamics fixes, joint position control (no rclpy).
 
 The robot is the composed URDF of ``config/robots/<name>.yaml``
-(``anyteleop_bringup.robots``), loaded with a fixed base at its scene base
+(``anyteleop_core.robots``), loaded with a fixed base at its scene base
 pose. Its joints (the URDF's movable joints, in URDF order) are the names of
 ``joint_command`` and ``joint_states``. A floating hand's base joints are
 ``float_x .. float_yaw``.
@@ -29,8 +29,8 @@ import numpy as np
 import pybullet as pb
 import yaml
 
-from anyteleop_bringup.robots import (FLOATING_JOINTS, RobotConfig, composed_urdf_path, load_urdf_tree)
-from anyteleop_bringup.transforms import matrix_to_quat, rpy_to_matrix
+from anyteleop_core.robots import (FLOATING_JOINTS, RobotConfig, composed_urdf_path, load_urdf_tree)
+from anyteleop_core.transforms import matrix_to_quat, rpy_to_matrix
 
 from anyteleop_sim_bridge.commands import CommandValidator, JointCommand
 

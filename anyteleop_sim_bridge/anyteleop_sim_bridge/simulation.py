@@ -18,9 +18,9 @@ from typing import Sequence
 import numpy as np
 import pybullet as pb
 
-from anyteleop_bringup.robots import load_robot_config
-from anyteleop_bringup.scenes import ObjectSpec, SceneConfigError, SceneSpec
-from anyteleop_bringup.transforms import matrix_to_quat, rpy_to_matrix
+from anyteleop_core.robots import load_robot_config
+from anyteleop_core.scenes import ObjectSpec, SceneConfigError, SceneSpec
+from anyteleop_core.transforms import matrix_to_quat, rpy_to_matrix
 
 from anyteleop_sim_bridge import objects as obj
 from anyteleop_sim_bridge.commands import JointCommand, Rejection, TrajectoryPoint

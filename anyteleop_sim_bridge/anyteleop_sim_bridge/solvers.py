@@ -22,7 +22,7 @@ from typing import Callable, Iterator
 
 import numpy as np
 
-from anyteleop_bringup.transforms import quat_to_matrix, so3_exp, so3_log
+from anyteleop_core.transforms import quat_to_matrix, so3_exp, so3_log
 
 from anyteleop_sim_bridge.commands import JointCommand, TrajectoryPoint
 from anyteleop_sim_bridge.kinematics import ArmIK
@@ -403,7 +403,7 @@ def main(argv=None) -> int:
     """``python -m anyteleop_sim_bridge.solvers --scene relocate --seed 0 [--gui]``: run a scripted solution."""
     import argparse
 
-    from anyteleop_bringup.scenes import load_scene
+    from anyteleop_core.scenes import load_scene
     ap = argparse.ArgumentParser(description='Solve a task scene with its scripted controller.')
     ap.add_argument('--scene', default='relocate')
     ap.add_argument('--seed', type=int, default=0)

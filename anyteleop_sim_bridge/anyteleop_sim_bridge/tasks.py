@@ -36,8 +36,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pybullet as pb
 
-from anyteleop_bringup.transforms import quat_to_matrix
-from anyteleop_bringup.scenes import SceneConfigError, parse_pose, parse_randomization
+from anyteleop_core.transforms import quat_to_matrix
+from anyteleop_core.scenes import SceneConfigError, parse_pose, parse_randomization
 
 from anyteleop_sim_bridge import objects as obj
 

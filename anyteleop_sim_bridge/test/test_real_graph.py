@@ -9,8 +9,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from anyteleop_bringup.node_common import QOS_LATCHED, parse_diagnostic_values
-from anyteleop_bringup.testing import NodeProcess, TopicProbe, wait_for
+from anyteleop_ros.node_common import QOS_LATCHED, parse_diagnostic_values
+from anyteleop_ros.testing import NodeProcess, TopicProbe, wait_for
 
 pytestmark = pytest.mark.graph
 

@@ -8,8 +8,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from anyteleop_bringup.node_common import QOS_LATCHED, parse_diagnostic_values
-from anyteleop_bringup.testing import NodeProcess, TopicProbe, wait_for
+from anyteleop_ros.node_common import QOS_LATCHED, parse_diagnostic_values
+from anyteleop_ros.testing import NodeProcess, TopicProbe, wait_for
 from anyteleop_msgs.msg import ObjectPoses, TaskState
 
 pytestmark = pytest.mark.graph

@@ -5,7 +5,7 @@ import numpy as np
 import pybullet as pb
 import pytest
 
-from anyteleop_bringup.transforms import matrix_to_quat, rpy_to_matrix
+from anyteleop_core.transforms import matrix_to_quat, rpy_to_matrix
 from anyteleop_sim_bridge.commands import JointCommand, Rejection, TrajectoryPoint
 from anyteleop_sim_bridge.scene_config import load_scene, parse_scene
 from anyteleop_sim_bridge.simulation import Simulation

@@ -1,6 +1,6 @@
 """The operator's hand as a skeleton of spheres and bones, posed by transforms only (pure, no rclpy).
 
-21 MediaPipe keypoints (``anyteleop_bringup.hand``) become 21 spheres and 20
+21 MediaPipe keypoints (``anyteleop_core.hand``) become 21 spheres and 20
 unit cylinders; a new hand pose moves and stretches them (one 4x4 each), so
 a browser never receives new geometry while the hand moves.
 
@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from anyteleop_bringup.hand import BONES, NUM_KEYPOINTS, as_keypoints
+from anyteleop_core.hand import BONES, NUM_KEYPOINTS, as_keypoints
 
 #: colour per finger (thumb, index, middle, ring, little), palm bones grey
 FINGER_RGBA = ((0.95, 0.35, 0.25, 1.0), (0.95, 0.75, 0.20, 1.0), (0.30, 0.80, 0.35, 1.0),

@@ -24,7 +24,7 @@ import time
 
 from meshcat.servers.zmqserver import ZMQWebSocketBridge, match_web_url, match_zmq_url
 
-from anyteleop_bringup.process import tie_to_parent
+from anyteleop_core.process import tie_to_parent
 
 
 class LoopbackBridge(ZMQWebSocketBridge):

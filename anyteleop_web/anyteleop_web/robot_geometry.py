@@ -1,6 +1,6 @@
 """A robot's visual geometry for meshcat, posed from joint states (pure, no rclpy).
 
-The robot is the composed arm + hand URDF of ``anyteleop_bringup.robots``.
+The robot is the composed arm + hand URDF of ``anyteleop_core.robots``.
 pinocchio parses it (kinematics) and loads its visual meshes through coal (the
 same triangles the rest of the stack uses); each visual becomes one meshcat
 object, sent once, and a joint state only moves them: the viewer sends 16
@@ -20,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 from meshcat import geometry as mg
 
-from anyteleop_bringup import robots
+from anyteleop_core import robots
 from anyteleop_web import meshcat_codec
 
 #: fallback colour of a visual with none in the URDF

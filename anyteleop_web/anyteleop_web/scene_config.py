@@ -11,7 +11,7 @@ the key. Formats accepted:
   (along z; ``height`` accepted), ``{shape: mesh, mesh: path.stl|.obj|.dae,
   scale: s}``, each with an optional ``color`` / ``rgba`` ([r, g, b(, a)] in 0..1);
 * a **scene file** (``config/scenes/<name>.yaml``): parsed and checked by
-  the simulation's parser (:mod:`anyteleop_bringup.scenes`, the authority for
+  the simulation's parser (:mod:`anyteleop_core.scenes`, the authority for
   the format); the viewer draws its ``robots``, ``table`` (a box of its
   ``size``) and ``objects`` (each its ``shape``; an authored model without
   one as a placeholder box). It also takes a shorthand: ``robots`` /
@@ -32,9 +32,9 @@ from typing import Any
 import numpy as np
 from meshcat import geometry as mg
 
-from anyteleop_bringup import scenes
-from anyteleop_bringup.transforms import make_transform, matrix_to_rpy, quat_to_matrix, rpy_to_matrix
-from anyteleop_bringup.yamlio import read_yaml_mapping
+from anyteleop_core import scenes
+from anyteleop_core.transforms import make_transform, matrix_to_rpy, quat_to_matrix, rpy_to_matrix
+from anyteleop_core.config import read_yaml_mapping
 
 #: one error class for the scene files and the viewer's own configuration (the message names where and which key)
 SceneConfigError = scenes.SceneConfigError
@@ -259,7 +259,7 @@ def _with_pose(d: dict, key: str, where: str) -> dict:
 
 
 def _scene_format(data: dict, p: Path) -> dict:
-    """The viewer's shorthand in the scene format of :mod:`anyteleop_bringup.scenes`.
+    """The viewer's shorthand in the scene format of :mod:`anyteleop_core.scenes`.
 
     Shorthand: everything nested under ``scene:``; ``robots`` / ``objects`` as a
     mapping name -> entry; a robot's ``config`` for ``robot``; a pose under
@@ -289,7 +289,7 @@ def _pose_matrix(pose: scenes.Pose) -> np.ndarray:
 
 
 def load_scene_file(path: str | Path) -> SceneFile:
-    """A scene file as the viewer draws it, checked by the simulation's parser (:mod:`anyteleop_bringup.scenes`).
+    """A scene file as the viewer draws it, checked by the simulation's parser (:mod:`anyteleop_core.scenes`).
 
     The drawn shape of an object is its ``shape`` (an authored model without one
     is a placeholder box); the table is a box of its ``size`` (``color``

@@ -44,7 +44,7 @@ import tornado.netutil
 import tornado.web
 import tornado.websocket
 
-from anyteleop_bringup.stats import RateMeter, RollingStats
+from anyteleop_core.stats import RateMeter, RollingStats
 from anyteleop_web import meshcat_codec
 from anyteleop_web.scene_model import SceneModel
 from anyteleop_web.status import PreviewStore

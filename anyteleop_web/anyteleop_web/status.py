@@ -23,7 +23,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
-from anyteleop_bringup.stats import RateMeter
+from anyteleop_core.stats import RateMeter
 
 TRACKING_STATES = {0: 'lost', 1: 'tracking', 2: 'reacquired'}
 CALIBRATION_STATES = {0: 'not_needed', 1: 'in_progress', 2: 'done', 3: 'loaded'}

@@ -24,7 +24,7 @@ from typing import Sequence
 import numpy as np
 from meshcat import geometry as mg
 
-from anyteleop_bringup.hand import BONES, NUM_KEYPOINTS
+from anyteleop_core.hand import BONES, NUM_KEYPOINTS
 from anyteleop_web import hand_skeleton, meshcat_codec
 from anyteleop_web.robot_geometry import RobotVisualModel
 from anyteleop_web.scene_config import SceneObject, ShapeSpec

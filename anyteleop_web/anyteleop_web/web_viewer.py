@@ -34,8 +34,8 @@ from rcl_interfaces.msg import ParameterDescriptor
 from sensor_msgs.msg import CompressedImage, JointState
 from std_srvs.srv import Trigger
 
-from anyteleop_bringup import robots as robot_registry
-from anyteleop_bringup.node_common import (AnyteleopNode, QOS_DIAGNOSTICS, QOS_LATCHED, QOS_PREVIEW, QOS_STREAM,
+from anyteleop_core import robots as robot_registry
+from anyteleop_ros.node_common import (AnyteleopNode, QOS_DIAGNOSTICS, QOS_LATCHED, QOS_PREVIEW, QOS_STREAM,
                                            DiagnosticsReporter, all_finite, pose_to_matrix, run_node,
                                            stamp_to_ns)
 from anyteleop_msgs.msg import HandDetection

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from anyteleop_bringup.testing import NodeProcess, wait_for
+from anyteleop_ros.testing import NodeProcess, wait_for
 
 REPO = Path(__file__).resolve().parents[2]
 CHROMIUM = os.environ.get('ANYTELEOP_CHROMIUM', '/usr/bin/chromium')

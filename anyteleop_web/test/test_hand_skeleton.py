@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from anyteleop_bringup.hand import BONES
-from anyteleop_bringup.transforms import make_transform, rpy_to_matrix
+from anyteleop_core.hand import BONES
+from anyteleop_core.transforms import make_transform, rpy_to_matrix
 from anyteleop_web import hand_skeleton as hs
 
 

@@ -6,8 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from anyteleop_bringup.robots import compose_urdf, example_robot_data_dir, load_robot_config
-from anyteleop_bringup.transforms import rpy_to_matrix
+from anyteleop_core.robots import compose_urdf, example_robot_data_dir, load_robot_config
+from anyteleop_core.transforms import rpy_to_matrix
 from anyteleop_web import meshcat_codec
 from anyteleop_web.robot_geometry import RobotVisualModel, ZCylinder
 

@@ -4,8 +4,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from anyteleop_bringup.robots import load_robot_config, project_root
-from anyteleop_bringup.transforms import matrix_to_quat, rpy_to_matrix
+from anyteleop_core.robots import load_robot_config, project_root
+from anyteleop_core.transforms import matrix_to_quat, rpy_to_matrix
 from anyteleop_web import scene_config as sc
 
 

@@ -28,10 +28,10 @@ from PIL import Image
 from sensor_msgs.msg import CompressedImage, JointState
 from std_srvs.srv import Trigger
 
-from anyteleop_bringup.node_common import QOS_PREVIEW, matrix_to_pose, parse_diagnostic_values
-from anyteleop_bringup.robots import compose_urdf, load_robot_config
-from anyteleop_bringup.testing import TopicProbe, wait_for
-from anyteleop_bringup.transforms import make_transform, rpy_to_matrix
+from anyteleop_ros.node_common import QOS_PREVIEW, matrix_to_pose, parse_diagnostic_values
+from anyteleop_core.robots import compose_urdf, load_robot_config
+from anyteleop_ros.testing import TopicProbe, wait_for
+from anyteleop_core.transforms import make_transform, rpy_to_matrix
 from anyteleop_web import hand_skeleton
 
 pytestmark = [pytest.mark.graph, pytest.mark.browser]

@@ -5,7 +5,7 @@ Run from anywhere: ``python robots/hands/generate_hands.py``. The URDFs are
 committed; this script is how they were made and how to change them
 consistently (geometry, inertials and mirrored left hands come from one spec).
 
-Conventions (the same as the human wrist frame of anyteleop_bringup.hand, so
+Conventions (the same as the human wrist frame of anyteleop_core.hand, so
 vector retargeting needs no extra rotation): the root link's +z points from
 the wrist along the fingers, +x is the palm normal on the palm side (fingers
 flex towards +x), +y points towards the thumb on a right hand. Left hands are

@@ -42,7 +42,7 @@ TOPICS = ['/operator0/cam0/ground_truth', '/operator0/operator_hand', '/scene/ta
 
 
 def run_once(name: str, graph_file: str, seed: int, tmp: Path, timeout: float) -> dict:
-    from anyteleop_bringup import executables
+    from anyteleop_core import executables
     from anyteleop_bringup.graph import NodeSpec, load_graph
     from anyteleop_bringup.launcher import Launcher
 
@@ -72,8 +72,8 @@ def run_once(name: str, graph_file: str, seed: int, tmp: Path, timeout: float) -
 
 
 def evaluate(bag: Path) -> dict:
-    from anyteleop_bringup.bag import read_bag
-    from anyteleop_bringup.transforms import quat_to_matrix, rotation_angle_deg
+    from anyteleop_core.bag import read_bag
+    from anyteleop_core.transforms import quat_to_matrix, rotation_angle_deg
     msgs = read_bag(bag)
 
     def stamp(m):

@@ -39,8 +39,8 @@ os.environ.pop('ROS_LOCALHOST_ONLY', None)
 import benchlib  # noqa: E402
 import numpy as np  # noqa: E402
 
-from anyteleop_bringup.stats import summarize_ms  # noqa: E402
-from anyteleop_bringup.testing import SHARED_DATA, NodeProcess, TopicProbe, wait_for  # noqa: E402
+from anyteleop_core.stats import summarize_ms  # noqa: E402
+from anyteleop_ros.testing import SHARED_DATA, NodeProcess, TopicProbe, wait_for  # noqa: E402
 
 VIDEO = SHARED_DATA / 'human_hand_video.mp4'
 NS = '/bench'
@@ -156,7 +156,7 @@ def hop_subscriber(args) -> None:
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import Image
 
-    from anyteleop_bringup.node_common import QOS_IMAGE, make_executor, stamp_to_ns
+    from anyteleop_ros.node_common import QOS_IMAGE, make_executor, stamp_to_ns
     rclpy.init()
     node = rclpy.create_node('hop_subscriber')
     qos = QOS_IMAGE if args.qos == 'reliable' else QoSProfile(depth=QOS_IMAGE.depth,
@@ -213,7 +213,7 @@ def bench_capture_hop(n: int, model: str) -> dict:
         from anyteleop_msgs.msg import HandDetection
         from diagnostic_msgs.msg import DiagnosticArray
 
-        from anyteleop_bringup.node_common import QOS_DIAGNOSTICS, parse_diagnostic_values
+        from anyteleop_ros.node_common import QOS_DIAGNOSTICS, parse_diagnostic_values
         probe.subscribe(f'{NS}/cam0/hand_detection', HandDetection)
         probe.subscribe('/diagnostics', DiagnosticArray, QOS_DIAGNOSTICS, keep=500)
         with NodeProcess('anyteleop_detection', 'hand_detector', name='capture_detector', ros_args=[
@@ -249,7 +249,7 @@ def bench_fps(n_cameras: int, model: str, mode: str, seconds: float) -> dict:
     from anyteleop_msgs.msg import HandDetection
     from diagnostic_msgs.msg import DiagnosticArray
 
-    from anyteleop_bringup.node_common import QOS_DIAGNOSTICS, parse_diagnostic_values
+    from anyteleop_ros.node_common import QOS_DIAGNOSTICS, parse_diagnostic_values
     cams = [f'cam{i}' for i in range(n_cameras)]
     procs = []
     with TopicProbe('bench_fps') as probe:

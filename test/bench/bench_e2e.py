@@ -57,12 +57,12 @@ def run_setup(name: str, graph_file: str, motion_nodes: list[str], operators: li
               env: dict, duration: float, warmup: float, tmp: Path) -> dict:
     from diagnostic_msgs.msg import DiagnosticArray
 
-    from anyteleop_bringup import executables
+    from anyteleop_core import executables
     from anyteleop_bringup.graph import load_graph
     from anyteleop_bringup.launcher import Launcher
-    from anyteleop_bringup.node_common import QOS_DIAGNOSTICS, parse_diagnostic_values
-    from anyteleop_bringup.profiling import GraphProfile
-    from anyteleop_bringup.testing import TopicProbe, wait_for
+    from anyteleop_ros.node_common import QOS_DIAGNOSTICS, parse_diagnostic_values
+    from anyteleop_core.profiling import GraphProfile
+    from anyteleop_ros.testing import TopicProbe, wait_for
 
     graph = load_graph(benchlib.REPO / graph_file, {'bag': str(tmp / f'{name}_bag'),
                                                     'summary': str(tmp / f'{name}_summary.json'), 'port': 0,

@@ -37,9 +37,9 @@ from pathlib import Path
 
 import numpy as np
 
-from anyteleop_bringup.stats import summarize_ms
-from anyteleop_bringup.testing import SHARED_DATA
-from anyteleop_bringup.transforms import rotation_angle_deg
+from anyteleop_core.stats import summarize_ms
+from anyteleop_ros.testing import SHARED_DATA
+from anyteleop_core.transforms import rotation_angle_deg
 from anyteleop_fusion.fusion import Fuser
 from anyteleop_fusion.fusion_node import fused_to_msg
 from anyteleop_fusion.observation import observation_from_msg
@@ -215,7 +215,7 @@ def rendered_calibration(rig: str) -> dict:
 
 
 def rendered_demo() -> dict:
-    from anyteleop_bringup.transforms import invert_transform
+    from anyteleop_core.transforms import invert_transform
     runs, cams = _rendered_runs('stereo', 'teleop_demo', 1e9, modes=('rgbd',))
     names = list(cams)
     T0 = invert_transform(cams[names[0]].T_world_camera)

@@ -43,8 +43,8 @@ from pathlib import Path
 
 import numpy as np
 
-from anyteleop_bringup.stats import summarize_ms
-from anyteleop_bringup.transforms import matrix_to_quat, so3_exp
+from anyteleop_core.stats import summarize_ms
+from anyteleop_core.transforms import matrix_to_quat, so3_exp
 from anyteleop_motion.generator import MotionGenerator
 from anyteleop_motion.targets import TargetRejected
 from anyteleop_motion.verify import MeshCollisionChecker
@@ -227,8 +227,8 @@ def node_rate(duration: float, rt_priority: int) -> dict:
     from geometry_msgs.msg import PoseStamped
     from trajectory_msgs.msg import JointTrajectory
 
-    from anyteleop_bringup.node_common import matrix_to_pose, parse_diagnostic_values
-    from anyteleop_bringup.testing import NodeProcess, TopicProbe, wait_for
+    from anyteleop_ros.node_common import matrix_to_pose, parse_diagnostic_values
+    from anyteleop_ros.testing import NodeProcess, TopicProbe, wait_for
     ns = '/robot0'
     g = MotionGenerator('ur5_allegro')
     T0 = g.robot.ee_pose(g.robot.home)

@@ -45,8 +45,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import benchlib  # noqa: E402
 
-from anyteleop_bringup.robots import example_robot_data_dir, load_urdf_tree  # noqa: E402
-from anyteleop_bringup.stats import summarize_ms  # noqa: E402
+from anyteleop_core.robots import example_robot_data_dir, load_urdf_tree  # noqa: E402
+from anyteleop_core.stats import summarize_ms  # noqa: E402
 from anyteleop_retargeting.config import load_config  # noqa: E402
 from anyteleop_retargeting.retargeter import Retargeter  # noqa: E402
 

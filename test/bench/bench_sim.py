@@ -43,10 +43,10 @@ import numpy as np  # noqa: E402
 import pybullet as pb  # noqa: E402
 import yaml  # noqa: E402
 
-from anyteleop_bringup.node_common import parse_diagnostic_values  # noqa: E402
-from anyteleop_bringup.scenes import load_scene, parse_scene, scene_path  # noqa: E402
-from anyteleop_bringup.stats import summarize_ms  # noqa: E402
-from anyteleop_bringup.testing import NodeProcess, TopicProbe, wait_for  # noqa: E402
+from anyteleop_ros.node_common import parse_diagnostic_values  # noqa: E402
+from anyteleop_core.scenes import load_scene, parse_scene, scene_path  # noqa: E402
+from anyteleop_core.stats import summarize_ms  # noqa: E402
+from anyteleop_ros.testing import NodeProcess, TopicProbe, wait_for  # noqa: E402
 from anyteleop_sim_bridge.commands import TrajectoryPoint  # noqa: E402
 from anyteleop_sim_bridge.simulation import Simulation  # noqa: E402
 

@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from anyteleop_bringup.stats import summarize_ms
+from anyteleop_core.stats import summarize_ms
 from anyteleop_detection.synthetic import SyntheticOperator
 from anyteleop_detection.synthetic.evaluate import evaluate, summarize
 
@@ -91,8 +91,8 @@ def graph_run(mode: str, seconds: float = 20.0) -> dict:
     from anyteleop_msgs.msg import HandDetection, HandGroundTruth
     from sensor_msgs.msg import Image
 
-    from anyteleop_bringup.node_common import stamp_to_ns
-    from anyteleop_bringup.testing import NodeProcess, TopicProbe, wait_for
+    from anyteleop_ros.node_common import stamp_to_ns
+    from anyteleop_ros.testing import NodeProcess, TopicProbe, wait_for
     from anyteleop_detection.synthetic.cache import FrameCache
     build_s = 0.0
     if mode == 'cached':   # the node would build the same cache (same key) on its first run

@@ -69,8 +69,8 @@ def publish_joint_states(robots: list[str], rate: float, duration: float) -> int
     import rclpy
     from sensor_msgs.msg import JointState
 
-    from anyteleop_bringup.node_common import QOS_STREAM
-    from anyteleop_bringup.robots import load_robot_config
+    from anyteleop_ros.node_common import QOS_STREAM
+    from anyteleop_core.robots import load_robot_config
     from anyteleop_motion.model import RobotModel
     rclpy.init()
     node = rclpy.create_node('bench_joint_states')
@@ -102,8 +102,8 @@ def publish_targets(duration: float) -> int:
     from geometry_msgs.msg import PoseStamped
     from sensor_msgs.msg import JointState
 
-    from anyteleop_bringup.node_common import QOS_STREAM, matrix_to_pose
-    from anyteleop_bringup.robots import load_robot_config
+    from anyteleop_ros.node_common import QOS_STREAM, matrix_to_pose
+    from anyteleop_core.robots import load_robot_config
     from anyteleop_motion.model import RobotModel
     rclpy.init()
     node = rclpy.create_node('bench_targets')
@@ -136,7 +136,7 @@ def publish_targets(duration: float) -> int:
 # ----------------------------------------------------------------------------- orchestration
 
 def child(mode: str, *args: str):
-    from anyteleop_bringup.process import spawn
+    from anyteleop_core.process import spawn
     return spawn([sys.executable, str(Path(__file__).resolve()), mode, *args],
                  env=dict(os.environ, PYTHONUNBUFFERED='1'))
 
@@ -144,7 +144,7 @@ def child(mode: str, *args: str):
 def start_viewer(robots: list[str], tmp: Path, nice: int | None = None):
     import yaml
 
-    from anyteleop_bringup.testing import NodeProcess, wait_for
+    from anyteleop_ros.testing import NodeProcess, wait_for
     params = {'port': 0, 'robots': [f'{r}:ur5_allegro' for r in robots],
               'base_poses': [f'{r}: 0 {0.9 * i} 0 0 0 0' for i, r in enumerate(robots)],
               'operators': ['operator0'], 'discover': False}
@@ -255,8 +255,8 @@ def cpu_percent(pids: list[int], window: float) -> float:
 def measure_updates(browser, n_robots: int, window: float, tmp: Path, nice: int | None = None) -> dict:
     import urllib.request
 
-    from anyteleop_bringup.process import stop
-    from anyteleop_bringup.stats import summarize_ms
+    from anyteleop_core.process import stop
+    from anyteleop_core.stats import summarize_ms
     robots = [f'robot{i}' for i in range(n_robots)]
     viewer, url = start_viewer(robots, tmp, nice)
     pub = child('--publish-joint-states', ','.join(robots), '100', str(window + 120))
@@ -321,9 +321,9 @@ def measure_control(browser, window: float, rounds: int, tmp: Path) -> dict:
     from diagnostic_msgs.msg import DiagnosticArray
     from trajectory_msgs.msg import JointTrajectory
 
-    from anyteleop_bringup.node_common import parse_diagnostic_values
-    from anyteleop_bringup.process import stop
-    from anyteleop_bringup.testing import NodeProcess, TopicProbe, wait_for
+    from anyteleop_ros.node_common import parse_diagnostic_values
+    from anyteleop_core.process import stop
+    from anyteleop_ros.testing import NodeProcess, TopicProbe, wait_for
     ns = ['-r', '__ns:=/robot0', '-p', 'robot:=ur5_allegro']
     feeder = NodeProcess('anyteleop_motion', 'joint_state_feeder', name='feeder', ros_args=ns)
     motion = NodeProcess('anyteleop_motion', 'motion_node', name='motion',

@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from anyteleop_bringup.transforms import make_transform
-from anyteleop_bringup.yamlio import select_entry
+from anyteleop_core.transforms import make_transform
+from anyteleop_core.config import select_entry
 
 RIGS_FILE = Path(__file__).with_name('rigs.yaml')
 
@@ -114,7 +114,7 @@ def camera_from_dict(camera_id: str, d: dict, source: str = '<dict>') -> Virtual
     """One camera from a rig entry: ``intrinsics`` {width, height, fx, fy, cx, cy} (defaults 640x480,
     f 600, centre) and either ``position`` + ``look_at`` (+ ``up``) or ``pose`` (4x4 or
     [x, y, z, qx, qy, qz, qw]); optional ``depth`` (bool)."""
-    from anyteleop_bringup.transforms import quat_to_matrix
+    from anyteleop_core.transforms import quat_to_matrix
     key = f'cameras.{camera_id}'
     if not isinstance(d, dict):
         raise _err(source, key, f'expected a mapping, got {type(d).__name__}')

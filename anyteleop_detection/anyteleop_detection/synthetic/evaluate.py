@@ -17,7 +17,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from anyteleop_bringup.transforms import rotation_angle_deg
+from anyteleop_core.transforms import rotation_angle_deg
 
 from anyteleop_detection.synthetic.camera import VirtualCamera
 from anyteleop_detection.synthetic.scene import SyntheticOperator

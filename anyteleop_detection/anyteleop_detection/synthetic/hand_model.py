@@ -1,7 +1,7 @@
 """Parametric human hand: 21 joint angles -> 16 bone frames and 21 MediaPipe-order keypoints.
 
 Pure numpy. Outputs are expressed in the **wrist frame** of
-``anyteleop_bringup.hand`` (docs/interfaces.md): origin at the wrist keypoint,
+``anyteleop_core.hand`` (docs/interfaces.md): origin at the wrist keypoint,
 +z towards the middle MCP, +x the palm normal on the palm side, +y towards the
 thumb on a right hand. The hand is built in an internal *anatomical* frame
 (origin at the wrist joint centre, same axes up to a few degrees); the wrist,
@@ -21,7 +21,7 @@ offsets were all below 3 mm).
 
 A right hand is computed; a left hand is its mirror image (y -> -y of every
 point, ``M T M`` of every frame with ``M = diag(1, -1, 1)``), exactly the
-mirroring convention of ``anyteleop_bringup.hand.mirror_keypoints``.
+mirroring convention of ``anyteleop_core.hand.mirror_keypoints``.
 
 Joint angles (radians, 21): per finger (index, middle, ring, pinky) MCP
 flexion, MCP spread, PIP flexion, DIP flexion; thumb CMC flexion, CMC
@@ -36,8 +36,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from anyteleop_bringup import hand as H
-from anyteleop_bringup.transforms import make_transform
+from anyteleop_core import hand as H
+from anyteleop_core.transforms import make_transform
 
 FINGERS = ('index', 'middle', 'ring', 'pinky')
 DIGITS = ('thumb',) + FINGERS

@@ -31,8 +31,8 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from anyteleop_bringup.transforms import make_transform, matrix_to_quat, quat_to_matrix
-from anyteleop_bringup.yamlio import select_entry
+from anyteleop_core.transforms import make_transform, matrix_to_quat, quat_to_matrix
+from anyteleop_core.config import select_entry
 
 from anyteleop_detection.synthetic import hand_model as hm
 

@@ -28,7 +28,7 @@ import time
 import numpy as np
 from anyteleop_msgs.msg import HandDetection, HandGroundTruth
 
-from anyteleop_bringup.node_common import (AnyteleopNode, QOS_STREAM, DiagnosticsReporter, make_executor,
+from anyteleop_ros.node_common import (AnyteleopNode, QOS_STREAM, DiagnosticsReporter, make_executor,
                                            matrix_to_pose, run_node, stamp_to_ns)
 from anyteleop_detection.camera_driver_node import CameraPublisher, stamp_msg
 from anyteleop_detection.camera_model import PIXEL_CENTER_OFFSET, CameraIntrinsics

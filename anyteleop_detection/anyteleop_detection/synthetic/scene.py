@@ -16,8 +16,8 @@ from dataclasses import dataclass, field
 from typing import Iterator
 
 import numpy as np
-from anyteleop_bringup import hand as H
-from anyteleop_bringup.transforms import invert_transform
+from anyteleop_core import hand as H
+from anyteleop_core.transforms import invert_transform
 
 from anyteleop_detection.synthetic import hand_model as hm
 from anyteleop_detection.synthetic.backgrounds import Background

@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 from typing import Callable, Sequence
 
-from anyteleop_bringup import executables, process
+from anyteleop_core import executables, process
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 SHARED_DATA = Path(os.environ.get('ANYTELEOP_SHARED_DATA', REPO_ROOT.parent / 'shared' / 'data'))
@@ -134,7 +134,7 @@ class TopicProbe:
             self._executor.spin_once(timeout_sec=0.05)
 
     def subscribe(self, topic: str, msg_type, qos=None, keep: int = 100000) -> None:
-        from anyteleop_bringup.node_common import QOS_STREAM
+        from anyteleop_ros.node_common import QOS_STREAM
 
         def cb(msg, topic=topic):
             with self._lock:
@@ -147,7 +147,7 @@ class TopicProbe:
         self.node.create_subscription(msg_type, topic, cb, qos or QOS_STREAM)
 
     def publisher(self, topic: str, msg_type, qos=None):
-        from anyteleop_bringup.node_common import QOS_STREAM
+        from anyteleop_ros.node_common import QOS_STREAM
         return self.node.create_publisher(msg_type, topic, qos or QOS_STREAM)
 
     def count(self, topic: str) -> int:

@@ -1,4 +1,4 @@
-"""Run a console_scripts entry point: ``python -m anyteleop_bringup.run_entry mod:func name args...``.
+"""Run a console_scripts entry point: ``python -m anyteleop_core.run_entry mod:func name args...``.
 
 Used by the launcher for pip/editable installs, where executables are entry
 points rather than files under ``lib/<package>``. ``sys.argv[0]`` becomes the
@@ -10,7 +10,7 @@ import sys
 
 def main() -> None:
     if len(sys.argv) < 3:
-        sys.exit('usage: python -m anyteleop_bringup.run_entry module:function name [args...]')
+        sys.exit('usage: python -m anyteleop_core.run_entry module:function name [args...]')
     target, name, *args = sys.argv[1:]
     module, _, func = target.partition(':')
     fn = getattr(importlib.import_module(module), func)

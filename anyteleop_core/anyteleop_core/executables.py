@@ -45,7 +45,7 @@ def resolve(package: str, executable: str) -> list[str]:
     eps = _entry_points(package)
     if executable in eps:
         module, _, func = eps[executable].partition(':')
-        return [sys.executable, '-m', 'anyteleop_bringup.run_entry', f'{module}:{func}', executable]
+        return [sys.executable, '-m', 'anyteleop_core.run_entry', f'{module}:{func}', executable]
     if not eps and not available_executables(package):
         raise ExecutableNotFound(f'package {package!r} is not installed (no ament prefix holds '
                                  f'lib/{package}, no Python distribution of that name)')

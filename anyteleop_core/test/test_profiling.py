@@ -3,8 +3,8 @@ import math
 
 import numpy as np
 
-from anyteleop_bringup.profiling import GraphProfile
-from anyteleop_bringup.stats import RateMeter, RollingStats, summarize_ms
+from anyteleop_core.profiling import GraphProfile
+from anyteleop_core.stats import RateMeter, RollingStats, summarize_ms
 
 
 def test_pooled_mean_and_std_equal_those_of_all_samples():

@@ -4,7 +4,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 
-from anyteleop_bringup.node_common import AnyteleopNode
+from anyteleop_ros.node_common import AnyteleopNode
 
 
 @pytest.fixture
@@ -59,7 +59,7 @@ def test_other_types_keep_rclpy_behaviour(context):
 
 _BUSY_NODE = '''
 import sys, time
-from anyteleop_bringup.node_common import AnyteleopNode, make_executor, run_node
+from anyteleop_ros.node_common import AnyteleopNode, make_executor, run_node
 
 
 class Busy(AnyteleopNode):

@@ -37,8 +37,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from anyteleop_bringup.robots import project_root
-from anyteleop_bringup.yamlio import read_yaml
+from anyteleop_core.robots import project_root
+from anyteleop_core.config import read_yaml
 
 SHAPES = ('box', 'cylinder', 'sphere')
 MODELS = ('mug', 'door')

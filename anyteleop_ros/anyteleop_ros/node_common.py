@@ -22,7 +22,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 
-from anyteleop_bringup.stats import RateMeter, RejectionCounter, RollingStats
+from anyteleop_core.stats import RateMeter, RejectionCounter, RollingStats
 
 # ----------------------------------------------------------------------------- QoS
 #: Hand detections, operator hands, targets, commands, joint states: reliable,
@@ -62,7 +62,7 @@ def stamp_to_ns(stamp) -> int:
 
 def pose_to_matrix(pose: Pose) -> np.ndarray:
     """geometry_msgs/Pose -> 4x4 homogeneous matrix."""
-    from anyteleop_bringup.transforms import quat_to_matrix
+    from anyteleop_core.transforms import quat_to_matrix
     T = np.eye(4)
     q = pose.orientation
     T[:3, :3] = quat_to_matrix(np.array([q.x, q.y, q.z, q.w]))
@@ -72,7 +72,7 @@ def pose_to_matrix(pose: Pose) -> np.ndarray:
 
 def matrix_to_pose(T: np.ndarray, pose: Pose | None = None) -> Pose:
     """4x4 homogeneous matrix -> geometry_msgs/Pose (quaternion normalised, w >= 0)."""
-    from anyteleop_bringup.transforms import matrix_to_quat
+    from anyteleop_core.transforms import matrix_to_quat
     pose = pose or Pose()
     x, y, z, w = matrix_to_quat(np.asarray(T)[:3, :3])
     pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = \

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from anyteleop_bringup import hand, transforms as tf
-from anyteleop_bringup.testing import shared_data
+from anyteleop_core import hand, transforms as tf
+from anyteleop_ros.testing import shared_data
 
 rng = np.random.default_rng(1)
 

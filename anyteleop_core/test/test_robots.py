@@ -7,7 +7,7 @@ import pinocchio as pin
 import pytest
 import yaml
 
-from anyteleop_bringup import robots
+from anyteleop_core import robots
 
 
 def test_every_registered_model_resolves_and_parses():

@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from anyteleop_bringup.yamlio import read_yaml
+from anyteleop_core.config import read_yaml
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 FLOATING_ARM = 'floating'

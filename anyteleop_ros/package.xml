@@ -1,0 +1,22 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>anyteleop_ros</name>
+  <version>0.1.0</version>
+  <description>The ROS side every AnyTeleop node shares: node main, executor and signals, QoS profiles, diagnostics, parameter declaration, graph-test helpers.</description>
+  <maintainer email="anyteleop@example.com">AnyTeleop developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>anyteleop_core</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

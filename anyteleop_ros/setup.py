@@ -1,0 +1,19 @@
+from setuptools import find_packages, setup
+
+PACKAGE = 'anyteleop_ros'
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
+        ('share/' + PACKAGE, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='AnyTeleop developers',
+    maintainer_email='anyteleop@example.com',
+    description='ROS side every AnyTeleop node shares: node main, QoS, diagnostics, parameters, graph tests.',
+    license='Apache-2.0',
+)
