@@ -17,8 +17,8 @@ and a robot configuration (``config/robots/<name>.yaml``) composes them::
       hand: allegro_right      # a registry hand name (optional)
       mount: {xyz: [0, 0, 0.095], rpy: [0, 0, 0]}   # hand root in the arm tip frame
       home: {shoulder_lift_joint: -1.57, ...}       # initial joint positions (rad/m); others 0
-    motion: {...}              # sections owned by the modules that read them
-    sim: {...}
+    motion: {...}              # sections owned by the modules that read them (SECTIONS);
+    retargeting: {config: ..}  # any other top-level key is an error
 
 URDF locations are URIs:
 
@@ -42,14 +42,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from anyteleop_core.config import read_yaml
+from anyteleop_core.config import REQUIRED, ConfigError, Pose, Reader, read_config
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 FLOATING_ARM = 'floating'
 FLOATING_JOINTS = ('float_x', 'float_y', 'float_z', 'float_roll', 'float_pitch', 'float_yaw')
+#: top-level sections of a robot config besides ``robot``, each validated by the module that reads it
+SECTIONS = ('motion', 'retargeting')
 
 
-class RobotConfigError(ValueError):
+class RobotConfigError(ConfigError):
     """A registry or robot configuration is wrong; the message names file and key."""
 
 
@@ -174,39 +176,35 @@ class Registry:
         return self.hands[name]
 
 
-def _req(d: dict, key: str, where: str) -> Any:
-    if not isinstance(d, dict) or key not in d:
-        raise RobotConfigError(f'{where}: missing key {key!r}')
-    return d[key]
+def _uri(r: Reader, key: str, base: Path, default: Any = REQUIRED) -> Path | None:
+    """The file a URI field names (None when an optional field is absent), errors naming file and key."""
+    uri = r.string(key, default, allow_none=default is not REQUIRED)
+    if not uri:
+        return None
+    try:
+        return resolve_uri(uri, base)
+    except RobotConfigError as e:
+        raise r.fail(key, str(e)) from e
 
 
 def load_registry(path: str | Path | None = None) -> Registry:
     path = Path(path) if path else project_root() / 'robots' / 'registry.yaml'
-    data = read_yaml(path, RobotConfigError, 'robot registry') or {}
+    r = read_config(path, RobotConfigError, 'robot registry')
     arms: dict[str, ArmSpec] = {}
     hands: dict[str, HandSpec] = {}
-    for name, d in (data.get('arms') or {}).items():
-        where = f'{path}: arms.{name}'
-        srdf = d.get('srdf')
-        arms[name] = ArmSpec(name, resolve_uri(_req(d, 'urdf', where), path.parent),
-                             _req(d, 'base_link', where), _req(d, 'tip_link', where),
-                             resolve_uri(srdf, path.parent) if srdf else None)
-    for name, d in (data.get('hands') or {}).items():
-        where = f'{path}: hands.{name}'
-        rt = d.get('retargeting')
-        hands[name] = HandSpec(name, resolve_uri(_req(d, 'urdf', where), path.parent),
-                               _req(d, 'root_link', where),
-                               resolve_uri(rt, path.parent) if rt else None)
+    for name, a in r.sub('arms').entries():
+        arms[name] = ArmSpec(name, _uri(a, 'urdf', path.parent), a.string('base_link'), a.string('tip_link'),
+                             _uri(a, 'srdf', path.parent, None))
+        a.finish()
+    for name, h in r.sub('hands').entries():
+        hands[name] = HandSpec(name, _uri(h, 'urdf', path.parent), h.string('root_link'),
+                               _uri(h, 'retargeting', path.parent, None))
+        h.finish()
+    r.finish()
     return Registry(arms, hands, path)
 
 
 # --------------------------------------------------------------------------- robot config
-
-@dataclass
-class Mount:
-    xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
-
 
 @dataclass
 class RobotConfig:
@@ -215,7 +213,7 @@ class RobotConfig:
     path: Path
     arm: ArmSpec | None            # None for a floating hand
     hand: HandSpec | None
-    mount: Mount
+    mount: Pose                    # the hand root in the arm tip frame
     sections: dict[str, Any] = field(default_factory=dict)
     #: ``robot.home``: joint name -> position (rad or m), the initial/rest posture
     #: (the sim bridge starts there; joints not named start at 0 clipped into their limits).
@@ -226,11 +224,8 @@ class RobotConfig:
         return self.arm is None
 
     def section(self, key: str) -> dict[str, Any]:
-        """A module's section (``motion``, ``sim``, ...), ``{}`` when absent."""
-        value = self.sections.get(key) or {}
-        if not isinstance(value, dict):
-            raise RobotConfigError(f'{self.path}: section {key!r} must be a mapping')
-        return value
+        """A module's section (``motion``, ``retargeting``), ``{}`` when absent."""
+        return Reader(self.sections.get(key), key, self.path, RobotConfigError).data
 
     @property
     def base_link(self) -> str:
@@ -242,16 +237,6 @@ class RobotConfig:
         if self.hand:
             return self.hand.root_link
         return self.arm.tip_link if self.arm else 'float_wrist'
-
-
-def _vec3(value: Any, where: str) -> tuple[float, float, float]:
-    try:
-        v = tuple(float(x) for x in value)
-    except (TypeError, ValueError) as e:
-        raise RobotConfigError(f'{where}: expected 3 numbers, got {value!r}') from e
-    if len(v) != 3:
-        raise RobotConfigError(f'{where}: expected 3 numbers, got {value!r}')
-    return v  # type: ignore[return-value]
 
 
 def robot_config_path(name_or_path: str | Path) -> Path:
@@ -268,34 +253,28 @@ def list_robots() -> list[str]:
 def load_robot_config(name_or_path: str | Path, registry: Registry | None = None) -> RobotConfig:
     """Load ``config/robots/<name>.yaml`` (or a path) into a RobotConfig."""
     path = robot_config_path(name_or_path)
-    data = read_yaml(path, RobotConfigError, 'robot config', lambda: f'known robots: {list_robots()}') or {}
+    r = read_config(path, RobotConfigError, 'robot config', hint=lambda: f'known robots: {list_robots()}')
     reg = registry or load_registry()
-    robot = _req(data, 'robot', str(path))
-    arm_name = robot.get('arm', FLOATING_ARM)
-    arm = None if arm_name == FLOATING_ARM else reg.arm(arm_name)
-    hand = reg.hand(robot['hand']) if robot.get('hand') else None
+    robot = r.sub('robot', REQUIRED)
+    arm_name = robot.string('arm', FLOATING_ARM)
+    hand_name = robot.string('hand', None, allow_none=True)
+    try:
+        arm = None if arm_name == FLOATING_ARM else reg.arm(arm_name)
+    except RobotConfigError as e:
+        raise robot.fail('arm', str(e)) from e
+    try:
+        hand = reg.hand(hand_name) if hand_name else None
+    except RobotConfigError as e:
+        raise robot.fail('hand', str(e)) from e
     if arm is None and hand is None:
-        raise RobotConfigError(f'{path}: robot needs an arm, a hand, or both')
-    m = robot.get('mount') or {}
-    mount = Mount(_vec3(m.get('xyz', (0, 0, 0)), f'{path}: robot.mount.xyz'),
-                  _vec3(m.get('rpy', (0, 0, 0)), f'{path}: robot.mount.rpy'))
-    sections = {k: v for k, v in data.items() if k != 'robot'}
-    return RobotConfig(path.stem, path, arm, hand, mount, sections,
-                       _home(robot.get('home'), f'{path}: robot.home'))
-
-
-def _home(value: Any, where: str) -> dict[str, float]:
-    if value is None:
-        return {}
-    if not isinstance(value, dict):
-        raise RobotConfigError(f'{where}: expected a mapping joint name -> position, got {value!r}')
-    out: dict[str, float] = {}
-    for name, v in value.items():
-        try:
-            out[str(name)] = float(v)
-        except (TypeError, ValueError) as e:
-            raise RobotConfigError(f'{where}.{name}: expected a number, got {v!r}') from e
-    return out
+        raise robot.fail(None, 'needs an arm, a hand, or both')
+    mount = robot.pose('mount')
+    home_r = robot.sub('home')
+    home = {name: home_r.number(name) for name in home_r.keys()}
+    robot.finish()
+    sections = {key: r.raw(key) for key in SECTIONS if r.has(key)}
+    r.finish()
+    return RobotConfig(path.stem, path, arm, hand, mount, sections, home)
 
 
 # --------------------------------------------------------------------------- URDF composition

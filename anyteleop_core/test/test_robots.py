@@ -8,6 +8,7 @@ import pytest
 import yaml
 
 from anyteleop_core import robots
+from anyteleop_core.config import ConfigError, Pose
 
 
 def test_every_registered_model_resolves_and_parses():
@@ -45,7 +46,7 @@ def test_composition_mounts_the_hand_on_the_tip_with_the_configured_transform(tm
 
 def test_floating_hand_has_six_free_wrist_joints():
     reg = robots.load_registry()
-    cfg = robots.RobotConfig('float_test', Path('/tmp/x.yaml'), None, reg.hand('allegro_right'), robots.Mount())
+    cfg = robots.RobotConfig('float_test', Path('/tmp/x.yaml'), None, reg.hand('allegro_right'), Pose())
     root = ET.fromstring(robots.compose_urdf(cfg))
     joints = [j.get('name') for j in root.findall('joint')]
     assert joints[:6] == list(robots.FLOATING_JOINTS)
@@ -78,3 +79,44 @@ def test_missing_robot_and_uri_errors(tmp_path):
         robots.load_robot_config('no_such_robot')
     with pytest.raises(robots.RobotConfigError, match='does not exist'):
         robots.resolve_uri('erd://nothing/here.urdf')
+
+
+@pytest.mark.parametrize('data, key, message', [
+    ({'robot': {'arm': 'ur5', 'colour': 'red'}}, 'robot', "unknown key(s) ['colour']"),
+    ({'robot': {'arm': 'ur5'}, 'motoin': {}}, '', "unknown key(s) ['motoin']"),
+    ({'robot': {'arm': 'ur5', 'mount': {'xyz': [0, 0, 0], 'rot': [0, 0, 0]}}}, 'robot.mount', "unknown key(s) ['rot']"),
+    ({'robot': {'arm': 'ur5', 'home': {'elbow_joint': 'bent'}}}, 'robot.home.elbow_joint', 'expected a number'),
+    ({'robot': {'arm': 'ur5', 'mount': {'rpy': [0, 0, float('nan')]}}}, 'robot.mount.rpy', 'expected finite'),
+    ({'robot': {'arm': 5}}, 'robot.arm', 'expected a string'),
+    ({'robot': {'hand': 'allegro_right', 'mount': 'up'}}, 'robot.mount', 'expected a mapping'),
+    ({'robot': [1, 2]}, 'robot', 'expected a mapping'),
+])
+def test_robot_config_errors_name_file_and_key(tmp_path, data, key, message):
+    """Unknown keys, wrong types and bad values fail with ``<file>: <key>: <message>`` (a ConfigError)."""
+    path = write(tmp_path, data)
+    with pytest.raises(robots.RobotConfigError) as e:
+        robots.load_robot_config(path)
+    assert isinstance(e.value, ConfigError)
+    assert str(e.value).startswith(f'{path}: {key}: ' if key else f'{path}: ') and message in str(e.value)
+
+
+def test_robot_config_unknown_arm_names_the_key(tmp_path):
+    path = write(tmp_path, {'robot': {'arm': 'ur5', 'hand': 'no_such_hand'}})
+    with pytest.raises(robots.RobotConfigError, match=rf"^{path}: robot\.hand: .*registry\.yaml: unknown hand"):
+        robots.load_robot_config(path)
+
+
+@pytest.mark.parametrize('data, key, message', [
+    ({'arms': {'a': {'urdf': 'r.yaml', 'base_link': 'b', 'tip_link': 't', 'tip': 'x'}}}, 'arms.a',
+     "unknown key(s) ['tip']"),
+    ({'arms': {'a': {'urdf': 'r.yaml', 'base_link': 'b'}}}, 'arms.a', "missing key 'tip_link'"),
+    ({'hands': {'h': {'urdf': 'r.yaml', 'root_link': ['palm']}}}, 'hands.h.root_link', 'expected a non-empty string'),
+    ({'hands': {'h': {'urdf': 'nope.urdf', 'root_link': 'palm'}}}, 'hands.h.urdf', 'does not exist'),
+    ({'arms': {}, 'grippers': {}}, '', "unknown key(s) ['grippers']"),
+])
+def test_registry_errors_name_file_and_key(tmp_path, data, key, message):
+    write(tmp_path, {}, 'r.yaml')       # an existing file for the urdf fields
+    path = write(tmp_path, data, 'registry.yaml')
+    with pytest.raises(robots.RobotConfigError) as e:
+        robots.load_registry(path)
+    assert str(e.value).startswith(f'{path}: {key}: ' if key else f'{path}: ') and message in str(e.value)
