@@ -127,7 +127,17 @@ class Reader:
 
     def integer(self, key: str, default: Any = REQUIRED, minimum: int | None = None,
                 maximum: int | None = None) -> int:
+        return self._check_int(self.raw(key, default), key, minimum, maximum)
+
+    def integers(self, key: str, n: int | None = None, default: Any = REQUIRED, minimum: int | None = None,
+                 maximum: int | None = None) -> list[int]:
+        """``n`` integers (any count for n=None), each in [minimum, maximum]; an element's error names ``key[i]``."""
         v = self.raw(key, default)
+        if not isinstance(v, (list, tuple)) or (n is not None and len(v) != n):
+            raise self.fail(key, f'expected {f"{n} integers" if n is not None else "a list of integers"}, got {v!r}')
+        return [self._check_int(x, f'{key}[{i}]', minimum, maximum) for i, x in enumerate(v)]
+
+    def _check_int(self, v: Any, key: str, minimum: int | None, maximum: int | None) -> int:
         if isinstance(v, bool) or not isinstance(v, int):
             if isinstance(v, float) and v.is_integer():
                 v = int(v)

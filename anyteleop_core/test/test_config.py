@@ -50,6 +50,18 @@ def test_flags_strings_integers_vectors():
     assert r.strings('l') == ['a', 'b']
 
 
+def test_integer_lists_name_the_element():
+    r = Reader({'human': [0, 4], 'bad': [0, 44], 'odd': [0, True], 'short': [1]}, 'optimizer.vectors[0]', 'c.yaml')
+    assert r.integers('human', 2, minimum=0, maximum=20) == [0, 4]
+    with pytest.raises(ConfigError, match=r'^c.yaml: optimizer.vectors\[0\].bad\[1\]: must be <= 20, got 44$'):
+        r.integers('bad', 2, minimum=0, maximum=20)
+    with pytest.raises(ConfigError, match=r'odd\[1\]: expected an integer, got True'):
+        r.integers('odd')
+    with pytest.raises(ConfigError, match=r'vectors\[0\].short: expected 2 integers, got \[1\]'):
+        r.integers('short', 2)
+    assert r.integers('absent', default=[]) == []
+
+
 def test_pose_grammar():
     r = Reader({'base': {'xyz': [1, 0, 0], 'rpy': [0, 0, math.pi / 2]}, 'bad': {'pos': [0, 0, 0]}}, 'robots[0]', 's')
     p = r.pose('base')
