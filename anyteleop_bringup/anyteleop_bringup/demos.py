@@ -21,9 +21,8 @@ from typing import Callable, Iterable
 import numpy as np
 
 from anyteleop_core.bag import read_bag
+from anyteleop_core.interfaces import EPISODE_RUNNING
 from anyteleop_core.transforms import matrix_to_quat, matrix_to_rpy, quat_to_matrix
-
-EPISODE_RUNNING = 1  # anyteleop_msgs/TaskState.EPISODE_RUNNING
 
 
 @dataclass

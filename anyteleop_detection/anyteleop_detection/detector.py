@@ -25,6 +25,7 @@ import time
 import numpy as np
 
 from anyteleop_core.hand import MIDDLE_MCP, NUM_KEYPOINTS, WRIST, shape_descriptor, to_wrist_frame
+from anyteleop_core.interfaces import POSE_SOURCE_NONE, POSE_SOURCE_RGB, POSE_SOURCE_RGBD
 from anyteleop_detection.camera_model import CameraIntrinsics
 from anyteleop_detection.depth import DepthLookup
 from anyteleop_detection.mediapipe_hands import MODELS, MediaPipeHands, RawHand
@@ -32,9 +33,6 @@ from anyteleop_detection.tracking import (STATE_LOST, STATE_REACQUIRED, STATE_TR
                                           TrackerConfig)
 from anyteleop_detection.wrist_pose import RgbdWristPose, RgbWristPose, WristPose
 
-POSE_SOURCE_NONE = 0
-POSE_SOURCE_RGB = 1
-POSE_SOURCE_RGBD = 2
 HAND_SELECTIONS = ('right', 'left', 'both', 'any')
 
 __all__ = ['DetectorConfig', 'HandDetector', 'HandResult', 'ShapeReference', 'POSE_SOURCE_NONE',

@@ -21,10 +21,7 @@ import math
 
 import numpy as np
 
-STATE_LOST = 0
-STATE_TRACKING = 1
-STATE_REACQUIRED = 2
-STATE_NAMES = {STATE_LOST: 'lost', STATE_TRACKING: 'tracking', STATE_REACQUIRED: 'reacquired'}
+from anyteleop_core.interfaces import STATE_LOST, STATE_NAMES, STATE_REACQUIRED, STATE_TRACKING  # noqa: F401
 
 
 @dataclasses.dataclass(frozen=True)

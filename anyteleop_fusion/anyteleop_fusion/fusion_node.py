@@ -32,6 +32,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
 from std_srvs.srv import Trigger
 
+from anyteleop_core.interfaces import CALIBRATION_NAMES
 from anyteleop_ros.node_common import (AnyteleopNode, QOS_STREAM, DiagnosticsReporter, make_executor,
                                            matrix_to_pose, run_node, stamp_to_ns)
 from anyteleop_fusion.calibration import load_calibration, save_calibration
@@ -42,7 +43,6 @@ from anyteleop_fusion.validation import InputGate
 from anyteleop_msgs.msg import HandDetection, OperatorHand
 
 _NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
-_STATE_NAMES = {0: 'not_needed', 1: 'in_progress', 2: 'done', 3: 'loaded'}
 
 # name: (default, description); FusionConfig fields are forwarded by name.
 PARAMETERS = {
@@ -145,7 +145,7 @@ class FusionNode(AnyteleopNode):
         self.create_timer(1.0, self._update_diagnostics)
         mode = 'pass-through (one camera)' if self.fuser.passthrough else (
             f'{len(self.cameras)} cameras, reference {self.cameras[0]}, calibration '
-            f'{_STATE_NAMES[self.fuser.calibration.state]}')
+            f'{CALIBRATION_NAMES[self.fuser.calibration.state]}')
         self.get_logger().info(f'fusing {self.cameras} into operator_hand ({self.frame_id}): {mode}')
 
     # ------------------------------------------------------------------ input
@@ -232,7 +232,7 @@ class FusionNode(AnyteleopNode):
         active = [c for c in self.cameras if self.pairer.is_active(c, now)]
         d.set('cameras', ','.join(self.cameras))
         d.set('cameras_active', ','.join(active))
-        d.set('calibration_state', _STATE_NAMES[cal.state])
+        d.set('calibration_state', CALIBRATION_NAMES[cal.state])
         d.set('calibration_progress', float(cal.progress))
         d.set('calibration_residual_deg', float(cal.residual_deg))
         for c in self.cameras[1:]:

@@ -14,20 +14,12 @@ import numpy as np
 
 from anyteleop_core.hand import NUM_KEYPOINTS, as_keypoints, shape_descriptor
 from anyteleop_core.transforms import quat_to_matrix
+from anyteleop_core.interfaces import (CALIBRATION_DONE, CALIBRATION_IN_PROGRESS, CALIBRATION_LOADED,  # noqa: F401
+                                       CALIBRATION_NOT_NEEDED, POSE_SOURCE_NONE, POSE_SOURCE_RGB, POSE_SOURCE_RGBD,
+                                       STATE_LOST, STATE_REACQUIRED, STATE_TRACKING)
 
-# The constants of anyteleop_msgs/HandDetection and OperatorHand (a test checks they match).
-STATE_LOST = 0
-STATE_TRACKING = 1
-STATE_REACQUIRED = 2
 STATES = (STATE_LOST, STATE_TRACKING, STATE_REACQUIRED)
-POSE_SOURCE_NONE = 0
-POSE_SOURCE_RGB = 1
-POSE_SOURCE_RGBD = 2
 POSE_SOURCES = (POSE_SOURCE_NONE, POSE_SOURCE_RGB, POSE_SOURCE_RGBD)
-CALIBRATION_NOT_NEEDED = 0
-CALIBRATION_IN_PROGRESS = 1
-CALIBRATION_DONE = 2
-CALIBRATION_LOADED = 3
 
 NUM_DESCRIPTOR = NUM_KEYPOINTS - 1
 

@@ -14,8 +14,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-IDLE, RUNNING, SUCCEEDED, STOPPED = 0, 1, 2, 3
-STATE_NAMES = {IDLE: 'idle', RUNNING: 'running', SUCCEEDED: 'succeeded', STOPPED: 'stopped'}
+from anyteleop_core.interfaces import (EPISODE_IDLE as IDLE, EPISODE_NAMES as STATE_NAMES,
+                                       EPISODE_RUNNING as RUNNING, EPISODE_STOPPED as STOPPED,
+                                       EPISODE_SUCCEEDED as SUCCEEDED)
 
 
 @dataclass

@@ -23,12 +23,11 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
+from anyteleop_core.interfaces import CALIBRATION_NAMES as CALIBRATION_STATES
+from anyteleop_core.interfaces import STATE_NAMES as TRACKING_STATES
 from anyteleop_core.stats import RateMeter
 
-TRACKING_STATES = {0: 'lost', 1: 'tracking', 2: 'reacquired'}
-CALIBRATION_STATES = {0: 'not_needed', 1: 'in_progress', 2: 'done', 3: 'loaded'}
 LEVELS = {0: 'ok', 1: 'warn', 2: 'error', 3: 'stale'}
-EPISODE_STATES = {0: 'idle', 1: 'running', 2: 'succeeded', 3: 'stopped'}
 #: diagnostics keys shown per module, in table order
 MODULE_KEYS = ('rate_hz', 'proc_ms_median', 'proc_ms_p99', 'input_age_ms_median', 'input_age_ms_p99',
                'rejected_total', 'count')

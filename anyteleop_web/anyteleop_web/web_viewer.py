@@ -35,6 +35,7 @@ from sensor_msgs.msg import CompressedImage, JointState
 from std_srvs.srv import Trigger
 
 from anyteleop_core import robots as robot_registry
+from anyteleop_core.interfaces import EPISODE_NAMES
 from anyteleop_ros.node_common import (AnyteleopNode, QOS_DIAGNOSTICS, QOS_LATCHED, QOS_PREVIEW, QOS_STREAM,
                                            DiagnosticsReporter, all_finite, pose_to_matrix, run_node,
                                            stamp_to_ns)
@@ -42,7 +43,7 @@ from anyteleop_msgs.msg import HandDetection
 from anyteleop_web import scene_config
 from anyteleop_web.robot_geometry import RobotVisualModel
 from anyteleop_web.server import WebServer, is_loopback
-from anyteleop_web.status import EPISODE_STATES, ModuleBoard, OperatorBoard, PreviewStore, RobotBoard
+from anyteleop_web.status import ModuleBoard, OperatorBoard, PreviewStore, RobotBoard
 from anyteleop_web.viewer_scene import ViewerScene
 
 _NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
@@ -363,7 +364,7 @@ class WebViewerNode(AnyteleopNode):
 
     def _on_task(self, msg: TaskState) -> None:
         self._task = {'task': msg.task, 'episode': int(msg.episode),
-                      'state': EPISODE_STATES.get(int(msg.episode_state), str(msg.episode_state)),
+                      'state': EPISODE_NAMES.get(int(msg.episode_state), str(msg.episode_state)),
                       'success': bool(msg.success), 'progress': float(msg.progress) if np.isfinite(msg.progress)
                       else 0.0, 'elapsed': float(msg.elapsed) if np.isfinite(msg.elapsed) else 0.0,
                       'detail': msg.detail}
