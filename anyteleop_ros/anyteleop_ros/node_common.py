@@ -5,7 +5,6 @@ there and here together.
 """
 from __future__ import annotations
 
-import copy
 import math
 import os
 import signal
@@ -19,9 +18,13 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Pose
 from rclpy.executors import ExternalShutdownException
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 
+from anyteleop_core.config import Reader
+from anyteleop_core.parameters import Param, ParameterTable, value_type
 from anyteleop_core.stats import RateMeter, RejectionCounter, RollingStats
 
 # ----------------------------------------------------------------------------- QoS
@@ -82,44 +85,74 @@ def matrix_to_pose(T: np.ndarray, pose: Pose | None = None) -> Pose:
 
 
 class AnyteleopNode(Node):
-    """``rclpy.node.Node`` whose float parameters also accept integers.
+    """``rclpy.node.Node`` with the project's parameter pattern; every AnyTeleop node derives from it.
 
-    ROS types a parameter by its value: ``duration:=20`` on a command line or
-    ``rate_hz: 30`` in a params file is an INTEGER, and a parameter declared
-    with a float default rejects it (InvalidParameterTypeException) - a
-    surprise for every user. Here a parameter whose default is a float (or a
-    non-empty list of floats) takes any number (list of numbers), stored and
-    returned as DOUBLE (DOUBLE_ARRAY); anything else (a string, a bool) is a
-    ValueError naming the parameter. Every AnyTeleop node derives from this.
-    (Such a parameter is declared with dynamic typing, so a later ``set_parameters``
-    is not type-checked by rclpy; the nodes read their parameters once, at start.)
+    A node declares all its parameters at once, from its
+    :class:`~anyteleop_core.parameters.ParameterTable`, with :meth:`declare_table`,
+    which returns their values. Each gets a ``ParameterDescriptor`` (description,
+    ``FloatingPointRange`` / ``IntegerRange`` when the table gives a range, the
+    choices as ``additional_constraints``, ``read_only``). The values given to the
+    node (params files, ``-p name:=value``) are checked by the table first
+    (``anyteleop_core.parameters``): a float parameter takes an integer
+    (``duration:=20`` on a command line or ``rate_hz: 30`` in a params file are
+    INTEGERs to ROS) and stores it as DOUBLE; a wrong type, a value out of range
+    and a name the table does not declare (a typo) are a ValueError naming the
+    node and the parameter, which :func:`run_node` turns into one line and exit
+    code 2.
+
+    :meth:`declare_parameter` on its own keeps rclpy's behaviour, except that a
+    parameter whose default is a float (or a non-empty list of floats) also takes
+    integers, stored as DOUBLE (DOUBLE_ARRAY), and a non-number there is a
+    ValueError naming the parameter. A node with a table declares nothing else.
     """
 
+    _table: ParameterTable | None = None
+
+    def declare_table(self, table: ParameterTable) -> dict:
+        """Declare every parameter of ``table``; their values (checked, converted) by name."""
+        where = self.get_fully_qualified_name()
+        given = {name: p.value for name, p in self._parameter_overrides.items()}
+        err = table.unknown(given, where, also_known=self._parameters)
+        if err is not None:
+            raise err
+        values = table.read({k: v for k, v in given.items() if k in table}, where)
+        for p in table:
+            if p.name in given:    # the checked value, with the declared type, replaces the raw override
+                self._parameter_overrides[p.name] = Parameter(p.name, _ROS_TYPES[p.type], values[p.name])
+        self._table = table
+        for p in table:
+            d = ParameterDescriptor(description=p.description, read_only=p.read_only,
+                                    additional_constraints=p.constraint())
+            if p.type == 'double' and (p.minimum is not None or p.maximum is not None or p.positive):
+                d.floating_point_range = [FloatingPointRange(
+                    from_value=float(p.minimum if p.minimum is not None else 0.0 if p.positive else -math.inf),
+                    to_value=float(p.maximum if p.maximum is not None else math.inf), step=0.0)]
+            elif p.type == 'integer' and (p.minimum is not None or p.maximum is not None or p.positive):
+                d.integer_range = [IntegerRange(
+                    from_value=int(p.minimum if p.minimum is not None else 1 if p.positive else -2 ** 63),
+                    to_value=int(p.maximum if p.maximum is not None else 2 ** 63 - 1), step=0)]
+            Node.declare_parameter(self, p.name, p.default, d)
+        return values
+
     def declare_parameter(self, name, value=None, descriptor=None, ignore_override=False):
+        if self._table is not None:
+            raise RuntimeError(f'{self.get_name()}: parameter {name!r} is not in the node\'s parameter table '
+                               '(declare every parameter there)')
         is_float = isinstance(value, float)
         is_float_list = (isinstance(value, (list, tuple)) and len(value) > 0
                          and all(isinstance(v, float) for v in value))
-        if not (is_float or is_float_list) or (descriptor is not None and descriptor.dynamic_typing):
-            return super().declare_parameter(name, value, descriptor, ignore_override)
-        from rcl_interfaces.msg import ParameterDescriptor
-        from rclpy.parameter import Parameter
-        d = ParameterDescriptor() if descriptor is None else copy.deepcopy(descriptor)
-        d.dynamic_typing = True
-        got = super().declare_parameter(name, value, d, ignore_override).value
+        given = self._parameter_overrides.get(name)
+        if (is_float or is_float_list) and given is not None and not ignore_override \
+                and not (descriptor is not None and descriptor.dynamic_typing):
+            v = Param(name, value, '').read(Reader({name: given.value}, path=self.get_fully_qualified_name(),
+                                                    error=ValueError))
+            self._parameter_overrides[name] = Parameter(name, _ROS_TYPES[value_type(value)], v)
+        return super().declare_parameter(name, value, descriptor, ignore_override)
 
-        def number(v) -> bool:
-            return isinstance(v, (int, float)) and not isinstance(v, bool)
-        if is_float:
-            if not number(got):
-                raise ValueError(f'parameter {name!r} must be a number, got {got!r}')
-            if not isinstance(got, float):
-                self.set_parameters([Parameter(name, Parameter.Type.DOUBLE, float(got))])
-        else:
-            if not isinstance(got, (list, tuple, np.ndarray)) or not all(number(v) for v in got):
-                raise ValueError(f'parameter {name!r} must be a list of numbers, got {got!r}')
-            if not all(isinstance(v, float) for v in got):
-                self.set_parameters([Parameter(name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in got])])
-        return self.get_parameter(name)
+
+_ROS_TYPES = {'bool': Parameter.Type.BOOL, 'integer': Parameter.Type.INTEGER, 'double': Parameter.Type.DOUBLE,
+              'string': Parameter.Type.STRING, 'double_array': Parameter.Type.DOUBLE_ARRAY,
+              'string_array': Parameter.Type.STRING_ARRAY}
 
 
 def all_finite(*arrays) -> bool:

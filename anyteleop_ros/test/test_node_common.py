@@ -1,9 +1,11 @@
-"""AnyteleopNode: float parameters accept integers (params files, name:=value), reject non-numbers."""
+"""AnyteleopNode: parameter tables (descriptors, unknown names, checked values); float parameters accept
+integers (params files, name:=value) and reject non-numbers; clean stop on signals."""
 import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 
+from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_ros.node_common import AnyteleopNode
 
 
@@ -36,11 +38,11 @@ def test_integer_for_a_float_parameter_is_a_float(context):
 def test_a_string_for_a_float_parameter_names_the_parameter(context):
     node = _node(context, rate_hz='fast', gains=['a'], flag=True)
     try:
-        with pytest.raises(ValueError, match="parameter 'rate_hz' must be a number"):
+        with pytest.raises(ValueError, match="/param_test: rate_hz: expected a number, got 'fast'"):
             node.declare_parameter('rate_hz', 60.0)
-        with pytest.raises(ValueError, match="'gains' must be a list of numbers"):
+        with pytest.raises(ValueError, match="/param_test: gains: expected a list of numbers"):
             node.declare_parameter('gains', [0.0])
-        with pytest.raises(ValueError, match="'flag' must be a number"):
+        with pytest.raises(ValueError, match="/param_test: flag: expected a number"):
             node.declare_parameter('flag', 1.0)
     finally:
         node.destroy_node()
@@ -56,6 +58,66 @@ def test_other_types_keep_rclpy_behaviour(context):
     finally:
         node.destroy_node()
 
+
+
+TABLE = ParameterTable('param_test', [
+    Param('rate_hz', 60.0, 'loop rate', positive=True),
+    Param('depth', 2, 'queue depth', minimum=1, maximum=100),
+    Param('mode', 'fast', 'how', choices=('fast', 'slow')),
+    Param('device', '0', 'webcam index or path', text=True),
+    Param('gains', [0.5, 0.5], 'gains'),
+    Param('topics', [''], 'topics'),
+    Param('live', True, 'live', read_only=False),
+])
+
+
+def test_a_table_declares_every_parameter_with_its_descriptor(context):
+    node = _node(context, rate_hz=30, device=2, gains=[1, 2])
+    try:
+        values = node.declare_table(TABLE)
+        assert values == {'rate_hz': 30.0, 'depth': 2, 'mode': 'fast', 'device': '2', 'gains': [1.0, 2.0],
+                          'topics': [''], 'live': True}
+        assert node.get_parameter('rate_hz').type_ == Parameter.Type.DOUBLE
+        assert node.get_parameter('device').value == '2'
+        assert list(node.get_parameter('gains').value) == [1.0, 2.0]
+        d = node.describe_parameter('rate_hz')
+        assert d.description == 'loop rate' and d.read_only and d.additional_constraints == '> 0'
+        assert d.floating_point_range[0].from_value == 0.0 and d.floating_point_range[0].to_value == float('inf')
+        d = node.describe_parameter('depth')
+        assert (d.integer_range[0].from_value, d.integer_range[0].to_value) == (1, 100)
+        assert node.describe_parameter('mode').additional_constraints == 'one of `fast`, `slow`'
+        assert not node.describe_parameter('live').read_only
+        assert not node.set_parameters([Parameter('depth', value=3)])[0].successful     # read-only
+        with pytest.raises(RuntimeError, match="'extra' is not in the node's parameter table"):
+            node.declare_parameter('extra', 1)
+    finally:
+        node.destroy_node()
+
+
+@pytest.mark.parametrize('overrides, message', [
+    ({'rate_hzz': 30.0}, "/param_test: unknown parameter 'rate_hzz' \\(did you mean 'rate_hz'\\?\\)"),
+    ({'colour': 'red'}, "/param_test: unknown parameter 'colour'$"),
+    ({'rate_hz': 0.0}, '/param_test: rate_hz: must be > 0, got 0.0'),
+    ({'depth': 101}, '/param_test: depth: must be <= 100, got 101'),
+    ({'mode': 'medium'}, "/param_test: mode: expected one of fast, slow, got 'medium'"),
+    ({'topics': 'a'}, "/param_test: topics: expected a list of strings, got 'a'"),
+    ({'live': 1}, '/param_test: live: expected true or false, got 1'),
+])
+def test_a_table_rejects_unknown_names_and_bad_values_naming_node_and_parameter(context, overrides, message):
+    node = _node(context, **overrides)
+    try:
+        with pytest.raises(ValueError, match=message):
+            node.declare_table(TABLE)
+    finally:
+        node.destroy_node()
+
+
+def test_rclpy_own_parameters_are_not_unknown(context):
+    node = _node(context, use_sim_time=False)
+    try:
+        assert node.declare_table(TABLE)['depth'] == 2
+    finally:
+        node.destroy_node()
 
 _BUSY_NODE = '''
 import sys, time
