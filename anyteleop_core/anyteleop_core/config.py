@@ -185,8 +185,10 @@ class Reader:
             raise self.fail(key, f'expected finite numbers, got {v!r}')
         return out
 
-    def strings(self, key: str, default: Any = REQUIRED) -> list[str]:
+    def strings(self, key: str, default: Any = REQUIRED, allow_none: bool = False) -> list[str] | None:
         v = self.raw(key, default)
+        if v is None and allow_none:
+            return None
         if not isinstance(v, (list, tuple)) or not all(isinstance(x, str) for x in v):
             raise self.fail(key, f'expected a list of strings, got {v!r}')
         return list(v)

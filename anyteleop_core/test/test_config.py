@@ -48,6 +48,9 @@ def test_flags_strings_integers_vectors():
     with pytest.raises(ConfigError, match='expected 2 numbers'):
         r.vec('w', 2)
     assert r.strings('l') == ['a', 'b']
+    assert r.strings('absent', None, allow_none=True) is None
+    with pytest.raises(ConfigError, match=r'^p: x.absent: expected a list of strings, got None$'):
+        r.strings('absent', None)
 
 
 def test_integer_lists_name_the_element():
