@@ -2,9 +2,10 @@
 #   docker compose -f docker/compose.yaml up demo
 FROM ros:jazzy
 
+# config/ and robots/ are installed into /ws/install/anyteleop_core/share/anyteleop_core by colcon
+# and found there through the ament index (no ANYTELEOP_ROOT needed)
 ENV DEBIAN_FRONTEND=noninteractive \
-    PYTHONUNBUFFERED=1 \
-    ANYTELEOP_ROOT=/ws/src/anyteleop
+    PYTHONUNBUFFERED=1
 # cmake/g++ come with the image; Mesa EGL for the synthetic operator's renderer
 RUN apt-get update && apt-get install -y --no-install-recommends \
         python3-pip python3-venv python3-colcon-common-extensions \
@@ -43,4 +44,4 @@ RUN . /opt/ros/jazzy/setup.sh \
 COPY docker/entrypoint.sh /entrypoint.sh
 WORKDIR /ws/src/anyteleop
 ENTRYPOINT ["/entrypoint.sh"]
-CMD ["ros2", "run", "anyteleop_bringup", "anyteleop", "launch", "config/graphs/demo.yaml"]
+CMD ["ros2", "run", "anyteleop_bringup", "anyteleop", "launch", "demo"]

@@ -3,7 +3,8 @@
 Layers (bottom to top):
 
 * ``anyteleop_core``: pure Python; imports no rclpy, no ROS message package and
-  no other AnyTeleop package.
+  no other AnyTeleop package (``ament_index_python``, a file-system lookup of
+  installed packages' ``share/``, finds its installed data: anyteleop_core.paths).
 * ``anyteleop_ros``: the ROS side every node shares; imports only the core.
 * the module packages (detection, fusion, retargeting, motion, sim_bridge, web):
   import the core, ``anyteleop_ros`` and the messages, never ``anyteleop_bringup``.
@@ -38,6 +39,8 @@ NODE_SIDE = {
 # import name -> package.xml key, for third-party modules with a rosdep key
 THIRD_PARTY_KEYS = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml'}
 ROS_PREFIXES = ('rclpy', 'launch', 'launch_ros', 'ament_index_python', 'rosidl_runtime_py', 'std_srvs')
+# the one ROS library the ground may import: it reads the ament index on disk (no ROS graph, no rclpy)
+GROUND_ROS_ALLOWED = {'ament_index_python'}
 
 
 def _is_ros(name: str) -> bool:
@@ -93,7 +96,8 @@ def test_every_import_is_declared(package):
 
 def test_the_ground_imports_no_ros_and_no_other_package():
     bad = [f'{name} imports {imp}' for name, path in _modules('anyteleop_core') for imp in _imports(path)
-           if _is_ros(imp) or (imp.startswith('anyteleop_') and imp != 'anyteleop_core')]
+           if (_is_ros(imp) and imp not in GROUND_ROS_ALLOWED)
+           or (imp.startswith('anyteleop_') and imp != 'anyteleop_core')]
     assert not bad, bad
 
 

@@ -15,7 +15,8 @@ from pathlib import Path
 
 from anyteleop_core import executables
 from anyteleop_bringup.graph import GraphError, load_graph
-from anyteleop_core.robots import RobotConfigError, list_robots, load_registry, project_root
+from anyteleop_core.paths import config_path, list_configs
+from anyteleop_core.robots import RobotConfigError, list_robots, load_registry
 
 
 def _parse_overrides(items: list[str]) -> dict[str, str]:
@@ -32,7 +33,7 @@ def _resolve_graph_path(arg: str) -> Path:
     p = Path(arg)
     if p.exists() or p.suffix in ('.yaml', '.yml'):
         return p
-    return project_root() / 'config' / 'graphs' / f'{arg}.yaml'
+    return config_path('graphs', arg)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -90,8 +91,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
     if ns.cmd == 'list':
-        graphs = sorted((project_root() / 'config' / 'graphs').glob('*.yaml'))
-        print('graphs:', ', '.join(g.stem for g in graphs) or 'none')
+        print('graphs:', ', '.join(list_configs('graphs')) or 'none')
         print('robots:', ', '.join(list_robots()) or 'none')
         try:
             reg = load_registry()

@@ -44,7 +44,8 @@ from typing import Any
 
 from anyteleop_core.config import REQUIRED, ConfigError, Pose, Reader, read_config
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
+from anyteleop_core.paths import config_path, list_configs, project_root, registry_files
+
 FLOATING_ARM = 'floating'
 FLOATING_JOINTS = ('float_x', 'float_y', 'float_z', 'float_roll', 'float_pitch', 'float_yaw')
 #: top-level sections of a robot config besides ``robot``, each validated by the module that reads it
@@ -56,15 +57,6 @@ class RobotConfigError(ConfigError):
 
 
 # --------------------------------------------------------------------------- paths
-
-def project_root() -> Path:
-    """The repository root (where ``robots/`` and ``config/`` live).
-
-    ``ANYTELEOP_ROOT`` overrides it (the docker image and colcon installs set it).
-    """
-    env = os.environ.get('ANYTELEOP_ROOT')
-    return Path(env) if env else REPO_ROOT
-
 
 def example_robot_data_dir() -> Path:
     """``.../share/example-robot-data/robots`` of the installed example-robot-data."""
@@ -188,7 +180,11 @@ def _uri(r: Reader, key: str, base: Path, default: Any = REQUIRED) -> Path | Non
 
 
 def load_registry(path: str | Path | None = None) -> Registry:
-    path = Path(path) if path else project_root() / 'robots' / 'registry.yaml'
+    """One registry file, or (no path) every data root's ``robots/registry.yaml`` merged (anyteleop_core.paths)."""
+    if path is None:
+        files = registry_files() or [project_root() / 'robots' / 'registry.yaml']
+        return merge_registries([load_registry(f) for f in files])
+    path = Path(path)
     r = read_config(path, RobotConfigError, 'robot registry')
     arms: dict[str, ArmSpec] = {}
     hands: dict[str, HandSpec] = {}
@@ -202,6 +198,21 @@ def load_registry(path: str | Path | None = None) -> Registry:
         h.finish()
     r.finish()
     return Registry(arms, hands, path)
+
+
+def merge_registries(registries: list[Registry]) -> Registry:
+    """The arms and hands of several registries (path: the first one's); a name defined twice is an error."""
+    merged = Registry({}, {}, registries[0].path)
+    origin: dict[tuple[str, str], Path] = {}
+    for reg in registries:
+        for kind, src, dst in (('arm', reg.arms, merged.arms), ('hand', reg.hands, merged.hands)):
+            for name, spec in src.items():
+                if name in dst:
+                    raise RobotConfigError(f'{reg.path}: {kind} {name!r} is already defined in '
+                                           f'{origin[kind, name]}; give it another name')
+                dst[name] = spec
+                origin[kind, name] = reg.path
+    return merged
 
 
 # --------------------------------------------------------------------------- robot config
@@ -240,14 +251,12 @@ class RobotConfig:
 
 
 def robot_config_path(name_or_path: str | Path) -> Path:
-    p = Path(name_or_path)
-    if p.suffix in ('.yaml', '.yml'):
-        return p if p.is_absolute() else (Path.cwd() / p)
-    return project_root() / 'config' / 'robots' / f'{name_or_path}.yaml'
+    """``config/robots/<name>.yaml`` of the first data root that has it, or a path (anyteleop_core.paths)."""
+    return config_path('robots', name_or_path)
 
 
 def list_robots() -> list[str]:
-    return sorted(p.stem for p in (project_root() / 'config' / 'robots').glob('*.yaml'))
+    return list_configs('robots')
 
 
 def load_robot_config(name_or_path: str | Path, registry: Registry | None = None) -> RobotConfig:

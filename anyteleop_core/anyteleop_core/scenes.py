@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from anyteleop_core.robots import project_root
+from anyteleop_core.paths import config_path, list_configs
 from anyteleop_core.config import read_yaml
 
 SHAPES = ('box', 'cylinder', 'sphere')
@@ -258,14 +258,11 @@ def parse_scene(data: Any, path: Path | None = None, name: str = 'scene') -> Sce
 
 
 def scene_path(name_or_path: str | Path) -> Path:
-    p = Path(name_or_path)
-    if p.suffix in ('.yaml', '.yml'):
-        return p if p.is_absolute() else Path.cwd() / p
-    return project_root() / 'config' / 'scenes' / f'{name_or_path}.yaml'
+    return config_path('scenes', name_or_path)
 
 
 def list_scenes() -> list[str]:
-    return sorted(p.stem for p in (project_root() / 'config' / 'scenes').glob('*.yaml'))
+    return list_configs('scenes')
 
 
 def load_scene(name_or_path: str | Path) -> SceneSpec:

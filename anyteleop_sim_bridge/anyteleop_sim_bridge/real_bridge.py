@@ -38,7 +38,8 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
-from anyteleop_core.robots import compose_urdf, load_robot_config, project_root
+from anyteleop_core.paths import config_path, list_configs
+from anyteleop_core.robots import compose_urdf, load_robot_config
 from anyteleop_core.config import read_yaml
 
 from anyteleop_sim_bridge.commands import CommandValidator, JointCommand, Rejection, TrajectoryPoint
@@ -194,16 +195,13 @@ def parse_real_config(data: Any, path: Path | None = None, robot_override: str |
 
 
 def real_config_path(name_or_path: str | Path) -> Path:
-    p = Path(name_or_path)
-    if p.suffix in ('.yaml', '.yml'):
-        return p if p.is_absolute() else Path.cwd() / p
-    return project_root() / 'config' / 'real' / f'{name_or_path}.yaml'
+    return config_path('real', name_or_path)
 
 
 def load_real_config(name_or_path: str | Path, robot_override: str | None = None) -> RealBridgeConfig:
     path = real_config_path(name_or_path)
     data = read_yaml(path, RealConfigError, 'real bridge config',
-                     lambda: f'known: {sorted(q.stem for q in (project_root() / "config" / "real").glob("*.yaml"))}')
+                     lambda: f'known: {list_configs("real")}')
     return parse_real_config(data, path, robot_override)
 
 
