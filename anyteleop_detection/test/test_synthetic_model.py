@@ -4,6 +4,7 @@ import re
 import numpy as np
 import pytest
 from anyteleop_core import hand as H
+from anyteleop_core.config import ConfigError
 from anyteleop_core.transforms import rotation_angle_deg
 
 from anyteleop_detection.synthetic import camera as C
@@ -228,7 +229,7 @@ def test_mirror_pose_is_an_involution_and_proper():
 def test_bad_motion_files_name_the_key(tmp_path):
     bad = {
         'x.yaml': ('motions: {m: {segments: [{name: a, shape: wave}]}}', 'segments[0].shape'),
-        'y.yaml': ('motions: {m: {segments: [{name: a, speed: 3}]}}', 'unknown keys'),
+        'y.yaml': ('motions: {m: {segments: [{name: a, speed: 3}]}}', "segments[0]: unknown key(s) ['speed']"),
         'z.yaml': ('motions: {m: {segments: [{name: a, position: [1, 2]}]}}', 'segments[0].position'),
         'w.yaml': ('motions: {m: {segments: [{name: a, shape: {joints: {elbow: 3}}}]}}', 'unknown joint'),
         'v.yaml': ('motions: {m: {segments: []}}', 'non-empty list'),
@@ -272,18 +273,76 @@ def test_rigs_load_and_bad_rigs_name_the_key(tmp_path):
     assert all(c.intrinsics.width == 640 for c in stereo.values())
     p = tmp_path / 'r.yaml'
     p.write_text('rigs: {a: {cameras: {c0: {position: [0, 0, 0]}}}}')
-    with pytest.raises(ValueError, match=re.escape('rigs.a: cameras.c0: needs "pose"')):
+    with pytest.raises(ValueError, match=re.escape('rigs.a.cameras.c0: needs "pose"')):
         C.rig(str(p))
     p.write_text('rigs: {a: {cameras: {c0: {position: [0, 0, 0], look_at: [0, 1], depth: true}}}}')
     with pytest.raises(ValueError, match='cameras.c0.look_at'):
         C.rig(str(p))
-    p.write_text('rigs: {a: {cameras: {c0: {pose: [0, 0, 0, 0, 0, 0, 1]}}}, b: {cameras: {c1: {pose: '
-                 '[0, 0, 1, 0, 0, 0, 1]}}}}')
-    assert list(C.rig(f'{p}:b')) == ['c1']
+    p.write_text('rigs: {a: {cameras: {c0: {pose: {xyz: [0, 0, 0]}}}}, b: {cameras: {c1: {pose: '
+                 '{xyz: [0, 0, 1], rpy: [0, 0, 1.5707963267948966]}}}}}')
+    c1 = C.rig(f'{p}:b')['c1']
+    np.testing.assert_allclose(c1.T_world_camera[:3, 3], [0, 0, 1])
+    np.testing.assert_allclose(c1.T_world_camera[:3, 0], [0, 1, 0], atol=1e-12)   # the one pose grammar
     with pytest.raises(ValueError, match='holds 2 rigs'):
         C.rig(str(p))
     with pytest.raises(KeyError, match='unknown camera rig'):
         C.rig('nonexistent')
+
+
+@pytest.mark.parametrize('text, key, message', [
+    # unknown keys
+    ('rigs: {a: {cameras: {c0: {position: [0, -1, 0], look_at: [0, 0, 0], dpeth: false}}}}', 'rigs.a.cameras.c0',
+     "unknown key(s) ['dpeth']"),
+    ('rigs: {a: {cameras: {c0: {pose: {xyz: [0, 0, 0]}, intrinsics: {fov: 60}}}}}', 'rigs.a.cameras.c0.intrinsics',
+     "unknown key(s) ['fov']"),
+    ('rigs: {a: {camera: {c0: {pose: {}}}}}', 'rigs.a', "missing key 'cameras'"),
+    ('rig: {}', '', "missing key 'rigs'"),
+    # wrong types and values
+    ('rigs: {a: {cameras: {c0: {pose: {xyz: [0, 0, 0]}, depth: "no"}}}}', 'rigs.a.cameras.c0.depth',
+     'expected true or false'),
+    ('rigs: {a: {cameras: {c0: {pose: {xyz: [0, 0, 0]}, intrinsics: {width: 64.5}}}}}',
+     'rigs.a.cameras.c0.intrinsics.width', 'expected an integer'),
+    ('rigs: {a: {cameras: {c0: {pose: {xyz: [0, 0, 0]}, intrinsics: {f: -600}}}}}',
+     'rigs.a.cameras.c0.intrinsics.f', 'must be > 0'),
+    ('rigs: {a: {cameras: {c0: {pose: [0, 0, 0, 0, 0, 0, 1]}}}}', 'rigs.a.cameras.c0.pose', 'expected a mapping'),
+    ('rigs: {a: {cameras: {c0: {position: [0, 0, 0], look_at: [0, 0, 0]}}}}', 'rigs.a.cameras.c0',
+     'camera position equals its target'),
+])
+def test_rig_errors_start_with_file_and_key(tmp_path, text, key, message):
+    p = tmp_path / 'r.yaml'
+    p.write_text(text)
+    with pytest.raises(C.RigConfigError) as e:
+        C.load_rigs(p)
+    assert isinstance(e.value, ConfigError)
+    assert str(e.value).startswith(f'{p}: {key}: ' if key else f'{p}: ') and message in str(e.value), str(e.value)
+
+
+@pytest.mark.parametrize('text, key, message', [
+    # unknown keys
+    ('motions: {m: {start: {shape: open, pos: [0, 0, 0.2]}, segments: [{name: a}]}}', 'motions.m.start',
+     "unknown key(s) ['pos']"),
+    ('motions: {m: {segments: [{name: a, orientation: {roll: 10}}]}}', 'motions.m.segments[0].orientation',
+     "unknown key(s) ['roll']"),
+    ('motions: {m: {segments: [{name: a, shape: {preset: fist, joint: {}}}]}}', 'motions.m.segments[0].shape',
+     "unknown key(s) ['joint']"),
+    ('motions: {m: {segments: [{name: a}], loop: true}}', 'motions.m', "unknown key(s) ['loop']"),
+    # wrong types
+    ('motions: {m: {segments: [{name: a, hold: long}]}}', 'motions.m.segments[0].hold', 'expected a number'),
+    ('motions: {m: {segments: [{name: a, stress: 1}]}}', 'motions.m.segments[0].stress', 'expected true or false'),
+    ('motions: {m: {segments: [{name: a, shape: {joints: {index_pip: .nan}}}]}}',
+     'motions.m.segments[0].shape.joints.index_pip', 'expected a finite number'),
+    ('motions: {m: {segments: {name: a}}}', 'motions.m.segments', 'expected a list'),
+    # missing required keys
+    ('motions: {m: {segments: [{duration: 1}]}}', 'motions.m.segments[0]', "missing key 'name'"),
+    ('motions: {m: {start: {shape: open}}}', 'motions.m', "missing key 'segments'"),
+])
+def test_motion_errors_start_with_file_and_key(tmp_path, text, key, message):
+    p = tmp_path / 'm.yaml'
+    p.write_text(text)
+    with pytest.raises(M.MotionConfigError) as e:
+        M.load_motions(p)
+    assert isinstance(e.value, ConfigError)
+    assert str(e.value).startswith(f'{p}: {key}: ') and message in str(e.value), str(e.value)
 
 
 def test_keypoint_stream_is_consistent_across_cameras():

@@ -7,7 +7,8 @@ in the camera optical frame (x right, y down, z forward). No distortion.
 
 A camera's pose is ``T_world_camera`` (the optical frame in the world frame;
 world z up, metres). Rigs are data: ``rigs.yaml`` next to this module, or a
-user YAML file of the same form.
+user YAML file of the same form, read with :class:`anyteleop_core.config.Reader`
+(unknown keys are an error; errors name the file and the key).
 """
 from __future__ import annotations
 
@@ -15,9 +16,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
+from anyteleop_core.config import REQUIRED, ConfigError, Reader, read_config, select_entry
 from anyteleop_core.transforms import make_transform
-from anyteleop_core.config import select_entry
 
 RIGS_FILE = Path(__file__).with_name('rigs.yaml')
 
@@ -96,73 +96,49 @@ class VirtualCamera:
         return (p - t) @ R
 
 
-def _err(source: str, key: str, msg: str) -> ValueError:
-    return ValueError(f'{source}: {key}: {msg}')
+class RigConfigError(ConfigError):
+    """A rig file is wrong; the message names the file and the key."""
 
 
-def _vec(value, n: int, source: str, key: str) -> np.ndarray:
-    try:
-        a = np.asarray(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise _err(source, key, f'expected {n} numbers, got {value!r}') from None
-    if a.shape != (n,) or not np.all(np.isfinite(a)):
-        raise _err(source, key, f'expected {n} finite numbers, got {value!r}')
-    return a
-
-
-def camera_from_dict(camera_id: str, d: dict, source: str = '<dict>') -> VirtualCamera:
-    """One camera from a rig entry: ``intrinsics`` {width, height, fx, fy, cx, cy} (defaults 640x480,
-    f 600, centre) and either ``position`` + ``look_at`` (+ ``up``) or ``pose`` (4x4 or
-    [x, y, z, qx, qy, qz, qw]); optional ``depth`` (bool)."""
-    from anyteleop_core.transforms import quat_to_matrix
-    key = f'cameras.{camera_id}'
-    if not isinstance(d, dict):
-        raise _err(source, key, f'expected a mapping, got {type(d).__name__}')
-    unknown = set(d) - {'intrinsics', 'position', 'look_at', 'up', 'pose', 'depth'}
-    if unknown:
-        raise _err(source, key, f'unknown keys {sorted(unknown)}')
-    intr = d.get('intrinsics', {}) or {}
-    try:
-        width = int(intr.get('width', 640))
-        height = int(intr.get('height', 480))
-        f = float(intr.get('f', 600.0))
-        intrinsics = Intrinsics(width, height, float(intr.get('fx', f)), float(intr.get('fy', f)),
-                                float(intr.get('cx', width / 2)), float(intr.get('cy', height / 2)))
-    except (TypeError, ValueError) as e:
-        raise _err(source, f'{key}.intrinsics', str(e)) from None
-    if 'pose' in d:
-        pose = np.asarray(d['pose'], dtype=float)
-        if pose.shape == (4, 4):
-            T = pose
-        elif pose.shape == (7,):
-            T = make_transform(quat_to_matrix(pose[3:]), pose[:3])
-        else:
-            raise _err(source, f'{key}.pose', 'expected a 4x4 matrix or [x, y, z, qx, qy, qz, qw]')
-    elif 'position' in d and 'look_at' in d:
-        T = look_at(_vec(d['position'], 3, source, f'{key}.position'),
-                    _vec(d['look_at'], 3, source, f'{key}.look_at'),
-                    _vec(d.get('up', (0, 0, 1)), 3, source, f'{key}.up'))
+def camera_from_reader(camera_id: str, r: Reader) -> VirtualCamera:
+    """One camera of a rig entry: ``intrinsics`` {width, height, f | fx, fy, cx, cy} (defaults 640x480,
+    f 600, centred) and either ``position`` + ``look_at`` (+ ``up``) or ``pose`` (``{xyz, rpy}``, the
+    optical frame in the world); optional ``depth`` (bool, default true)."""
+    intr = r.sub('intrinsics')
+    width, height = intr.integer('width', 640, minimum=1), intr.integer('height', 480, minimum=1)
+    f = intr.number('f', 600.0, positive=True)
+    intrinsics = Intrinsics(width, height, intr.number('fx', f, positive=True), intr.number('fy', f, positive=True),
+                            intr.number('cx', width / 2), intr.number('cy', height / 2))
+    intr.finish()
+    if r.has('pose'):
+        T = r.pose('pose').matrix()
+    elif r.has('position') and r.has('look_at'):
+        try:
+            T = look_at(r.vec('position', 3), r.vec('look_at', 3), r.vec('up', 3, (0.0, 0.0, 1.0)))
+        except ValueError as e:
+            raise r.fail(None, str(e)) from e
     else:
-        raise _err(source, key, 'needs "pose" or "position" and "look_at"')
-    return VirtualCamera(camera_id, intrinsics, T, bool(d.get('depth', True)))
+        raise r.fail(None, 'needs "pose" or "position" and "look_at"')
+    depth = r.flag('depth', True)
+    r.finish()
+    return VirtualCamera(camera_id, intrinsics, T, depth)
 
 
 def load_rigs(path: str | Path | None = None) -> dict[str, dict[str, VirtualCamera]]:
     """All rigs of a rig file: ``{rig_name: {camera_id: VirtualCamera}}``."""
     path = Path(path) if path else RIGS_FILE
-    if not path.exists():
-        raise FileNotFoundError(f'rig file {path} does not exist')
-    with open(path) as fh:
-        data = yaml.safe_load(fh) or {}
-    rigs_data = data.get('rigs')
-    if not isinstance(rigs_data, dict):
-        raise ValueError(f'{path}: rigs: expected a mapping of rig names')
+    r = read_config(path, RigConfigError, 'rig file')
+    rigs_r = r.sub('rigs', REQUIRED)
     rigs = {}
-    for name, rig in rigs_data.items():
-        cams = (rig or {}).get('cameras') if isinstance(rig, dict) else None
-        if not isinstance(cams, dict) or not cams:
-            raise ValueError(f'{path}: rigs.{name}.cameras: expected a mapping of camera ids')
-        rigs[name] = {cid: camera_from_dict(cid, c, f'{path}: rigs.{name}') for cid, c in cams.items()}
+    for name, rig_r in rigs_r.entries():
+        cams = rig_r.sub('cameras', REQUIRED)
+        if not cams.keys():
+            raise rig_r.fail('cameras', 'expected a mapping of camera ids')
+        rigs[name] = {cid: camera_from_reader(cid, c) for cid, c in cams.entries()}
+        rig_r.finish()
+    if not rigs:
+        raise r.fail('rigs', 'expected a mapping of rig names')
+    r.finish()
     return rigs
 
 

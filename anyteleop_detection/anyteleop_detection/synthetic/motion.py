@@ -20,6 +20,9 @@ the end. A segment's target:
   ``stress`` (true for segments meant to make a single camera fail: a fast
   sweep, an edge-on view).
 
+Files are read with :class:`anyteleop_core.config.Reader`: an unknown key is an
+error, and every error names the file and the key.
+
 Motions are written for a right hand. A left hand performs the mirror image:
 every wrist pose mirrored in the plane x = 0 (``mirror_pose``), same joint
 angles.
@@ -28,11 +31,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
-import yaml
+from anyteleop_core.config import REQUIRED, ConfigError, Reader, read_config, select_entry
 from anyteleop_core.transforms import make_transform, matrix_to_quat, quat_to_matrix
-from anyteleop_core.config import select_entry
 
 from anyteleop_detection.synthetic import hand_model as hm
 
@@ -150,118 +153,86 @@ class Motion:
 
 # ---------------------------------------------------------------------- loading
 
-def _err(src: str, key: str, msg: str) -> ValueError:
-    return ValueError(f'{src}: {key}: {msg}')
+class MotionConfigError(ConfigError):
+    """A motion file is wrong; the message names the file and the key."""
 
 
-def _shape(value, src: str, key: str, base: np.ndarray) -> np.ndarray:
+def _shape(r: Reader, key: str, base: np.ndarray, default: Any = REQUIRED) -> np.ndarray:
+    """``key``: a preset name, or ``{preset, joints: {name: degrees}}`` applied to ``base``."""
+    value = r.raw(key, default)
     if isinstance(value, str):
         try:
             return hm.preset(value)
         except KeyError as e:
-            raise _err(src, key, str(e.args[0])) from None
-    if isinstance(value, dict):
-        unknown = set(value) - {'preset', 'joints'}
-        if unknown:
-            raise _err(src, key, f'unknown keys {sorted(unknown)} (expected preset, joints)')
-        q = base
-        if 'preset' in value:
-            q = _shape(value['preset'], src, f'{key}.preset', base)
-        try:
-            q = hm.angles_from_dict(value.get('joints', {}) or {}, q)
-        except (KeyError, TypeError, ValueError) as e:
-            raise _err(src, f'{key}.joints', str(e.args[0] if e.args else e)) from None
-        return np.clip(q, hm.LOWER, hm.UPPER)
-    raise _err(src, key, f'expected a preset name or a mapping, got {value!r}')
-
-
-def _vec3(value, src: str, key: str) -> np.ndarray:
-    try:
-        a = np.asarray(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        a = np.zeros(0)
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
-        raise _err(src, key, f'expected [x, y, z] in metres, got {value!r}')
-    return a
-
-
-def _orientation(value, src: str, key: str) -> np.ndarray:
+            raise r.fail(key, str(e.args[0])) from None
     if not isinstance(value, dict):
-        raise _err(src, key, f'expected {{pronation, flexion, deviation}} in degrees, got {value!r}')
-    unknown = set(value) - {'pronation', 'flexion', 'deviation'}
-    if unknown:
-        raise _err(src, key, f'unknown keys {sorted(unknown)}')
+        raise r.fail(key, f'expected a preset name or a mapping, got {value!r}')
+    shape = r.sub(key)
+    q = _shape(shape, 'preset', base) if shape.has('preset') else base
+    joints = shape.sub('joints')
     try:
-        return hand_orientation(float(value.get('pronation', 0)), float(value.get('flexion', 0)),
-                                float(value.get('deviation', 0)))
-    except (TypeError, ValueError):
-        raise _err(src, key, f'angles must be numbers, got {value!r}') from None
+        q = hm.angles_from_dict({name: joints.number(name) for name in joints.keys()}, q)
+    except KeyError as e:
+        raise shape.fail('joints', str(e.args[0])) from None
+    shape.finish()
+    return np.clip(q, hm.LOWER, hm.UPPER)
 
 
-_SEGMENT_KEYS = {'name', 'label', 'shape', 'position', 'offset', 'orientation', 'duration', 'hold', 'stress'}
+def _orientation(r: Reader, key: str) -> np.ndarray:
+    """``key``: ``{pronation, flexion, deviation}`` in degrees (each default 0)."""
+    o = r.sub(key)
+    R = hand_orientation(o.number('pronation', 0.0), o.number('flexion', 0.0), o.number('deviation', 0.0))
+    o.finish()
+    return R
 
 
-def motion_from_dict(name: str, d: dict, src: str = '<dict>') -> Motion:
-    key = f'motions.{name}'
-    if not isinstance(d, dict):
-        raise _err(src, key, 'expected a mapping with "start" and "segments"')
-    start = d.get('start') or {}
-    if not isinstance(start, dict):
-        raise _err(src, f'{key}.start', 'expected a mapping')
-    angles = _shape(start.get('shape', 'open'), src, f'{key}.start.shape', hm.preset('open'))
-    pos = _vec3(start.get('position', (0.0, 0.0, 0.21)), src, f'{key}.start.position')
-    R = _orientation(start.get('orientation', {}), src, f'{key}.start.orientation')
-    current = Keyframe(angles, pos, matrix_to_quat(R))
+def motion_from_reader(name: str, r: Reader) -> Motion:
+    """One motion: ``start`` {shape, position, orientation} and a non-empty list of ``segments``."""
+    start = r.sub('start')
+    angles = _shape(start, 'shape', hm.preset('open'), 'open')
+    pos = np.array(start.vec('position', 3, (0.0, 0.0, 0.21)))
+    current = Keyframe(angles, pos, matrix_to_quat(_orientation(start, 'orientation')))
+    start.finish()
     initial = current
-    segs_data = d.get('segments')
-    if not isinstance(segs_data, list) or not segs_data:
-        raise _err(src, f'{key}.segments', 'expected a non-empty list')
+    segs = list(r.items('segments', REQUIRED))
+    if not segs:
+        raise r.fail('segments', 'expected a non-empty list')
     segments = []
     t = 0.0
-    for i, sd in enumerate(segs_data):
-        sk = f'{key}.segments[{i}]'
-        if not isinstance(sd, dict):
-            raise _err(src, sk, 'expected a mapping')
-        unknown = set(sd) - _SEGMENT_KEYS
-        if unknown:
-            raise _err(src, sk, f'unknown keys {sorted(unknown)}; allowed: {sorted(_SEGMENT_KEYS)}')
-        if 'name' not in sd:
-            raise _err(src, sk, 'needs a name')
-        try:
-            duration = float(sd.get('duration', 1.0))
-            hold = float(sd.get('hold', 0.0))
-        except (TypeError, ValueError):
-            raise _err(src, sk, 'duration and hold must be numbers') from None
-        if duration < 0 or hold < 0 or duration + hold <= 0:
-            raise _err(src, sk, f'duration {duration} and hold {hold} must be >= 0 with a positive sum')
-        angles = _shape(sd['shape'], src, f'{sk}.shape', current.angles) if 'shape' in sd else current.angles
-        if 'position' in sd and 'offset' in sd:
-            raise _err(src, sk, 'give either position or offset')
+    for sd in segs:
+        seg_name = sd.string('name')
+        duration, hold = sd.number('duration', 1.0, minimum=0.0), sd.number('hold', 0.0, minimum=0.0)
+        if duration + hold <= 0:
+            raise sd.fail(None, f'duration {duration} and hold {hold} must have a positive sum')
+        angles = _shape(sd, 'shape', current.angles) if sd.has('shape') else current.angles
+        if sd.has('position') and sd.has('offset'):
+            raise sd.fail(None, 'give either position or offset')
         pos = current.position
-        if 'position' in sd:
-            pos = _vec3(sd['position'], src, f'{sk}.position')
-        elif 'offset' in sd:
-            pos = current.position + _vec3(sd['offset'], src, f'{sk}.offset')
-        quat = matrix_to_quat(_orientation(sd['orientation'], src, f'{sk}.orientation')) \
-            if 'orientation' in sd else current.quat
+        if sd.has('position'):
+            pos = np.array(sd.vec('position', 3))
+        elif sd.has('offset'):
+            pos = current.position + np.array(sd.vec('offset', 3))
+        quat = matrix_to_quat(_orientation(sd, 'orientation')) if sd.has('orientation') else current.quat
         target = Keyframe(angles, pos, quat)
-        segments.append(Segment(str(sd['name']), str(sd.get('label', sd['name'])), t, duration, hold, target,
-                                bool(sd.get('stress', False))))
+        segments.append(Segment(seg_name, sd.string('label', seg_name), t, duration, hold, target,
+                                sd.flag('stress', False)))
+        sd.finish()
         t += duration + hold
         current = target
+    r.finish()
     return Motion(name, initial, segments)
 
 
 def load_motions(path: str | Path | None = None) -> dict[str, Motion]:
+    """All motions of a motion file: ``{name: Motion}``."""
     path = Path(path) if path else MOTIONS_FILE
-    if not path.exists():
-        raise FileNotFoundError(f'motion file {path} does not exist')
-    with open(path) as fh:
-        data = yaml.safe_load(fh) or {}
-    motions = data.get('motions')
-    if not isinstance(motions, dict) or not motions:
-        raise ValueError(f'{path}: motions: expected a mapping of motion names')
-    return {name: motion_from_dict(name, d, str(path)) for name, d in motions.items()}
+    r = read_config(path, MotionConfigError, 'motion file')
+    entries = r.sub('motions', REQUIRED)
+    motions = {name: motion_from_reader(name, m) for name, m in entries.entries()}
+    if not motions:
+        raise r.fail('motions', 'expected a mapping of motion names')
+    r.finish()
+    return motions
 
 
 def motion(name_or_path: str = 'teleop_demo') -> Motion:

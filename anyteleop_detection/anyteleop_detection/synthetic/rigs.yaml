@@ -2,7 +2,8 @@
 # World frame: z up, metres. The operator's hand works around (0, 0, 0.30);
 # the reference camera cam0 looks at it from the front (-y side).
 # Each camera: intrinsics {width, height, f | fx, fy, cx, cy} (default 640x480, f 600,
-# centred) and position + look_at (+ up) or pose [x, y, z, qx, qy, qz, qw]; depth: RGB-D or not.
+# centred) and position + look_at (+ up) or pose {xyz, rpy} (the optical frame: x right,
+# y down, z forward); depth: RGB-D or not (default true).
 rigs:
   front:            # one RGB-D camera, hand ~0.35-0.65 m away
     cameras:
