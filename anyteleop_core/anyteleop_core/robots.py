@@ -43,7 +43,6 @@ from pathlib import Path
 from typing import Any
 
 from anyteleop_core.config import REQUIRED, ConfigError, Pose, Reader, read_config
-
 from anyteleop_core.paths import config_path, list_configs, project_root, registry_files
 
 FLOATING_ARM = 'floating'
@@ -168,8 +167,9 @@ class Registry:
         return self.hands[name]
 
 
-def _uri(r: Reader, key: str, base: Path, default: Any = REQUIRED) -> Path | None:
-    """The file a URI field names (None when an optional field is absent), errors naming file and key."""
+def uri_field(r: Reader, key: str, base: Path, default: Any = REQUIRED) -> Path | None:
+    """The file the URI field ``key`` of ``r`` names (:func:`resolve_uri` relative to ``base``; None when an
+    optional field is absent), a missing file an error naming r's file and key."""
     uri = r.string(key, default, allow_none=default is not REQUIRED)
     if not uri:
         return None
@@ -189,12 +189,12 @@ def load_registry(path: str | Path | None = None) -> Registry:
     arms: dict[str, ArmSpec] = {}
     hands: dict[str, HandSpec] = {}
     for name, a in r.sub('arms').entries():
-        arms[name] = ArmSpec(name, _uri(a, 'urdf', path.parent), a.string('base_link'), a.string('tip_link'),
-                             _uri(a, 'srdf', path.parent, None))
+        arms[name] = ArmSpec(name, uri_field(a, 'urdf', path.parent), a.string('base_link'), a.string('tip_link'),
+                             uri_field(a, 'srdf', path.parent, None))
         a.finish()
     for name, h in r.sub('hands').entries():
-        hands[name] = HandSpec(name, _uri(h, 'urdf', path.parent), h.string('root_link'),
-                               _uri(h, 'retargeting', path.parent, None))
+        hands[name] = HandSpec(name, uri_field(h, 'urdf', path.parent), h.string('root_link'),
+                               uri_field(h, 'retargeting', path.parent, None))
         h.finish()
     r.finish()
     return Registry(arms, hands, path)

@@ -3,7 +3,9 @@ import numpy as np
 import pytest
 
 from anyteleop_core.robots import project_root
-from anyteleop_retargeting.config import ConfigError, load_config
+from anyteleop_core.config import ConfigError as CoreConfigError
+from anyteleop_core.robots import RobotConfigError
+from anyteleop_retargeting.config import ConfigError, load_config, resolve_hand
 from anyteleop_retargeting.retargeter import Retargeter
 
 CONFIGS = project_root() / 'config' / 'retargeting'
@@ -69,7 +71,8 @@ def test_dex_format_position_and_no_filter(tmp_path):
 @pytest.mark.parametrize('text,fragment', [
     ('hand: {urdf: erd://nope.urdf}\noptimizer: {type: vector, vectors: []}\n', 'nope.urdf'),
     ('hand: {urdf: project://robots/hands/dclaw.urdf}\noptimizer: {type: spline}\n', 'optimizer.type'),
-    ('hand: {urdf: project://robots/hands/dclaw.urdf}\noptimizer: {type: vector}\n', 'optimizer.vectors'),
+    ('hand: {urdf: project://robots/hands/dclaw.urdf}\noptimizer: {type: vector}\n',
+     "optimizer: missing key 'vectors'"),
     ('hand: {urdf: project://robots/hands/dclaw.urdf}\noptimizer: {type: vector, scaling: big, vectors: '
      '[{origin: base_link, task: f0_tip, human: [0, 4]}]}\n', 'optimizer.scaling'),
     ('hand: {urdf: project://robots/hands/dclaw.urdf}\noptimizer: {type: vector, vectors: '
@@ -80,7 +83,9 @@ def test_dex_format_position_and_no_filter(tmp_path):
     ('retargeting: {type: vector, urdf_path: erd://allegro_hand_description/urdf/allegro_right_hand.urdf, '
      'target_origin_link_names: [palm_link], target_task_link_names: [link_3.0_tip], '
      'target_link_human_indices: [[0, 0], [4, 8]]}\n', 'target_link_human_indices'),
-    ('retargeting: {type: vector, urdf_path: x.urdf, flavour: 1}\n', 'flavour'),
+    ('retargeting: {type: vector, urdf_path: erd://allegro_hand_description/urdf/allegro_right_hand.urdf, '
+     'target_origin_link_names: [palm_link], target_task_link_names: [link_3.0_tip], '
+     'target_link_human_indices: [[0], [4]], flavour: 1}\n', "retargeting: unknown key(s) ['flavour']"),
     ('hand: [1, 2\n', 'malformed YAML'),
 ])
 def test_bad_configs_name_file_and_key(tmp_path, text, fragment):
@@ -88,6 +93,59 @@ def test_bad_configs_name_file_and_key(tmp_path, text, fragment):
     with pytest.raises(ConfigError) as e:
         load_config(p)
     assert fragment in str(e.value) and str(p) in str(e.value)
+
+
+DCLAW = 'hand: {urdf: project://robots/hands/dclaw.urdf}\n'
+VECTOR = 'optimizer: {type: vector, vectors: [{origin: base_link, task: f0_tip, human: [0, 4]}]}\n'
+DEX = ('retargeting: {type: position, urdf_path: erd://allegro_hand_description/urdf/allegro_right_hand.urdf, '
+       'target_link_names: [link_3.0_tip], target_link_human_indices: [8]')
+
+
+@pytest.mark.parametrize('text, key, message', [
+    # unknown keys (a typo, or a key of another optimizer type)
+    (DCLAW + VECTOR + 'solver: {max_iteration: 5}\n', 'solver', "unknown key(s) ['max_iteration']"),
+    (DCLAW + 'optimizer: {type: vector, offset: [0, 0, 0], vectors: [{origin: base_link, task: f0_tip, '
+     'human: [0, 4]}]}\n', 'optimizer', "unknown key(s) ['offset']"),
+    (DCLAW + 'optimizer: {type: vector, vectors: [{origin: base_link, task: f0_tip, human: [0, 4], wieght: 2}]}\n',
+     'optimizer.vectors[0]', "unknown key(s) ['wieght']"),
+    (DCLAW + VECTOR + 'filters: {low_pass_alpha: 0.5}\n', '', "unknown key(s) ['filters']"),
+    (DEX + ', scaling: 1.2}\n', 'retargeting', "unknown key(s) ['scaling']"),
+    # wrong types
+    (DCLAW + VECTOR + 'solver: {max_iterations: many}\n', 'solver.max_iterations', 'expected an integer'),
+    (DCLAW + VECTOR + 'solver: {curvature: exact}\n', 'solver.curvature', 'expected one of newton'),
+    ('hand: {urdf: project://robots/hands/dclaw.urdf, wrist_to_root_rpy: [0, 0]}\n' + VECTOR,
+     'hand.wrist_to_root_rpy', 'expected 3 numbers'),
+    (DCLAW + 'optimizer: {type: vector, has_joint_limits: "no", vectors: [{origin: base_link, task: f0_tip, '
+     'human: [0, 4]}]}\n', 'optimizer.has_joint_limits', 'expected true or false'),
+    (DEX + ', has_joint_limits: 1}\n', 'retargeting.has_joint_limits', 'expected true or false'),
+    (DEX + ', target_link_names: link_3.0_tip}\n', 'retargeting.target_link_names', 'expected a list of strings'),
+    (DCLAW + 'optimizer: {type: vector, scaling: .nan, vectors: [{origin: base_link, task: f0_tip, '
+     'human: [0, 4]}]}\n', 'optimizer.scaling', 'expected a finite number'),
+    # missing required keys
+    (VECTOR, '', "missing key 'hand'"),
+    ('hand: {side: left}\n' + VECTOR, 'hand', "missing key 'urdf'"),
+    (DCLAW + 'optimizer: {type: vector, vectors: [{origin: base_link, human: [0, 4]}]}\n', 'optimizer.vectors[0]',
+     "missing key 'task'"),
+    ('retargeting: {type: position, urdf_path: erd://allegro_hand_description/urdf/allegro_right_hand.urdf}\n',
+     'retargeting', "missing key 'target_link_names'"),
+])
+def test_config_errors_start_with_file_and_key(tmp_path, text, key, message):
+    """Each error kind (unknown key, wrong type, missing key) reads ``<file>: <key>: <message>``."""
+    p = write(tmp_path, text)
+    with pytest.raises(ConfigError) as e:
+        load_config(p)
+    assert isinstance(e.value, CoreConfigError)
+    assert str(e.value).startswith(f'{p}: {key}: ' if key else f'{p}: ') and message in str(e.value), str(e.value)
+
+
+def test_robot_config_retargeting_section_is_checked(tmp_path):
+    p = tmp_path / 'r.yaml'
+    p.write_text('robot: {arm: panda}\nretargeting: {confg: ../retargeting/panda_hand.yaml}\n')
+    with pytest.raises(RobotConfigError, match=rf"^{p}: retargeting: unknown key\(s\) \['confg'\]"):
+        resolve_hand(robot=str(p))
+    p.write_text('robot: {arm: panda}\nretargeting: {config: [a]}\n')
+    with pytest.raises(RobotConfigError, match=rf'^{p}: retargeting.config: expected a string'):
+        resolve_hand(robot=str(p))
 
 
 def test_missing_file():
