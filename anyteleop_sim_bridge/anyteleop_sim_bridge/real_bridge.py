@@ -40,14 +40,14 @@ from typing import Any, Sequence
 import numpy as np
 from anyteleop_core.paths import config_path, list_configs
 from anyteleop_core.robots import compose_urdf, load_robot_config
-from anyteleop_core.config import read_yaml
+from anyteleop_core.config import REQUIRED, ConfigError, Reader, read_yaml
 
 from anyteleop_sim_bridge.commands import CommandValidator, JointCommand, Rejection, TrajectoryPoint
 
 CONTROLLER_TYPES = ('joint_trajectory', 'forward_position')
 
 
-class RealConfigError(ValueError):
+class RealConfigError(ConfigError):
     """A real bridge config is wrong; the message names the file and the key."""
 
 
@@ -105,93 +105,63 @@ def urdf_joint_limits(urdf_text: str) -> tuple[list[str], np.ndarray, np.ndarray
     return names, np.array(lo), np.array(hi)
 
 
-def _num(d: dict, key: str, default: float, where: str) -> float:
-    try:
-        v = float(d.get(key, default))
-    except (TypeError, ValueError) as e:
-        raise RealConfigError(f'{where}.{key}: expected a number, got {d.get(key)!r}') from e
-    if not math.isfinite(v):
-        raise RealConfigError(f'{where}.{key}: must be finite')
-    return v
-
-
 def parse_real_config(data: Any, path: Path | None = None, robot_override: str | None = None) -> RealBridgeConfig:
-    where = str(path) if path else 'real bridge config'
-    if not isinstance(data, dict):
-        raise RealConfigError(f'{where}: expected a mapping at the top level')
-    known = {'robot', 'joint_states_topics', 'command_timeout', 'state_timeout', 'max_deviation', 'controllers',
-             'limits', 'description'}
-    unknown = set(data) - known
-    if unknown:
-        raise RealConfigError(f'{where}: unknown keys {sorted(unknown)} (known: {sorted(known)})')
-    robot = robot_override or data.get('robot')
-    if not robot:
-        raise RealConfigError(f'{where}: missing key "robot" (a config/robots/<name>.yaml name)')
-    cfg = load_robot_config(str(robot))
-    names, lower, upper = urdf_joint_limits(compose_urdf(cfg))
-    limits = data.get('limits') or {}
-    if not isinstance(limits, dict):
-        raise RealConfigError(f'{where}: limits: expected a mapping joint -> {{lower, upper}}')
-    for jn, lim in limits.items():
+    """A real bridge config (a mapping as loaded from YAML) read with the one Reader: unknown keys are
+    errors, every error names the file and the key."""
+    r = Reader(data, '', path or 'real bridge config', RealConfigError)
+    r.string('description', '')
+    robot = robot_override or r.string('robot', '' if robot_override else REQUIRED)
+    names, lower, upper = urdf_joint_limits(compose_urdf(load_robot_config(robot)))
+    limits = r.sub('limits')
+    for jn, lim in limits.entries():
         if jn not in names:
-            raise RealConfigError(f'{where}: limits.{jn}: not a joint of robot {robot} ({names})')
+            raise limits.fail(jn, f'not a joint of robot {robot} ({names})')
         i = names.index(jn)
-        lo = _num(lim, 'lower', lower[i], f'{where}: limits.{jn}')
-        hi = _num(lim, 'upper', upper[i], f'{where}: limits.{jn}')
+        lo, hi = lim.number('lower', None, allow_none=True), lim.number('upper', None, allow_none=True)
+        lo, hi = lower[i] if lo is None else lo, upper[i] if hi is None else hi
         if lo > hi:
-            raise RealConfigError(f'{where}: limits.{jn}: lower {lo} > upper {hi}')
+            raise limits.fail(jn, f'lower {lo} > upper {hi}')
         lower[i], upper[i] = max(lo, lower[i]), min(hi, upper[i])
-    raw = data.get('controllers')
-    if not isinstance(raw, list) or not raw:
-        raise RealConfigError(f'{where}: controllers: expected a non-empty list')
+        lim.finish()
     controllers: list[ControllerSpec] = []
     seen_project: dict[str, str] = {}
-    for i, c in enumerate(raw):
-        w = f'{where}: controllers[{i}]'
-        if not isinstance(c, dict) or 'name' not in c:
-            raise RealConfigError(f'{w}: expected a mapping with "name", "type", "joints"')
-        kind = c.get('type')
-        if kind not in CONTROLLER_TYPES:
-            raise RealConfigError(f'{w}.type: {kind!r} is not one of {CONTROLLER_TYPES}')
-        name = str(c['name']).strip('/')
-        topic = str(c.get('topic') or f'/{name}/' + ('joint_trajectory' if kind == 'joint_trajectory' else 'commands'))
+    for c in r.items('controllers', REQUIRED):
+        name = c.string('name').strip('/')
+        kind = c.string('type', choices=CONTROLLER_TYPES)
+        topic = c.string('topic', '') or f'/{name}/{"joint_trajectory" if kind == "joint_trajectory" else "commands"}'
         joints = []
-        for k, j in enumerate(c.get('joints') or []):
-            wj = f'{w}.joints[{k}]'
-            if not isinstance(j, dict) or 'driver' not in j or 'project' not in j:
-                raise RealConfigError(f'{wj}: expected {{driver: <name>, project: <name>[, scale, offset]}}')
-            if j['project'] not in names:
-                raise RealConfigError(f'{wj}.project: {j["project"]!r} is not a joint of robot {robot} '
-                                      f'(joints: {names})')
-            if j['project'] in seen_project:
-                raise RealConfigError(f'{wj}.project: {j["project"]!r} already mapped by {seen_project[j["project"]]}')
-            seen_project[j['project']] = name
-            scale = _num(j, 'scale', 1.0, wj)
+        for j in c.items('joints'):
+            project = j.string('project')
+            if project not in names:
+                raise j.fail('project', f'{project!r} is not a joint of robot {robot} (joints: {names})')
+            if project in seen_project:
+                raise j.fail('project', f'{project!r} already mapped by {seen_project[project]}')
+            seen_project[project] = name
+            scale = j.number('scale', 1.0)
             if scale == 0:
-                raise RealConfigError(f'{wj}.scale: must not be 0')
-            joints.append(JointLink(str(j['driver']), str(j['project']), scale, _num(j, 'offset', 0.0, wj)))
+                raise j.fail('scale', 'must not be 0')
+            joints.append(JointLink(j.string('driver'), project, scale, j.number('offset', 0.0)))
+            j.finish()
         if not joints:
-            raise RealConfigError(f'{w}.joints: expected at least one joint')
+            raise c.fail('joints', 'expected at least one joint')
         if len({j.driver for j in joints}) != len(joints):
-            raise RealConfigError(f'{w}.joints: a driver joint is listed twice')
-        tfs = _num(c, 'time_from_start', 0.0, w)
-        if tfs < 0:
-            raise RealConfigError(f'{w}.time_from_start: must be >= 0')
-        controllers.append(ControllerSpec(name, kind, topic, joints, tfs))
-    topics = data.get('joint_states_topics', ['/joint_states'])
-    if isinstance(topics, str):
-        topics = [topics]
-    if not isinstance(topics, list) or not topics:
-        raise RealConfigError(f'{where}: joint_states_topics: expected a list of topic names')
-    ct = _num(data, 'command_timeout', 0.2, where)
-    st = _num(data, 'state_timeout', 0.5, where)
-    if ct <= 0 or st <= 0:
-        raise RealConfigError(f'{where}: command_timeout and state_timeout must be positive')
-    md = _num(data, 'max_deviation', 0.35, where)
-    if md < 0:
-        raise RealConfigError(f'{where}: max_deviation must be >= 0 (0 disables the check)')
-    return RealBridgeConfig(path, str(robot), names, lower, upper, controllers, [str(t) for t in topics],
-                            ct, st, md)
+            raise c.fail('joints', 'a driver joint is listed twice')
+        controllers.append(ControllerSpec(name, kind, topic, joints, c.number('time_from_start', 0.0, minimum=0.0)))
+        c.finish()
+    if not controllers:
+        raise r.fail('controllers', 'expected a non-empty list')
+    if isinstance(r.raw('joint_states_topics'), str):                 # one topic without the list
+        topics = [r.string('joint_states_topics')]
+    else:
+        topics = r.strings('joint_states_topics', ['/joint_states'])
+    if not topics:
+        raise r.fail('joint_states_topics', 'expected a list of topic names')
+    cfg = RealBridgeConfig(path, str(robot), names, lower, upper, controllers, topics,
+                           r.number('command_timeout', 0.2, positive=True),
+                           r.number('state_timeout', 0.5, positive=True),
+                           r.number('max_deviation', 0.35, minimum=0.0))   # 0 disables the check
+    r.finish()
+    return cfg
 
 
 def real_config_path(name_or_path: str | Path) -> Path:

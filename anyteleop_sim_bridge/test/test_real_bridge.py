@@ -4,6 +4,9 @@ import math
 
 import numpy as np
 import pytest
+import yaml
+from anyteleop_core.config import ConfigError
+from anyteleop_core.paths import list_configs
 
 from anyteleop_sim_bridge.commands import Rejection, TrajectoryPoint
 from anyteleop_sim_bridge.real_bridge import (CommandForwarder, DriverState, RealConfigError, Watchdog,
@@ -41,7 +44,8 @@ def _state(cfg, value=0.0):
 
 
 def test_provided_real_configs_load():
-    for name in ('ur5_allegro', 'xarm7_allegro'):
+    assert {'ur5_allegro', 'xarm6_allegro', 'xarm7_allegro'} <= set(list_configs('real'))
+    for name in list_configs('real'):
         c = load_real_config(name)
         mapped = {j.project for ctl in c.controllers for j in ctl.joints}
         assert mapped == set(c.joint_names), f'{name}: every project joint is mapped'
@@ -54,14 +58,14 @@ def test_topics_follow_ros2_control_names(cfg):
 
 
 @pytest.mark.parametrize('mutate, needle', [
-    (lambda d: d['controllers'][0].update(type='effort'), "controllers[0].type: 'effort'"),
+    (lambda d: d['controllers'][0].update(type='effort'), "controllers[0].type: expected one of"),
     (lambda d: d['controllers'][0]['joints'][0].update(project='nope'), "'nope' is not a joint"),
     (lambda d: d['controllers'][1]['joints'][0].update(project='elbow_joint'), 'already mapped'),
     (lambda d: d['controllers'][1]['joints'][1].update(scale=0), 'scale: must not be 0'),
     (lambda d: d['limits'].update(nope={'lower': 0}), 'limits.nope'),
-    (lambda d: d.update(command_timeout=-1), 'must be positive'),
-    (lambda d: d.pop('robot'), 'missing key "robot"'),
-    (lambda d: d.update(extra=1), "unknown keys ['extra']"),
+    (lambda d: d.update(command_timeout=-1), 'command_timeout: must be > 0'),
+    (lambda d: d.pop('robot'), "missing key 'robot'"),
+    (lambda d: d.update(extra=1), "unknown key(s) ['extra']"),
 ])
 def test_config_errors_name_the_key(mutate, needle):
     d = copy.deepcopy(CFG)
@@ -69,6 +73,40 @@ def test_config_errors_name_the_key(mutate, needle):
     with pytest.raises(RealConfigError) as e:
         parse_real_config(d)
     assert needle in str(e.value)
+
+
+@pytest.mark.parametrize('mutate, key, message', [
+    # unknown keys
+    (lambda d: d['controllers'][0].update(topics='/x'), 'controllers[0]', "unknown key(s) ['topics']"),
+    (lambda d: d['controllers'][1]['joints'][2].update(sacle=2.0), 'controllers[1].joints[2]',
+     "unknown key(s) ['sacle']"),
+    (lambda d: d['limits']['elbow_joint'].update(uper=1.0), 'limits.elbow_joint', "unknown key(s) ['uper']"),
+    # wrong types and values
+    (lambda d: d['controllers'][1]['joints'][0].update(offset='zero'), 'controllers[1].joints[0].offset',
+     'expected a number'),
+    (lambda d: d['controllers'][0].update(time_from_start=float('nan')), 'controllers[0].time_from_start',
+     'expected a finite number'),
+    (lambda d: d.update(joint_states_topics=[1]), 'joint_states_topics', 'expected a list of strings'),
+    (lambda d: d.update(max_deviation=-0.1), 'max_deviation', 'must be >= 0'),
+    (lambda d: d.update(controllers={'name': 'x'}), 'controllers', 'expected a list'),
+    # missing required keys
+    (lambda d: d['controllers'][0]['joints'][0].pop('driver'), 'controllers[0].joints[0]', "missing key 'driver'"),
+    (lambda d: d['controllers'][1].pop('type'), 'controllers[1]', "missing key 'type'"),
+    (lambda d: d.pop('controllers'), '', "missing key 'controllers'"),
+])
+def test_config_errors_start_with_file_and_key(tmp_path, mutate, key, message):
+    d = copy.deepcopy(CFG)
+    mutate(d)
+    p = tmp_path / 'real.yaml'
+    p.write_text(yaml.safe_dump(d))
+    with pytest.raises(RealConfigError) as e:
+        load_real_config(p)
+    assert isinstance(e.value, ConfigError)
+    assert str(e.value).startswith(f'{p}: {key}: ' if key else f'{p}: ') and message in str(e.value), str(e.value)
+
+
+def test_one_joint_states_topic_without_a_list(tmp_path):
+    assert parse_real_config({**copy.deepcopy(CFG), 'joint_states_topics': '/js'}).joint_states_topics == ['/js']
 
 
 def test_commands_are_reordered_converted_and_clamped(cfg):
