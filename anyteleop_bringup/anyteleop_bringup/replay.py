@@ -1,12 +1,15 @@
 """Offline re-targeting: a recorded operator hand replayed onto another arm-hand robot (no rclpy).
 
 The recorded ``/<operator>/operator_hand`` stream (the fused human hand) goes
-through the same retargeting (anyteleop_retargeting) and motion generation
-(anyteleop_motion) code the live graph runs, on a simulated clock, as fast as
-the CPU allows, and a new bag is written with, for the new robot:
-``<robot_ns>/hand_target``, ``<robot_ns>/wrist_target``, ``<robot_ns>/joint_command``
+through the pipeline ``retargeting_node`` runs (anyteleop_retargeting.pipeline:
+the same checks, rejections, retargeting and wrist mapping) and the motion
+generator ``motion_node`` runs (anyteleop_motion), on a simulated clock, as fast
+as the CPU allows, and a new bag is written with, for the new robot:
+``<robot_ns>/hand_target``, ``<robot_ns>/wrist_target`` (one each per frame the
+pipeline accepts, as the live node publishes them), ``<robot_ns>/joint_command``
 and ``<robot_ns>/joint_states`` (the commanded state, i.e. a kinematic replay),
-plus the original operator hand messages (byte for byte).
+plus the original operator hand messages (byte for byte). Targets the motion
+generator refuses (as ``motion_node`` would) are counted in ``motion_rejected``.
 
     anyteleop replay bags/demo_x --robot xarm7_allegro --out bags/demo_x_xarm7
 """
@@ -19,19 +22,23 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from tqdm import tqdm
 
 from anyteleop_core.bag import BagWriter, read_bag
-from anyteleop_core.robots import project_root
-from anyteleop_core.transforms import matrix_to_quat, quat_to_matrix
-
-STATE_LOST, STATE_REACQUIRED = 0, 2          # anyteleop_msgs/OperatorHand
+from anyteleop_core.paths import config_path
+from anyteleop_core.transforms import matrix_to_quat
+from anyteleop_motion.generator import MotionGenerator
+from anyteleop_motion.targets import TargetRejected
+from anyteleop_retargeting.pipeline import LOST, HandInput, HandPipeline, Rejection
+from anyteleop_retargeting.wrist_mapping import PARAMETERS
 
 
 @dataclass
 class ReplayStats:
     hands: int
-    accepted: int
-    rejected: int
+    accepted: int              # frames the pipeline turned into targets
+    rejected: int              # frames it rejected (lost frames are neither)
+    motion_rejected: int       # targets the motion generator refused
     cycles: int
     duration_s: float          # recorded time span
     wall_s: float              # time the replay took
@@ -42,19 +49,11 @@ class ReplayStats:
         return self.duration_s / self.wall_s if self.wall_s > 0 else math.inf
 
 
-def wrist_mapping_defaults() -> dict:
-    """The retargeting node's wrist-mapping defaults (config/nodes/retargeting_node.yaml)."""
-    from anyteleop_retargeting.wrist_mapping import config_kwargs
-    data = yaml.safe_load((project_root() / 'config' / 'nodes' / 'retargeting_node.yaml').read_text())
-    return config_kwargs(data['/**']['ros__parameters'])
-
-
-def _pose_matrix(pose) -> np.ndarray:
-    T = np.eye(4)
-    o = pose.orientation
-    T[:3, :3] = quat_to_matrix(np.array([o.x, o.y, o.z, o.w]))
-    T[:3, 3] = (pose.position.x, pose.position.y, pose.position.z)
-    return T
+def wrist_mapping_parameters() -> dict:
+    """The retargeting node's wrist-mapping parameters in config/nodes/retargeting_node.yaml."""
+    data = yaml.safe_load(config_path('nodes', 'retargeting_node').read_text())
+    params = data['/**']['ros__parameters']
+    return {name: params[name] for name in PARAMETERS if name in params}
 
 
 class _Out:
@@ -109,45 +108,31 @@ class _Out:
 def replay(in_bag: str | Path, out_bag: str | Path, robot: str, operator_ns: str = '/operator0',
            robot_ns: str = '/robot0', storage: str = 'mcap', wrist_mapping: dict | None = None,
            progress: bool = True) -> ReplayStats:
-    """Replay the operator hand of ``in_bag`` onto ``robot`` (a config/robots name); write ``out_bag``."""
-    from anyteleop_motion.generator import MotionGenerator
-    from anyteleop_motion.targets import TargetRejected
-    from anyteleop_retargeting.config import load_config, resolve_hand
-    from anyteleop_retargeting.retargeter import Retargeter
-    from anyteleop_retargeting.wrist_mapping import WristMapper, WristMappingConfig
+    """Replay the operator hand of ``in_bag`` onto ``robot`` (a config/robots name); write ``out_bag``.
 
+    ``wrist_mapping``: retargeting_node wrist-mapping parameter values (default: its params file)."""
     t_wall = time.perf_counter()
     topic = f'{operator_ns.rstrip("/")}/operator_hand'
     hands = read_bag(in_bag).get(topic, [])
     raw = read_bag(in_bag, deserialize=False).get(topic, [])
     if not hands:
         raise ValueError(f'{in_bag}: no {topic} messages to replay')
-    target = resolve_hand(robot=robot)
-    retargeter = Retargeter(load_config(target.config_path))
-    mapper = WristMapper(WristMappingConfig(wrist_to_root=retargeter.config.wrist_to_root,
-                                            **(wrist_mapping or wrist_mapping_defaults())))
+    pipe = HandPipeline.for_robot(robot=robot, wrist=wrist_mapping or wrist_mapping_parameters())
     gen = MotionGenerator(robot)
     gen.start(gen.robot.home)
-    base_frame = f'{robot_ns.strip("/")}/{target.base_link or target.spec.root_link}'
+    base_frame = pipe.base_frame(robot_ns)
 
     writer = BagWriter(out_bag, storage)
     writer.add_topic(topic, 'anyteleop_msgs/msg/OperatorHand')
     out = _Out(writer, robot_ns)
 
-    def stamp_of(m) -> float:
-        return m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
-
-    items = sorted(zip((stamp_of(m) for _, m in hands), (m for _, m in hands), raw), key=lambda x: x[0])
-    t = items[0][0]
+    items = sorted(zip((HandInput.from_message(m) for _, m in hands), raw), key=lambda x: x[0].stamp)
+    t = items[0][0].stamp
     dt = gen.dt
-    accepted = rejected = cycles = 0
-    tracking = False
-    bar = None
-    if progress:
-        from tqdm import tqdm
-        bar = tqdm(total=len(items), desc=f'replay onto {robot}', unit='frame')
-    for stamp, msg, (bag_ns, data) in items:
-        while t < stamp:                               # 120 Hz cycles up to this frame
+    accepted = rejected = motion_rejected = cycles = 0
+    bar = tqdm(total=len(items), desc=f'replay onto {robot}', unit='frame') if progress else None
+    for hand, (bag_ns, data) in items:
+        while t < hand.stamp:                          # 120 Hz cycles up to this frame
             cmd = gen.step(t)
             gen.set_measured(cmd.state.q)
             out.command(t, gen.joint_names, cmd.state.q, cmd.state.v, cmd.state.a, dt)
@@ -157,29 +142,24 @@ def replay(in_bag: str | Path, out_bag: str | Path, robot: str, operator_ns: str
         writer.write(topic, data, bag_ns)          # the operator hand as recorded
         if bar is not None:
             bar.update(1)
-        if msg.state == STATE_LOST:
-            tracking = False
+        res = pipe.process(hand)
+        if isinstance(res, Rejection):
+            rejected += res.reason != LOST
             continue
-        kp = np.asarray(msg.keypoints_wrist, dtype=float)
-        if retargeter.check(kp) is not None:
-            rejected += 1
-            continue
-        try:
-            res = retargeter.retarget(kp, (msg.handedness or 'right').lower())
-            T_base = mapper.map(_pose_matrix(msg.wrist_pose), reanchor=msg.state == STATE_REACQUIRED or not tracking,
-                                stamp=stamp)
-            gen.set_hand_target(retargeter.joint_names, res.q, t)
-            q = matrix_to_quat(T_base[:3, :3])
-            gen.set_wrist_target(T_base[:3, 3], q, stamp, t)
-        except (ValueError, TargetRejected):
-            rejected += 1
-            continue
-        tracking = True
         accepted += 1
-        out.joint_state('hand_target', stamp, retargeter.joint_names, res.q)
-        out.wrist(stamp, base_frame, T_base)
+        out.joint_state('hand_target', res.stamp, pipe.joint_names, res.q)
+        out.wrist(res.stamp, base_frame, res.wrist)
+        try:
+            gen.set_hand_target(pipe.joint_names, res.q, t)
+        except TargetRejected:
+            motion_rejected += 1
+        try:
+            gen.set_wrist_target(res.wrist[:3, 3], matrix_to_quat(res.wrist[:3, :3]), res.stamp, t)
+        except TargetRejected:
+            motion_rejected += 1
     if bar is not None:
         bar.close()
     writer.close()
-    return ReplayStats(len(items), accepted, rejected, cycles, items[-1][0] - items[0][0],
-                       time.perf_counter() - t_wall, list(gen.joint_names))
+    return ReplayStats(hands=len(items), accepted=accepted, rejected=rejected, motion_rejected=motion_rejected,
+                       cycles=cycles, duration_s=items[-1][0].stamp - items[0][0].stamp,
+                       wall_s=time.perf_counter() - t_wall, joint_names=list(gen.joint_names))

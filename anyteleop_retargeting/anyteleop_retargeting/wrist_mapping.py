@@ -1,6 +1,8 @@
 """Operator wrist pose -> target pose of the robot hand's root link in the robot base frame (no rclpy).
 
     R_bo, s, offset, box          operator->base rotation, workspace scale, offset, workspace box
+                                  (the box is the robot config's ``motion.workspace``, the one the motion
+                                  generator clamps into; without a box, nothing is clamped)
     R_wr                          the hand root frame's rotation in the human wrist frame
 
 absolute mode:  p = clamp(R_bo (s p_ow) + offset),   R = R_bo R_ow R_wr
@@ -28,8 +30,8 @@ class WristMappingConfig:
     operator_to_base_rpy: tuple = (-np.pi / 2, 0.0, np.pi / 2)   # base x = -cam z, y = cam x, z = -cam y
     offset: tuple = (0.4, 0.0, 0.4)
     scale: float = 1.0
-    workspace_min: tuple = (0.15, -0.5, 0.05)
-    workspace_max: tuple = (0.75, 0.5, 0.8)
+    workspace_min: tuple | None = None            # the robot config's motion.workspace (both or neither)
+    workspace_max: tuple | None = None
     home_position: tuple = (0.4, 0.0, 0.4)
     home_rpy: tuple = (0.0, np.pi / 2, 0.0)
     wrist_to_root: np.ndarray = field(default_factory=lambda: np.eye(3))
@@ -42,24 +44,29 @@ class WristMappingConfig:
             raise ValueError(f"wrist mapping mode must be 'relative' or 'absolute', got {self.mode!r}")
         if not self.scale > 0:
             raise ValueError(f'workspace scale must be > 0, got {self.scale}')
+        if (self.workspace_min is None) != (self.workspace_max is None):
+            raise ValueError('set both workspace_min and workspace_max, or neither')
         for name in ('operator_to_base_rpy', 'offset', 'workspace_min', 'workspace_max', 'home_position', 'home_rpy'):
             v = getattr(self, name)
+            if v is None and name.startswith('workspace_'):
+                continue
             if len(v) != 3 or not np.all(np.isfinite(np.asarray(v, dtype=float))):
                 raise ValueError(f'{name} must be 3 finite numbers, got {list(v)}')
         for name in ('reanchor_after_s', 'reanchor_max_jump_m', 'reanchor_max_jump_deg'):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f'{name} must be a finite number >= 0, got {v}')
-        if np.any(np.asarray(self.workspace_min) > np.asarray(self.workspace_max)):
+        if self.workspace_min is not None and np.any(np.asarray(self.workspace_min) > np.asarray(self.workspace_max)):
             raise ValueError(f'workspace_min {list(self.workspace_min)} exceeds workspace_max '
                              f'{list(self.workspace_max)}')
 
 
-#: retargeting_node parameter name -> WristMappingConfig field (config/nodes/retargeting_node.yaml)
+#: retargeting_node parameter name -> WristMappingConfig field (config/nodes/retargeting_node.yaml); the
+#: workspace box is no parameter: it is the robot config's ``motion.workspace``
 PARAMETERS = {'wrist_mode': 'mode', 'operator_to_base_rpy': 'operator_to_base_rpy', 'operator_offset': 'offset',
-              'workspace_scale': 'scale', 'workspace_min': 'workspace_min', 'workspace_max': 'workspace_max',
-              'home_position': 'home_position', 'home_rpy': 'home_rpy', 'reanchor_after_s': 'reanchor_after_s',
-              'reanchor_max_jump_m': 'reanchor_max_jump_m', 'reanchor_max_jump_deg': 'reanchor_max_jump_deg'}
+              'workspace_scale': 'scale', 'home_position': 'home_position', 'home_rpy': 'home_rpy',
+              'reanchor_after_s': 'reanchor_after_s', 'reanchor_max_jump_m': 'reanchor_max_jump_m',
+              'reanchor_max_jump_deg': 'reanchor_max_jump_deg'}
 
 
 def parameter_defaults() -> dict:
@@ -88,8 +95,8 @@ class WristMapper:
         self.cfg = cfg
         self.R_bo = rpy_to_matrix(*cfg.operator_to_base_rpy)
         self.R_wr = np.asarray(cfg.wrist_to_root, dtype=float)
-        self.lo = np.asarray(cfg.workspace_min, dtype=float)
-        self.hi = np.asarray(cfg.workspace_max, dtype=float)
+        self.lo = None if cfg.workspace_min is None else np.asarray(cfg.workspace_min, dtype=float)
+        self.hi = None if cfg.workspace_max is None else np.asarray(cfg.workspace_max, dtype=float)
         self.home = make_transform(rpy_to_matrix(*cfg.home_rpy), self.clamp(np.asarray(cfg.home_position, float)))
         self.last: np.ndarray | None = None
         self._anchor_op: np.ndarray | None = None
@@ -99,7 +106,7 @@ class WristMapper:
         self._last_stamp: float | None = None
 
     def clamp(self, p: np.ndarray) -> np.ndarray:
-        return np.minimum(np.maximum(p, self.lo), self.hi)
+        return p if self.lo is None else np.minimum(np.maximum(p, self.lo), self.hi)
 
     def reset(self) -> None:
         self.last = None
@@ -112,7 +119,7 @@ class WristMapper:
         self.anchors += 1
 
     def map(self, T_op_wrist: np.ndarray, reanchor: bool = False, stamp: float | None = None) -> np.ndarray:
-        """4x4 target pose of the hand root in the base frame; the position always inside the box.
+        """4x4 target pose of the hand root in the base frame; the position always inside the box (if any).
 
         ``reanchor``: tracking resumes with this frame (relative mode); ``stamp`` (s): its capture
         time, which lets a short gap keep the anchor (see the module doc); without it every

@@ -80,7 +80,15 @@ def test_without_stamps_every_resumption_re_anchors():
     assert np.allclose(m.map(pose([0.03, 0.0, 0.5]), reanchor=True), before) and m.anchors == 2
 
 
-@pytest.mark.parametrize('kw', [dict(mode='teleport'), dict(scale=0.0), dict(workspace_min=(1, 1, 1)),
+def test_without_a_box_nothing_is_clamped():
+    m = WristMapper(WristMappingConfig(mode='absolute', offset=(0, 0, 0)))
+    assert np.allclose(m.map(pose([10.0, -10.0, -10.0]))[:3, 3], m.R_bo @ [10.0, -10.0, -10.0])
+
+
+@pytest.mark.parametrize('kw', [dict(mode='teleport'), dict(scale=0.0),
+                                dict(workspace_min=(1, 1, 1), workspace_max=(0.5, 2, 2)),
+                                dict(workspace_min=(0, 0, 0)),
+                                dict(workspace_min=(0, 0, 0), workspace_max=(1, 1, 1, 1)),
                                 dict(offset=(0, np.nan, 0)), dict(reanchor_after_s=-1.0),
                                 dict(reanchor_max_jump_m=np.inf)])
 def test_bad_mapping_config(kw):

@@ -10,8 +10,6 @@
     operator_to_base_rpy: [-1.5707963267948966, 0.0, 1.5707963267948966]   # base x = -cam z, y = cam x, z = -cam y
     operator_offset: [0.4, 0.0, 0.4]     # absolute mode: base position of the operator frame origin (m)
     workspace_scale: 1.0                 # operator motion (m) -> robot motion (m)
-    workspace_min: [0.15, -0.5, 0.05]    # wrist target box in the base frame (m)
-    workspace_max: [0.75, 0.5, 0.8]
     home_position: [0.4, 0.0, 0.4]       # relative mode: the target before the first anchor
     home_rpy: [0.0, 1.5707963267948966, 0.0]   # fingers along base +x, palm down
     reanchor_after_s: 2.0                # relative mode: a tracking gap shorter than this keeps the anchor ...
