@@ -14,24 +14,29 @@ FPS = 30.0
 N = 240            # 8 s of the recorded hand
 
 
-def make_operator_bag(path):
-    kp = np.load(shared_data('human_joint_right.npz'))['keypoints'][:N]
+def make_operator_bag(path, n=N, bad=None):
+    """``n`` frames; ``bad``: frame index -> what is wrong with it (quaternion, keypoints, handedness, lost)."""
+    bad = bad or {}
+    kp = np.load(shared_data('human_joint_right.npz'))['keypoints'][:n]
     w = BagWriter(path, 'mcap')
     ts = w.typestore
     w.add_topic('/operator0/operator_hand', 'anyteleop_msgs/msg/OperatorHand')
     T = ts.types
     wrist = []
-    for i in range(N):
+    for i in range(n):
         t = 1000.0 + i / FPS
         # the operator's wrist moves 10 cm sideways (camera x) and back, rotating slightly
-        p = np.array([0.1 * np.sin(np.pi * i / N), 0.0, 0.5])
-        q = matrix_to_quat(so3_exp([0.0, 0.0, 0.3 * np.sin(np.pi * i / N)]) @ so3_exp([np.pi / 2, 0, 0]))
+        p = np.array([0.1 * np.sin(np.pi * i / n), 0.0, 0.5])
+        q = matrix_to_quat(so3_exp([0.0, 0.0, 0.3 * np.sin(np.pi * i / n)]) @ so3_exp([np.pi / 2, 0, 0]))
         wrist.append(p)
+        if bad.get(i) == 'quaternion':
+            q = 2.0 * q                                  # finite, but not a unit quaternion
+        keypoints = np.full(63, np.nan) if bad.get(i) == 'keypoints' else kp[i].reshape(-1).astype(np.float64)
         msg = T['anyteleop_msgs/msg/OperatorHand'](
             header=T['std_msgs/msg/Header'](stamp=T['builtin_interfaces/msg/Time'](
                 sec=int(t), nanosec=int(round((t % 1) * 1e9))), frame_id='operator0/operator'),
-            operator_id='operator0', handedness='right', state=2 if i == 0 else 1,
-            keypoints_wrist=kp[i].reshape(-1).astype(np.float64),
+            operator_id='operator0', handedness='both' if bad.get(i) == 'handedness' else 'right',
+            state=2 if i == 0 else 0 if bad.get(i) == 'lost' else 1, keypoints_wrist=keypoints,
             wrist_pose=T['geometry_msgs/msg/Pose'](
                 position=T['geometry_msgs/msg/Point'](x=p[0], y=p[1], z=p[2]),
                 orientation=T['geometry_msgs/msg/Quaternion'](x=q[0], y=q[1], z=q[2], w=q[3])),
@@ -72,3 +77,17 @@ def test_replay_onto_another_robot(tmp_path, robot):
     moved = wt - wt[0]
     assert np.ptp(moved, axis=0).max() == pytest.approx(0.1, abs=0.03)
     assert abs(np.corrcoef(moved[:, np.argmax(np.ptp(moved, axis=0))], wrist[:, 0] - wrist[0, 0])[0, 1]) > 0.95
+
+
+@pytest.mark.slow
+def test_replay_rejects_the_frames_the_node_rejects(tmp_path):
+    """The retargeting node's pipeline: a quaternion of norm 2, NaN keypoints and a wrong handedness are rejected,
+    a lost frame is held (neither accepted nor rejected); each accepted frame gives one pair of targets."""
+    n = 60
+    make_operator_bag(tmp_path / 'in', n, {10: 'quaternion', 20: 'keypoints', 30: 'handedness', 40: 'lost'})
+    st = replay(tmp_path / 'in', tmp_path / 'out', 'xarm7_allegro', progress=False)
+    assert (st.hands, st.accepted, st.rejected, st.motion_rejected) == (n, n - 4, 3, 0)
+    out = read_bag(tmp_path / 'out')
+    assert len(out['/robot0/hand_target']) == len(out['/robot0/wrist_target']) == n - 4
+    wt = np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z] for _, m in out['/robot0/wrist_target']])
+    assert np.all(np.isfinite(wt))
