@@ -9,7 +9,8 @@
 #      dependencies (requirements*.txt, constraints.txt).
 #   3. The ROS wheels' cmake exports fixed for this venv, anyteleop_msgs
 #      built with rosidl and installed into the venv prefix.
-#   4. The ament_python packages installed editable.
+#   4. The ament_python packages installed editable (config/ and robots/ are then
+#      read from this source tree: anyteleop_core/anyteleop_core/paths.py).
 #
 # Every step records a stamp (hash of its inputs) under .venv/.stamps and is
 # skipped when its inputs did not change: a re-run with nothing changed takes
