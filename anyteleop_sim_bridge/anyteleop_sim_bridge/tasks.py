@@ -36,8 +36,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pybullet as pb
 
+from anyteleop_core.config import Reader
+from anyteleop_core.scenes import SceneConfigError, parse_randomization
 from anyteleop_core.transforms import quat_to_matrix
-from anyteleop_core.scenes import SceneConfigError, parse_pose, parse_randomization
 
 from anyteleop_sim_bridge import objects as obj
 
@@ -52,45 +53,27 @@ class TaskStatus:
     detail: str
 
 
-def _num(params: dict, key: str, default: float, where: str) -> float:
-    try:
-        v = float(params.get(key, default))
-    except (TypeError, ValueError) as e:
-        raise SceneConfigError(f'{where}.{key}: expected a number, got {params.get(key)!r}') from e
-    if not math.isfinite(v):
-        raise SceneConfigError(f'{where}.{key}: must be finite')
-    return v
-
-
 class Task:
+    """A task reads its keys of the scene's ``task:`` section from ``r`` (:func:`make_task` rejects the
+    keys no task read)."""
     name = 'none'
-    keys: tuple[str, ...] = ()
 
-    def __init__(self, params: dict[str, Any], sim: 'Simulation') -> None:
+    def __init__(self, r: Reader, sim: 'Simulation') -> None:
         self.sim = sim
-        self.params = params
-        self.where = f'{sim.spec.path or sim.spec.name}: task'
-        unknown = set(params) - set(self.keys) - {'type'}
-        if unknown:
-            raise SceneConfigError(f'{self.where}: unknown keys {sorted(unknown)} for task {self.name!r} '
-                                   f'(known: {sorted(self.keys)})')
+        self.r = r
 
     def _object(self, key: str = 'object', kind: tuple[str, ...] | None = None) -> str:
-        name = self.params.get(key)
-        if name is None:
-            raise SceneConfigError(f'{self.where}: missing key {key!r} (an object name)')
+        name = self.r.string(key)
         if name not in self.sim.objects:
-            raise SceneConfigError(f'{self.where}.{key}: no object {name!r} in the scene '
-                                   f'(objects: {sorted(self.sim.objects)})')
+            raise self.r.fail(key, f'no object {name!r} in the scene (objects: {sorted(self.sim.objects)})')
         if kind and self.sim.objects[name].spec.kind not in kind:
-            raise SceneConfigError(f'{self.where}.{key}: object {name!r} must be a {" or ".join(kind)}')
+            raise self.r.fail(key, f'object {name!r} must be a {" or ".join(kind)}')
         return name
 
     def _robot(self, key: str) -> str:
-        name = self.params.get(key)
+        name = self.r.string(key)
         if name not in self.sim.robots:
-            raise SceneConfigError(f'{self.where}.{key}: {name!r} is not a robot of the scene '
-                                   f'(robots: {sorted(self.sim.robots)})')
+            raise self.r.fail(key, f'{name!r} is not a robot of the scene (robots: {sorted(self.sim.robots)})')
         return name
 
     def reset(self, rng: np.random.Generator) -> None:
@@ -112,12 +95,11 @@ class Task:
 class _TargetMixin:
     """A randomised target position with a visual-only marker (published as ``target``)."""
 
-    def _init_target(self, params: dict, where: str, default_xyz) -> None:
-        t = params.get('target') or {}
-        if not isinstance(t, dict):
-            raise SceneConfigError(f'{where}.target: expected {{xyz, randomize}}')
-        self.nominal_target = np.array(parse_pose({'xyz': t.get('xyz', default_xyz)}, f'{where}.target').xyz)
-        self.target_random = parse_randomization(t.get('randomize'), f'{where}.target.randomize')
+    def _init_target(self, r: Reader, default_xyz: tuple[float, float, float]) -> None:
+        t = r.sub('target')                                # {xyz, randomize}
+        self.nominal_target = np.array(t.vec('xyz', 3, default_xyz))
+        self.target_random = parse_randomization(t.raw('randomize'), t.name('randomize'))
+        t.finish()
         self.target = self.nominal_target.copy()
         sim = self.sim                                     # type: ignore[attr-defined]
         path = obj.write_urdf(obj.marker_urdf(0.015, (0.1, 0.9, 0.1, 0.5), 'target'), 'target')
@@ -136,13 +118,12 @@ class _TargetMixin:
 
 class RelocateTask(_TargetMixin, Task):
     name = 'relocate'
-    keys = ('object', 'target', 'success_radius')
 
-    def __init__(self, params, sim) -> None:
-        super().__init__(params, sim)
+    def __init__(self, r, sim) -> None:
+        super().__init__(r, sim)
         self.object = self._object()
-        self.radius = _num(params, 'success_radius', 0.03, self.where)
-        self._init_target(params, self.where, (0.45, 0.0, 0.2))
+        self.radius = r.number('success_radius', 0.03, positive=True)
+        self._init_target(r, (0.45, 0.0, 0.2))
         self._start_dist = 1.0
 
     def reset(self, rng) -> None:
@@ -165,13 +146,12 @@ class RelocateTask(_TargetMixin, Task):
 
 class FlipMugTask(Task):
     name = 'flip_mug'
-    keys = ('object', 'upright_tolerance_deg', 'rest_tolerance')
 
-    def __init__(self, params, sim) -> None:
-        super().__init__(params, sim)
+    def __init__(self, r, sim) -> None:
+        super().__init__(r, sim)
         self.object = self._object(kind=('mug', 'cylinder'))
-        self.tolerance = math.radians(_num(params, 'upright_tolerance_deg', 15.0, self.where))
-        self.rest_tolerance = _num(params, 'rest_tolerance', 0.01, self.where)
+        self.tolerance = math.radians(r.number('upright_tolerance_deg', 15.0, positive=True, maximum=180.0))
+        self.rest_tolerance = r.number('rest_tolerance', 0.01, positive=True)
         spec = sim.objects[self.object].spec
         height = float(spec.params.get('height', spec.params.get('length', 0.10)))
         table_top = 0.0
@@ -196,16 +176,15 @@ class FlipMugTask(Task):
 
 class OpenDoorTask(Task):
     name = 'open_door'
-    keys = ('object', 'latch_release', 'open_angle', 'lever_spring', 'hinge_friction', 'latch_torque')
 
-    def __init__(self, params, sim) -> None:
-        super().__init__(params, sim)
+    def __init__(self, r, sim) -> None:
+        super().__init__(r, sim)
         self.object = self._object(kind=('door',))
-        self.latch_release = _num(params, 'latch_release', 0.6, self.where)
-        self.open_angle = _num(params, 'open_angle', 0.5, self.where)
-        self.lever_spring = _num(params, 'lever_spring', 0.4, self.where)
-        self.hinge_friction = _num(params, 'hinge_friction', 0.2, self.where)
-        self.latch_torque = _num(params, 'latch_torque', 60.0, self.where)
+        self.latch_release = r.number('latch_release', 0.6, positive=True)
+        self.open_angle = r.number('open_angle', 0.5, positive=True)
+        self.lever_spring = r.number('lever_spring', 0.4, minimum=0.0)
+        self.hinge_friction = r.number('hinge_friction', 0.2, minimum=0.0)
+        self.latch_torque = r.number('latch_torque', 60.0, minimum=0.0)
         body = sim.objects[self.object].body
         self.body = body
         joints = {pb.getJointInfo(body, j, physicsClientId=sim.client)[1].decode(): j
@@ -274,18 +253,17 @@ class OpenDoorTask(Task):
 
 class HandoverTask(_TargetMixin, Task):
     name = 'handover'
-    keys = ('object', 'giver', 'receiver', 'target', 'success_radius', 'min_height')
 
-    def __init__(self, params, sim) -> None:
-        super().__init__(params, sim)
+    def __init__(self, r, sim) -> None:
+        super().__init__(r, sim)
         self.object = self._object()
         self.giver = self._robot('giver')
         self.receiver = self._robot('receiver')
         if self.giver == self.receiver:
-            raise SceneConfigError(f'{self.where}: giver and receiver must be different robots')
-        self.radius = _num(params, 'success_radius', 0.05, self.where)
-        self.min_height = _num(params, 'min_height', 0.05, self.where)
-        self._init_target(params, self.where, (0.0, 0.3, 0.2))
+            raise r.fail('receiver', 'giver and receiver must be different robots')
+        self.radius = r.number('success_radius', 0.05, positive=True)
+        self.min_height = r.number('min_height', 0.05, minimum=0.0)
+        self._init_target(r, (0.0, 0.3, 0.2))
         self._start_dist = 1.0
 
     def reset(self, rng) -> None:
@@ -316,8 +294,8 @@ TASKS: dict[str, type[Task]] = {t.name: t for t in (Task, RelocateTask, FlipMugT
 
 
 def make_task(params: dict[str, Any], sim: 'Simulation') -> Task:
-    kind = str(params.get('type', 'none'))
-    if kind not in TASKS:
-        raise SceneConfigError(f'{sim.spec.path or sim.spec.name}: task.type {kind!r} is unknown '
-                               f'(known: {sorted(TASKS)})')
-    return TASKS[kind](params, sim)
+    """The task of a scene's ``task:`` section (``type`` one of TASKS); a key the task does not read is an error."""
+    r = Reader(params, 'task', sim.spec.path or sim.spec.name, SceneConfigError)
+    task = TASKS[r.string('type', 'none', choices=sorted(TASKS))](r, sim)
+    r.finish()
+    return task
