@@ -47,8 +47,7 @@ _MIRROR_X = np.diag([-1.0, 1.0, 1.0])
 
 def hand_orientation(pronation: float = 0.0, flexion: float = 0.0, deviation: float = 0.0) -> np.ndarray:
     """World rotation of the wrist frame from angles in degrees relative to ``R_NEUTRAL``."""
-    from anyteleop_detection.synthetic.hand_model import _rx, _ry, _rz
-    return R_NEUTRAL @ _rz(np.radians(pronation)) @ _ry(np.radians(flexion)) @ _rx(np.radians(deviation))
+    return R_NEUTRAL @ hm._rz(np.radians(pronation)) @ hm._ry(np.radians(flexion)) @ hm._rx(np.radians(deviation))
 
 
 def mirror_pose(T_world_wrist: np.ndarray) -> np.ndarray:
