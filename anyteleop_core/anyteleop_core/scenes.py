@@ -1,100 +1,97 @@
-"""Task scene files (``config/scenes/<name>.yaml``): parsing with errors naming file and key (pure).
+"""Task scene files (``config/scenes/<name>.yaml``): the environment of the robots (pure).
 
-The one parser of the format: the simulation (anyteleop_sim_bridge) builds
-its world from it, the web viewer (anyteleop_web.scene_config) draws the
-same ``robots``, ``table`` and ``objects``. A scene file::
+The one parser of the format, read through :class:`anyteleop_core.config.Reader`
+(typed fields, unknown keys rejected, errors naming file and key). The
+simulation (anyteleop_sim_bridge) builds its world from it, the web viewer
+(anyteleop_web) draws the same ``robots``, ``table`` and ``objects``, and the
+motion node takes its collision world from it (:func:`static_solids_in_base`).
+A scene file::
 
+    description: what the scene is for
     physics: {rate_hz: 240, solver_iterations: 50, gravity: [0, 0, -9.81]}
-    table: {shape: box, size: [1.0, 1.4, 0.05], pose: {xyz: [0.45, 0, -0.025]}, friction: 0.8}
+    table: {shape: box, size: [1.0, 1.4, 0.05], pose: {xyz: [0.45, 0, -0.025]}, friction: 0.8,
+            rgba: [0.55, 0.42, 0.3]}         # shape (only box), friction and rgba optional
     robots:
       - name: robot0                 # the ROS namespace of the robot's topics
         robot: ur5_allegro           # config/robots/<name>.yaml (or a path)
-        base: {xyz: [0, 0, 0], rpy: [0, 0, 0]}
+        base: {xyz: [0, 0, 0], rpy: [0, 0, 0]}   # the robot's base link (its URDF root) in the world
         home: {shoulder_pan_joint: -0.7, ...}   # optional, overrides the robot config's home
+        self_collision: false        # optional, pybullet self-collision of the simulated body
     objects:
       - name: can
-        shape: cylinder              # box | cylinder | sphere (what a viewer draws)
+        shape: cylinder              # box (size: [x, y, z]) | cylinder (radius, length; along z) | sphere (radius)
         radius: 0.03
         length: 0.12
         mass: 0.1
         friction: 1.0
+        rgba: [0.2, 0.5, 0.8, 1.0]   # optional, [r, g, b] or [r, g, b, a] in 0..1
         pose: {xyz: [0.5, 0.0, 0.06], rpy: [0, 0, 0]}
         randomize: {x: [-0.04, 0.04], y: [-0.05, 0.05], yaw: [-3.1416, 3.1416]}   # added to pose
+        fixed: false                 # true: a static body (a wall, a shelf), never randomised
+        visual_only: false           # true: drawn, no collision (a marker)
       - name: mug
-        model: mug                   # an authored model (mug, door) instead of a primitive
+        model: mug                   # an authored model (mug, door) instead of a primitive; its own keys
+        shape: cylinder              # optional: what a viewer draws for the model
         ...
     task:
       type: relocate                 # relocate | flip_mug | open_door | handover | none
       ...                            # the task's own keys (anyteleop_sim_bridge.tasks)
 
+One pose grammar: ``{xyz: [..], rpy: [..]}`` (:class:`anyteleop_core.config.Pose`).
 World frame ``world``: z up, metres, the table top at z = 0 in the provided scenes.
+
+Static geometry (:func:`static_solids`): the table and every ``fixed``
+primitive object that is not ``visual_only``. Movable objects are not part of
+it, nor are authored models (the door's frame is fixed but placed anew by its
+randomisation each episode).
 """
 from __future__ import annotations
 
-import math
+import dataclasses
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from anyteleop_core.config import REQUIRED, ConfigError, Pose, Reader, read_config
 from anyteleop_core.paths import config_path, list_configs
-from anyteleop_core.config import read_yaml
+from anyteleop_core.transforms import matrix_to_rpy
 
 SHAPES = ('box', 'cylinder', 'sphere')
 MODELS = ('mug', 'door')
 RANDOM_KEYS = ('x', 'y', 'z', 'roll', 'pitch', 'yaw')
+MIN_PHYSICS_RATE_HZ = 240.0
+_NAME = re.compile(r'^[A-Za-z_][A-Za-z0-9_]*$')
+
+__all__ = ['MODELS', 'RANDOM_KEYS', 'SHAPES', 'ObjectSpec', 'PhysicsSpec', 'Pose', 'Randomization', 'RobotSpec',
+           'SceneConfigError', 'SceneSpec', 'Shape', 'Solid', 'TableSpec', 'list_scenes', 'load_scene',
+           'override_robots', 'parse_pose', 'parse_randomization', 'parse_scene', 'scene_path', 'split_named',
+           'static_solids', 'static_solids_in_base']
 
 
-class SceneConfigError(ValueError):
+class SceneConfigError(ConfigError):
     """A scene file is wrong; the message names the file and the key."""
 
 
-def _floats(value: Any, n: int, where: str) -> tuple[float, ...]:
-    try:
-        v = tuple(float(x) for x in value)
-    except (TypeError, ValueError) as e:
-        raise SceneConfigError(f'{where}: expected {n} numbers, got {value!r}') from e
-    if len(v) != n or not all(math.isfinite(x) for x in v):
-        raise SceneConfigError(f'{where}: expected {n} finite numbers, got {value!r}')
-    return v
-
-
-def _float(d: dict, key: str, where: str, default: float | None = None, positive: bool = False) -> float:
-    if key not in d:
-        if default is None:
-            raise SceneConfigError(f'{where}: missing key {key!r}')
-        return default
-    try:
-        v = float(d[key])
-    except (TypeError, ValueError) as e:
-        raise SceneConfigError(f'{where}.{key}: expected a number, got {d[key]!r}') from e
-    if not math.isfinite(v) or (positive and v <= 0):
-        raise SceneConfigError(f'{where}.{key}: expected a {"positive" if positive else "finite"} number, '
-                               f'got {d[key]!r}')
-    return v
-
-
-def _mapping(value: Any, where: str) -> dict:
-    if value is None:
-        return {}
-    if not isinstance(value, dict):
-        raise SceneConfigError(f'{where}: expected a mapping, got {value!r}')
-    return value
+@dataclass(frozen=True)
+class Shape:
+    """A primitive: ``box`` (size: full extents x, y, z), ``cylinder`` (radius, length along z) or
+    ``sphere`` (radius,)."""
+    kind: str
+    size: tuple[float, ...]
 
 
 @dataclass(frozen=True)
-class Pose:
-    xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+class Solid:
+    """A named primitive at a pose (in the frame the caller states: world, or a robot's base)."""
+    name: str
+    shape: Shape
+    pose: Pose
 
-
-def parse_pose(value: Any, where: str) -> Pose:
-    d = _mapping(value, where)
-    unknown = set(d) - {'xyz', 'rpy'}
-    if unknown:
-        raise SceneConfigError(f'{where}: unknown pose keys {sorted(unknown)} (use xyz, rpy)')
-    return Pose(_floats(d.get('xyz', (0, 0, 0)), 3, f'{where}.xyz'),   # type: ignore[arg-type]
-                _floats(d.get('rpy', (0, 0, 0)), 3, f'{where}.rpy'))   # type: ignore[arg-type]
+    def matrix(self) -> np.ndarray:
+        return self.pose.matrix()
 
 
 @dataclass(frozen=True)
@@ -106,24 +103,11 @@ class Randomization:
         return {k: float(rng.uniform(lo, hi)) if hi > lo else lo for k, (lo, hi) in self.ranges.items()}
 
 
-def parse_randomization(value: Any, where: str) -> Randomization:
-    d = _mapping(value, where)
-    out = {}
-    for k, v in d.items():
-        if k not in RANDOM_KEYS:
-            raise SceneConfigError(f'{where}: unknown key {k!r} (allowed: {", ".join(RANDOM_KEYS)})')
-        lo, hi = _floats(v, 2, f'{where}.{k}')
-        if hi < lo:
-            raise SceneConfigError(f'{where}.{k}: range [{lo}, {hi}] is empty')
-        out[k] = (lo, hi)
-    return Randomization(out)
-
-
 @dataclass
 class ObjectSpec:
     name: str
     kind: str                       # box | cylinder | sphere | mug | door
-    params: dict[str, Any]          # the shape's / model's own keys (size, radius, ...)
+    params: dict[str, Any]          # the shape's / model's own keys (size, radius, ...), as written
     pose: Pose
     randomize: Randomization
     mass: float
@@ -131,6 +115,7 @@ class ObjectSpec:
     rgba: tuple[float, float, float, float] | None
     fixed: bool
     visual_only: bool
+    shape: Shape | None = None      # the primitive (for a model: what a viewer draws, if given)
 
 
 @dataclass
@@ -147,6 +132,11 @@ class TableSpec:
     size: tuple[float, float, float]
     pose: Pose
     friction: float
+    rgba: tuple[float, float, float, float] | None = None
+
+    @property
+    def shape(self) -> Shape:
+        return Shape('box', self.size)
 
 
 @dataclass
@@ -165,6 +155,7 @@ class SceneSpec:
     robots: list[RobotSpec]
     objects: list[ObjectSpec]
     task: dict[str, Any]
+    description: str = ''
 
     def object(self, name: str) -> ObjectSpec:
         for o in self.objects:
@@ -172,90 +163,146 @@ class SceneSpec:
                 return o
         raise SceneConfigError(f'{self.path}: no object named {name!r} (objects: {[o.name for o in self.objects]})')
 
+    def robot(self, name: str) -> RobotSpec:
+        for r in self.robots:
+            if r.name == name:
+                return r
+        raise SceneConfigError(f'{self.path or self.name}: no robot named {name!r} '
+                               f'(robots: {[r.name for r in self.robots]})')
 
-def _parse_object(d: dict, where: str) -> ObjectSpec:
-    if 'name' not in d:
-        raise SceneConfigError(f'{where}: missing key "name"')
-    model = d.get('model')
-    kind = str(model if model else d.get('shape', '')).lower()
-    if kind not in SHAPES + MODELS:
-        raise SceneConfigError(f'{where}: unknown {"model" if model else "shape"} {kind!r} '
-                               f'(shapes: {", ".join(SHAPES)}; models: {", ".join(MODELS)})')
-    if not model:
-        if kind == 'box':
-            _floats(d.get('size'), 3, f'{where}.size')
-        elif kind == 'cylinder':
-            _float(d, 'radius', where, positive=True)
-            _float(d, 'length', where, positive=True)
-        elif kind == 'sphere':
-            _float(d, 'radius', where, positive=True)
-    rgba = d.get('rgba', d.get('color'))
-    if rgba is not None:
-        if not isinstance(rgba, (list, tuple)) or len(rgba) not in (3, 4):
-            raise SceneConfigError(f'{where}.rgba: expected [r, g, b] or [r, g, b, a] (0..1), got {rgba!r}')
-        rgba = _floats(list(rgba) + [1.0] * (4 - len(rgba)), 4, f'{where}.rgba')
-    known = {'name', 'shape', 'model', 'pose', 'randomize', 'mass', 'friction', 'rgba', 'color', 'fixed',
-             'visual_only'}
-    params = {k: v for k, v in d.items() if k not in known}
-    return ObjectSpec(
-        name=str(d['name']), kind=kind, params=params,
-        pose=parse_pose(d.get('pose'), f'{where}.pose'),
-        randomize=parse_randomization(d.get('randomize'), f'{where}.randomize'),
-        mass=_float(d, 'mass', where, 0.1, positive=True),
-        friction=_float(d, 'friction', where, 1.0, positive=True),
-        rgba=rgba, fixed=bool(d.get('fixed', False)), visual_only=bool(d.get('visual_only', False)))
+
+# --------------------------------------------------------------------------- fields
+
+def _reader(value: Any, where: str) -> Reader:
+    return Reader(value, where, '', SceneConfigError)
+
+
+def parse_pose(value: Any, where: str) -> Pose:
+    """A pose ``{xyz, rpy}`` (``where`` names it in errors; None is the identity)."""
+    r = _reader(value, where)
+    pose = Pose(r.vec('xyz', 3, (0.0, 0.0, 0.0)), r.vec('rpy', 3, (0.0, 0.0, 0.0)))   # type: ignore[arg-type]
+    r.finish()
+    return pose
+
+
+def _randomization(r: Reader) -> Randomization:
+    out = {}
+    for k in r.keys():
+        if k not in RANDOM_KEYS:
+            raise r.fail(None, f'unknown key {k!r} (allowed: {", ".join(RANDOM_KEYS)})')
+        lo, hi = r.vec(k, 2)
+        if hi < lo:
+            raise r.fail(k, f'range [{lo}, {hi}] is empty')
+        out[k] = (lo, hi)
+    return Randomization(out)
+
+
+def parse_randomization(value: Any, where: str) -> Randomization:
+    """Offsets ``{x: [lo, hi], ..., yaw: [lo, hi]}`` (``where`` names them in errors)."""
+    return _randomization(_reader(value, where))
+
+
+def _positive_vec(r: Reader, key: str, n: int) -> tuple[float, ...]:
+    v = r.vec(key, n)
+    if min(v) <= 0:
+        raise r.fail(key, f'must be > 0, got {list(v)}')
+    return v
+
+
+def _rgba(r: Reader, key: str = 'rgba') -> tuple[float, float, float, float] | None:
+    v = r.raw(key)
+    if v is None:
+        return None
+    if not isinstance(v, (list, tuple)) or len(v) not in (3, 4):
+        raise r.fail(key, f'expected [r, g, b] or [r, g, b, a] (0..1), got {v!r}')
+    c = r.check_vec(list(v) + [1.0] * (4 - len(v)), 4, key)
+    if any(x < 0 or x > 1 for x in c):
+        raise r.fail(key, f'colour components must be in 0..1, got {v!r}')
+    return c   # type: ignore[return-value]
+
+
+def _shape(r: Reader, kind: str) -> Shape:
+    if kind == 'box':
+        return Shape('box', _positive_vec(r, 'size', 3))
+    if kind == 'cylinder':
+        return Shape('cylinder', (r.number('radius', positive=True), r.number('length', positive=True)))
+    return Shape('sphere', (r.number('radius', positive=True),))
+
+
+_OBJECT_KEYS = ('name', 'shape', 'model', 'pose', 'randomize', 'mass', 'friction', 'rgba', 'fixed', 'visual_only')
+
+
+def _object(r: Reader) -> ObjectSpec:
+    name = r.string('name')
+    model = r.string('model', None, choices=MODELS, allow_none=True)
+    kind_of_shape = r.string('shape', None if model else REQUIRED, choices=SHAPES, allow_none=bool(model))
+    shape = _shape(r, kind_of_shape) if kind_of_shape else None
+    fixed = r.flag('fixed', False)
+    visual_only = r.flag('visual_only', False)
+    randomize = _randomization(r.sub('randomize'))
+    if fixed and randomize.ranges:
+        raise r.fail('randomize', 'a fixed object is static geometry at its pose: it is not randomised')
+    spec = ObjectSpec(name=name, kind=model or kind_of_shape, params={}, pose=r.pose('pose'), randomize=randomize,
+                      mass=r.number('mass', 0.1, positive=True), friction=r.number('friction', 1.0, positive=True),
+                      rgba=_rgba(r), fixed=fixed, visual_only=visual_only, shape=shape)
+    if model:
+        # a model's own keys (its geometry) are checked by the model's builder in the simulation
+        spec.params = {str(k): r.raw(k) for k in r.keys() if k not in _OBJECT_KEYS}
+    else:
+        spec.params = {k: r.data[k] for k in ('size', 'radius', 'length') if k in r.data}
+    r.finish()
+    return spec
+
+
+def _robot(r: Reader) -> RobotSpec:
+    name = r.string('name').strip('/')
+    robot = r.string('robot')
+    base = r.pose('base')
+    home = None
+    if r.has('home'):
+        h = r.sub('home')
+        home = {str(k): h.number(k) for k in h.keys()}
+        h.finish()
+    spec = RobotSpec(name, robot, base, home, r.flag('self_collision', False))
+    r.finish()
+    return spec
+
+
+def _unique(r: Reader, key: str, names: list[str]) -> None:
+    if len(set(names)) != len(names):
+        raise r.fail(key, f'duplicate {key[:-1]} names {names}')
 
 
 def parse_scene(data: Any, path: Path | None = None, name: str = 'scene') -> SceneSpec:
-    where = str(path) if path else name
-    if not isinstance(data, dict):
-        raise SceneConfigError(f'{where}: expected a mapping at the top level')
-    known = {'physics', 'table', 'robots', 'objects', 'task', 'description'}
-    unknown = set(data) - known
-    if unknown:
-        raise SceneConfigError(f'{where}: unknown top-level keys {sorted(unknown)} (known: {sorted(known)})')
-    ph = _mapping(data.get('physics'), f'{where}: physics')
-    physics = PhysicsSpec(
-        rate_hz=_float(ph, 'rate_hz', f'{where}: physics', 240.0, positive=True),
-        solver_iterations=int(_float(ph, 'solver_iterations', f'{where}: physics', 50, positive=True)),
-        gravity=_floats(ph.get('gravity', (0, 0, -9.81)), 3, f'{where}: physics.gravity'))  # type: ignore[arg-type]
-    if physics.rate_hz < 240.0:
-        raise SceneConfigError(f'{where}: physics.rate_hz must be >= 240 (got {physics.rate_hz})')
+    """A scene mapping (``path`` or ``name`` names it in errors)."""
+    r = Reader(data, '', str(path) if path else name, SceneConfigError)
+    description = r.string('description', '')
+    ph = r.sub('physics')
+    physics = PhysicsSpec(ph.number('rate_hz', 240.0, minimum=MIN_PHYSICS_RATE_HZ),
+                          ph.integer('solver_iterations', 50, minimum=1),
+                          ph.vec('gravity', 3, (0.0, 0.0, -9.81)))   # type: ignore[arg-type]
+    ph.finish()
     table = None
-    if data.get('table') is not None:
-        t = _mapping(data['table'], f'{where}: table')
-        table = TableSpec(_floats(t.get('size'), 3, f'{where}: table.size'),   # type: ignore[arg-type]
-                          parse_pose(t.get('pose'), f'{where}: table.pose'),
-                          _float(t, 'friction', f'{where}: table', 0.8, positive=True))
-    robots_raw = data.get('robots') or []
-    if not isinstance(robots_raw, list):
-        raise SceneConfigError(f'{where}: robots: expected a list of {{name, robot, base}}')
-    robots = []
-    for i, r in enumerate(robots_raw):
-        w = f'{where}: robots[{i}]'
-        r = _mapping(r, w)
-        for k in ('name', 'robot'):
-            if k not in r:
-                raise SceneConfigError(f'{w}: missing key {k!r}')
-        home = r.get('home')
-        if home is not None and not isinstance(home, (dict, list)):
-            raise SceneConfigError(f'{w}.home: expected a mapping joint -> position or a list')
-        robots.append(RobotSpec(str(r['name']).strip('/'), str(r['robot']), parse_pose(r.get('base'), f'{w}.base'),
-                                home, bool(r.get('self_collision', False))))
-    names = [r.name for r in robots]
-    if len(set(names)) != len(names):
-        raise SceneConfigError(f'{where}: robots: duplicate robot names {names}')
-    objects_raw = data.get('objects') or []
-    if not isinstance(objects_raw, list):
-        raise SceneConfigError(f'{where}: objects: expected a list of {{name, shape|model, ...}}')
-    objects = [_parse_object(_mapping(o, f'{where}: objects[{i}]'), f'{where}: objects[{i}]')
-               for i, o in enumerate(objects_raw)]
-    onames = [o.name for o in objects]
-    if len(set(onames)) != len(onames):
-        raise SceneConfigError(f'{where}: objects: duplicate object names {onames}')
-    task = _mapping(data.get('task'), f'{where}: task')
-    return SceneSpec(name, path, physics, table, robots, objects, dict(task))
+    if r.raw('table') is not None:
+        t = r.sub('table')
+        t.string('shape', 'box', choices=('box',))
+        table = TableSpec(_positive_vec(t, 'size', 3), t.pose('pose'),   # type: ignore[arg-type]
+                          t.number('friction', 0.8, positive=True), _rgba(t))
+        t.finish()
+    robots = [_robot(x) for x in r.items('robots')]
+    _unique(r, 'robots', [x.name for x in robots])
+    for x in robots:
+        if not _NAME.match(x.name):
+            raise r.fail('robots', f'robot name {x.name!r} is not a valid namespace name')
+    objects = [_object(x) for x in r.items('objects')]
+    _unique(r, 'objects', [o.name for o in objects])
+    task = r.sub('task')
+    task_data = dict(task.data)
+    r.finish()
+    return SceneSpec(name, path, physics, table, robots, objects, task_data, description)
 
+
+# --------------------------------------------------------------------------- files
 
 def scene_path(name_or_path: str | Path) -> Path:
     return config_path('scenes', name_or_path)
@@ -268,8 +315,22 @@ def list_scenes() -> list[str]:
 def load_scene(name_or_path: str | Path) -> SceneSpec:
     """Load ``config/scenes/<name>.yaml`` (or a path)."""
     path = scene_path(name_or_path)
-    data = read_yaml(path, SceneConfigError, 'scene file', lambda: f'known scenes: {list_scenes()}')
-    return parse_scene(data, path, path.stem)
+    r = read_config(path, SceneConfigError, 'scene file', hint=lambda: f'known scenes: {list_scenes()}')
+    return parse_scene(r.data, path, path.stem)
+
+
+# --------------------------------------------------------------------------- robot slots
+
+def split_named(entry: str, what: str, value_required: bool = True) -> tuple[str, str]:
+    """``"<name>:<value>"`` -> (name, value): the one form of named entries in node parameters
+    (``robot0:ur5_allegro``, ``operator0:cam0``, ``robot1: 0 0.8 0``). ``name`` is a namespace name
+    (a leading ``/`` is dropped); with ``value_required=False`` a bare ``"<name>"`` gives (name, '')."""
+    name, sep, value = entry.partition(':')
+    name, value = name.strip().strip('/'), value.strip()
+    if not _NAME.match(name) or (value_required and not value) or (sep and not value):
+        raise SceneConfigError(f'{what}: {entry!r}: expected "<name>:<value>"' +
+                               ('' if value_required else ' or "<name>"') + ' (name: letters, digits, _)')
+    return name, value
 
 
 def override_robots(scene: SceneSpec, entries: list[str]) -> SceneSpec:
@@ -279,17 +340,38 @@ def override_robots(scene: SceneSpec, entries: list[str]) -> SceneSpec:
     written for the scene's own robot), so the new robot starts from its config's
     ``robot.home``. Raises SceneConfigError for a malformed entry or an unknown slot.
     """
-    import dataclasses
-    slots = {r.name: r for r in scene.robots}
     robots = list(scene.robots)
     for entry in entries:
-        name, sep, robot = entry.partition(':')
-        name, robot = name.strip().strip('/'), robot.strip()
-        if not sep or not name or not robot:
-            raise SceneConfigError(f'robot override {entry!r}: expected "<robot name>:<robot config>"')
-        if name not in slots:
+        name, robot = split_named(entry, 'robot override')
+        if all(r.name != name for r in robots):
             raise SceneConfigError(f'robot override {entry!r}: scene {scene.name} has no robot {name!r} '
-                                   f'(robots: {sorted(slots)})')
+                                   f'(robots: {sorted(r.name for r in robots)})')
         i = next(k for k, r in enumerate(robots) if r.name == name)
         robots[i] = dataclasses.replace(robots[i], robot=robot, home=None)
     return dataclasses.replace(scene, robots=robots)
+
+
+# --------------------------------------------------------------------------- static geometry
+
+def static_solids(scene: SceneSpec) -> list[Solid]:
+    """The scene's static geometry in the world frame: the table, then every ``fixed`` primitive
+    object that is not ``visual_only`` (movable objects and authored models are not part of it)."""
+    out = []
+    if scene.table is not None:
+        out.append(Solid('table', scene.table.shape, scene.table.pose))
+    for o in scene.objects:
+        if o.fixed and not o.visual_only and o.kind in SHAPES and o.shape is not None:
+            out.append(Solid(o.name, o.shape, o.pose))
+    return out
+
+
+def static_solids_in_base(scene: SceneSpec, robot: str) -> list[Solid]:
+    """:func:`static_solids` expressed in the base frame of the scene's robot ``robot`` (its ``base`` pose)."""
+    T_base_world = np.linalg.inv(scene.robot(robot).base.matrix())
+    out = []
+    for s in static_solids(scene):
+        T = T_base_world @ s.matrix()
+        pose = Pose(tuple(float(v) for v in T[:3, 3]),             # type: ignore[arg-type]
+                    tuple(float(v) for v in matrix_to_rpy(T[:3, :3])))   # type: ignore[arg-type]
+        out.append(Solid(s.name, s.shape, pose))
+    return out

@@ -3,8 +3,10 @@
 * Link geometry comes from the URDF ``<collision>`` elements of the composed
   robot; every mesh is replaced by its convex hull (coal/qhull), which contains
   the mesh, so a hull distance is a lower bound of the mesh distance.
-* Scene obstacles (``motion.collision.obstacles``: boxes, spheres, cylinders,
-  capsules in the robot base frame) are attached to the world.
+* Scene obstacles (the static geometry of the scene the robot is placed in:
+  boxes, spheres, cylinders as :class:`anyteleop_core.scenes.Solid` in the
+  robot base frame, :func:`anyteleop_core.scenes.static_solids_in_base`) are
+  attached to the world. Without them only the robot's own links are checked.
 * Checked pairs: every pair of geometries on different rigid bodies, minus
   (SRDF-like) pairs of links connected through at most one moving joint
   ("adjacent"), pairs of two world-fixed bodies, the arm SRDF's
@@ -22,15 +24,16 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
+from typing import Sequence
 
 import coal
 import numpy as np
 import pinocchio as pin
 
 from anyteleop_core.robots import RobotConfigError
-from anyteleop_core.transforms import rpy_to_matrix
+from anyteleop_core.scenes import Shape, Solid
 
-from anyteleop_motion.config import CollisionConfig, Obstacle
+from anyteleop_motion.config import CollisionConfig
 from anyteleop_motion.model import RobotModel
 
 
@@ -45,23 +48,15 @@ class Pair:
     fingers: bool = False        # between two different fingers of the hand (finger_margin applies)
 
 
-def obstacle_geometry(ob: Obstacle) -> coal.CollisionGeometry:
-    if ob.shape == 'box':
-        return coal.Box(*ob.size)
-    if ob.shape == 'sphere':
-        return coal.Sphere(ob.size[0])
-    if ob.shape == 'cylinder':
-        return coal.Cylinder(ob.size[0], ob.size[1])
-    if ob.shape == 'capsule':
-        return coal.Capsule(ob.size[0], ob.size[1])
-    raise ValueError(f'unknown obstacle shape {ob.shape!r}')
-
-
-def obstacle_transform(ob: Obstacle) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = rpy_to_matrix(*ob.rpy)
-    T[:3, 3] = ob.xyz
-    return T
+def shape_geometry(shape: Shape) -> coal.CollisionGeometry:
+    """The coal geometry of a scene primitive (cylinders along z, like coal's)."""
+    if shape.kind == 'box':
+        return coal.Box(*shape.size)
+    if shape.kind == 'sphere':
+        return coal.Sphere(shape.size[0])
+    if shape.kind == 'cylinder':
+        return coal.Cylinder(shape.size[0], shape.size[1])
+    raise ValueError(f'unknown obstacle shape {shape.kind!r}')
 
 
 def _geometry_radius(geom: coal.CollisionGeometry) -> float:
@@ -100,7 +95,9 @@ def srdf_disabled_pairs(srdf_path) -> list[tuple[str, str]]:
 class CollisionModel:
     """Hull geometry of a robot plus its scene, the checked pairs, distances and their Jacobians."""
 
-    def __init__(self, robot: RobotModel, config: CollisionConfig | None = None) -> None:
+    def __init__(self, robot: RobotModel, config: CollisionConfig | None = None,
+                 obstacles: Sequence[Solid] = ()) -> None:
+        """``obstacles``: world-fixed primitives in the robot base frame (the scene's static geometry)."""
         self.robot = robot
         self.config = config or robot.motion.collision
         m = robot.model
@@ -114,11 +111,14 @@ class CollisionModel:
         self.n_robot_geoms = gm.ngeoms
         self.link_of = [m.frames[g.parentFrame].name for g in gm.geometryObjects]
         # scene obstacles, fixed to the world (pinocchio's world = URDF root)
-        self.obstacles = list(self.config.obstacles)
+        self.obstacles = list(obstacles)
+        names = [ob.name for ob in self.obstacles]
+        if len(set(names)) != len(names):
+            raise ValueError(f'obstacle names must be unique, got {names}')
         for ob in self.obstacles:
-            T = robot.T_world_base @ obstacle_transform(ob)
+            T = robot.T_world_base @ ob.matrix()
             go = pin.GeometryObject(f'obstacle/{ob.name}', 0, 0, pin.SE3(T[:3, :3], T[:3, 3]),
-                                    obstacle_geometry(ob))
+                                    shape_geometry(ob.shape))
             gm.addGeometryObject(go)
             self.link_of.append(ob.name)
         self.joint_of = np.array([g.parentJoint for g in gm.geometryObjects])
@@ -380,7 +380,7 @@ def check_links_exist(collision: CollisionModel) -> None:
     bad = [p for p in cfg.ignore_links if not any(fnmatch.fnmatchcase(x, p) for x in links)]
     for a, b in cfg.allowed_pairs:
         for pat in (a, b):
-            if not any(fnmatch.fnmatchcase(x, pat) for x in links) and pat not in {o.name for o in cfg.obstacles}:
+            if not any(fnmatch.fnmatchcase(x, pat) for x in links) and pat not in {o.name for o in collision.obstacles}:
                 bad.append(pat)
     if bad:
         raise RobotConfigError(f'{collision.robot.cfg.path}: motion.collision names links that do not exist: '

@@ -1,5 +1,9 @@
 """The ``motion:`` section of a robot config (``config/robots/<name>.yaml``), parsed and validated.
 
+Robot facts only: the environment (the table, walls) is not here; the motion
+node takes it from the scene the robot is placed in
+(:func:`anyteleop_core.scenes.static_solids_in_base`).
+
 Every error names the file and the key (``RobotConfigError``). Unknown keys
 are errors too, so a typo does not silently fall back to a default. The
 schema, with the defaults:
@@ -37,10 +41,6 @@ schema, with the defaults:
         auto_allow_home: true      # allow pairs closer than the margin at robot.home
         allowed_pairs: [[palm_link, "link_13.0"]]   # link-name fnmatch patterns (SRDF-like)
         ignore_links: []           # link-name patterns without collision checks
-        scene: null                # optional file (config/scenes/<name>.yaml) with `obstacles:`
-        obstacles:                 # in the robot base frame
-          - {name: table, box: [1.6, 1.6, 0.1], xyz: [0.3, 0, -0.05], rpy: [0, 0, 0]}
-          # also sphere: r, cylinder: [r, length], capsule: [r, length]
       workspace: {min: [-1, -1, 0], max: [1, 1, 1]}   # box the wrist target is clamped into (base frame, m)
       safety:
         target_timeout_s: 0.2      # no fresh wrist target for this long -> brake to a stop, hold
@@ -53,77 +53,9 @@ from __future__ import annotations
 import fnmatch
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
-from anyteleop_core.robots import RobotConfig, RobotConfigError, project_root
-from anyteleop_core.config import read_yaml
-
-
-class _Reader:
-    """Reads one mapping of the YAML, naming ``file: key.path`` in every error."""
-
-    def __init__(self, data: Any, where: str, path: str) -> None:
-        if data is None:
-            data = {}
-        if not isinstance(data, dict):
-            raise RobotConfigError(f'{path}: {where}: expected a mapping, got {data!r}')
-        self.data = data
-        self.where = where
-        self.path = path
-        self._used: set[str] = set()
-
-    def _name(self, key: str) -> str:
-        return f'{self.path}: {self.where}.{key}'
-
-    def has(self, key: str) -> bool:
-        return key in self.data
-
-    def raw(self, key: str, default: Any = None) -> Any:
-        self._used.add(key)
-        return self.data.get(key, default)
-
-    def number(self, key: str, default: float | None, positive: bool = False, minimum: float | None = None,
-               maximum: float | None = None, allow_none: bool = False) -> float | None:
-        v = self.raw(key, default)
-        if v is None and allow_none:
-            return None
-        try:
-            x = float(v)
-        except (TypeError, ValueError) as e:
-            raise RobotConfigError(f'{self._name(key)}: expected a number, got {v!r}') from e
-        if x != x or x in (float('inf'), float('-inf')):
-            raise RobotConfigError(f'{self._name(key)}: expected a finite number, got {v!r}')
-        if positive and x <= 0:
-            raise RobotConfigError(f'{self._name(key)}: must be > 0, got {x}')
-        if minimum is not None and x < minimum:
-            raise RobotConfigError(f'{self._name(key)}: must be >= {minimum}, got {x}')
-        if maximum is not None and x > maximum:
-            raise RobotConfigError(f'{self._name(key)}: must be <= {maximum}, got {x}')
-        return x
-
-    def flag(self, key: str, default: bool) -> bool:
-        v = self.raw(key, default)
-        if not isinstance(v, bool):
-            raise RobotConfigError(f'{self._name(key)}: expected true or false, got {v!r}')
-        return v
-
-    def vec(self, key: str, n: int, default: Any) -> tuple[float, ...]:
-        v = self.raw(key, default)
-        try:
-            out = tuple(float(x) for x in v)
-        except (TypeError, ValueError) as e:
-            raise RobotConfigError(f'{self._name(key)}: expected {n} numbers, got {v!r}') from e
-        if len(out) != n:
-            raise RobotConfigError(f'{self._name(key)}: expected {n} numbers, got {v!r}')
-        return out
-
-    def sub(self, key: str) -> '_Reader':
-        return _Reader(self.raw(key), f'{self.where}.{key}', self.path)
-
-    def finish(self) -> None:
-        unknown = sorted(set(self.data) - self._used)
-        if unknown:
-            raise RobotConfigError(f'{self.path}: {self.where}: unknown key(s) {unknown}')
+from anyteleop_core.config import Reader
+from anyteleop_core.robots import RobotConfig, RobotConfigError
 
 
 # --------------------------------------------------------------------------- dataclasses
@@ -174,17 +106,6 @@ class IKConfig:
     lead_s: float = 0.1
 
 
-@dataclass(frozen=True)
-class Obstacle:
-    """A scene primitive in the robot base frame. ``size``: box full extents, sphere (r,),
-    cylinder/capsule (r, length along z)."""
-    name: str
-    shape: str
-    size: tuple[float, ...]
-    xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
-
-
 @dataclass
 class CollisionConfig:
     margin: float = 0.01
@@ -197,7 +118,6 @@ class CollisionConfig:
     auto_allow_home: bool = True
     allowed_pairs: list[tuple[str, str]] = field(default_factory=list)
     ignore_links: list[str] = field(default_factory=list)
-    obstacles: list[Obstacle] = field(default_factory=list)
 
     def allowed(self, link1: str, link2: str) -> bool:
         for a, b in self.allowed_pairs:
@@ -241,10 +161,7 @@ class MotionConfig:
 
 # --------------------------------------------------------------------------- parsing
 
-_SHAPES = {'box': 3, 'sphere': 1, 'cylinder': 2, 'capsule': 2}
-
-
-def _kin_limits(r: _Reader, default: KinematicLimits | None) -> KinematicLimits:
+def _kin_limits(r: Reader, default: KinematicLimits | None) -> KinematicLimits:
     d = default or KinematicLimits()
     out = KinematicLimits(
         r.number('velocity', d.velocity, positive=True, allow_none=default is None),
@@ -254,70 +171,20 @@ def _kin_limits(r: _Reader, default: KinematicLimits | None) -> KinematicLimits:
     return out
 
 
-def _obstacles(items: Any, where: str, path: str) -> list[Obstacle]:
-    if items is None:
-        return []
+def _pairs(r: Reader, key: str) -> list[tuple[str, str]]:
+    items = r.raw(key, [])
     if not isinstance(items, list):
-        raise RobotConfigError(f'{path}: {where}: expected a list of obstacles, got {items!r}')
-    out = []
-    for i, item in enumerate(items):
-        r = _Reader(item, f'{where}[{i}]', path)
-        name = str(r.raw('name', f'obstacle{i}'))
-        shapes = [s for s in _SHAPES if r.has(s)]
-        if len(shapes) != 1:
-            raise RobotConfigError(f'{path}: {where}[{i}] ({name}): needs exactly one of {sorted(_SHAPES)}')
-        shape = shapes[0]
-        n = _SHAPES[shape]
-        value = r.raw(shape)
-        size = r.vec(shape, n, None) if n > 1 or isinstance(value, (list, tuple)) else \
-            (r.number(shape, None, positive=True),)
-        if any(s <= 0 for s in size):
-            raise RobotConfigError(f'{path}: {where}[{i}].{shape}: sizes must be > 0, got {size}')
-        out.append(Obstacle(name, shape, size, r.vec('xyz', 3, (0, 0, 0)), r.vec('rpy', 3, (0, 0, 0))))
-        r.finish()
-    names = [o.name for o in out]
-    if len(set(names)) != len(names):
-        raise RobotConfigError(f'{path}: {where}: obstacle names must be unique, got {names}')
-    return out
-
-
-def _scene_file(value: Any, where: str, path: str) -> list[Obstacle]:
-    p = Path(str(value))
-    if p.suffix not in ('.yaml', '.yml'):
-        p = project_root() / 'config' / 'scenes' / f'{value}.yaml'
-    elif not p.is_absolute():
-        p = project_root() / p
-    data = read_yaml(p, RobotConfigError, f'{path}: {where}: scene file') or {}
-    if not isinstance(data, dict) or 'obstacles' not in data:
-        raise RobotConfigError(f'{p}: missing key \'obstacles\' (referenced by {path}: {where})')
-    return _obstacles(data['obstacles'], 'obstacles', str(p))
-
-
-def _pairs(items: Any, where: str, path: str) -> list[tuple[str, str]]:
-    if items is None:
-        return []
-    if not isinstance(items, list):
-        raise RobotConfigError(f'{path}: {where}: expected a list of [link, link] pairs, got {items!r}')
-    out = []
+        raise r.fail(key, f'expected a list of [link, link] pairs, got {items!r}')
     for i, pair in enumerate(items):
-        if not isinstance(pair, (list, tuple)) or len(pair) != 2:
-            raise RobotConfigError(f'{path}: {where}[{i}]: expected [link, link], got {pair!r}')
-        out.append((str(pair[0]), str(pair[1])))
-    return out
-
-
-def _names(items: Any, where: str, path: str) -> list[str]:
-    if items is None:
-        return []
-    if not isinstance(items, list):
-        raise RobotConfigError(f'{path}: {where}: expected a list of link names, got {items!r}')
-    return [str(x) for x in items]
+        if not isinstance(pair, (list, tuple)) or len(pair) != 2 or not all(isinstance(x, str) for x in pair):
+            raise r.fail(f'{key}[{i}]', f'expected [link, link], got {pair!r}')
+    return [(a, b) for a, b in items]
 
 
 def parse_motion_config(section: dict | None, path: str | Path) -> MotionConfig:
     """Parse a ``motion:`` mapping (``path`` only names the file in errors)."""
     path = str(path)
-    top = _Reader(section, 'motion', path)
+    top = Reader(section, 'motion', path, RobotConfigError)
     mc = MotionConfig()
     mc.rate_hz = top.number('rate_hz', mc.rate_hz, positive=True, maximum=2000.0)
 
@@ -328,9 +195,8 @@ def parse_motion_config(section: dict | None, path: str | Path) -> MotionConfig:
     lim.arm = _kin_limits(lr.sub('arm'), lim.arm)
     lim.hand = _kin_limits(lr.sub('hand'), lim.hand)
     jr = lr.sub('joints')
-    for pattern in list(jr.data):
-        lim.joints[str(pattern)] = _kin_limits(jr.sub(pattern), None)
-    jr.finish()
+    for pattern, r in jr.entries():
+        lim.joints[pattern] = _kin_limits(r, None)
     lr.finish()
     mc.limits = lim
 
@@ -356,22 +222,18 @@ def parse_motion_config(section: dict | None, path: str | Path) -> MotionConfig:
     col.finger_collision = cr.flag('finger_collision', col.finger_collision)
     col.finger_margin = cr.number('finger_margin', col.finger_margin, minimum=0.0)
     col.auto_allow_home = cr.flag('auto_allow_home', col.auto_allow_home)
-    col.allowed_pairs = _pairs(cr.raw('allowed_pairs'), 'motion.collision.allowed_pairs', path)
-    col.ignore_links = _names(cr.raw('ignore_links'), 'motion.collision.ignore_links', path)
-    col.obstacles = _obstacles(cr.raw('obstacles'), 'motion.collision.obstacles', path)
-    scene = cr.raw('scene')
-    if scene:
-        col.obstacles += _scene_file(scene, 'motion.collision.scene', path)
+    col.allowed_pairs = _pairs(cr, 'allowed_pairs')
+    col.ignore_links = cr.strings('ignore_links', [])
     if col.influence_distance <= col.margin + col.qp_buffer:
-        raise RobotConfigError(f'{path}: motion.collision.influence_distance ({col.influence_distance}) must '
-                               f'exceed margin + qp_buffer ({col.margin + col.qp_buffer})')
+        raise cr.fail('influence_distance', f'{col.influence_distance} must exceed margin + qp_buffer '
+                                            f'({col.margin + col.qp_buffer})')
     cr.finish()
     mc.collision = col
 
     wr = top.sub('workspace')
     ws = Workspace(wr.vec('min', 3, Workspace.min), wr.vec('max', 3, Workspace.max))
     if any(lo >= hi for lo, hi in zip(ws.min, ws.max)):
-        raise RobotConfigError(f'{path}: motion.workspace: min {ws.min} must be below max {ws.max}')
+        raise wr.fail(None, f'min {ws.min} must be below max {ws.max}')
     wr.finish()
     mc.workspace = ws
 

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from anyteleop_core.robots import RobotConfig, load_robot_config
+from anyteleop_core.scenes import SceneSpec, load_scene, static_solids_in_base
 
 from anyteleop_motion.collision import CollisionModel, check_links_exist
 from anyteleop_motion.config import MotionConfig
@@ -52,8 +53,17 @@ class Command:
 
 class MotionGenerator:
     def __init__(self, robot: RobotConfig | str, motion: MotionConfig | None = None,
-                 rate_hz: float | None = None) -> None:
+                 rate_hz: float | None = None, scene: SceneSpec | str | None = None,
+                 scene_robot: str = 'robot0') -> None:
+        """``scene``: the scene the robot is placed in (parsed, a name in config/scenes/ or a path),
+        ``scene_robot`` its robot slot there. The collision world is the scene's static geometry in
+        the robot's base frame (:func:`anyteleop_core.scenes.static_solids_in_base`); without a scene
+        only the robot's own links are checked."""
         cfg = load_robot_config(robot) if isinstance(robot, str) else robot
+        if isinstance(scene, str):
+            scene = load_scene(scene)
+        #: the environment obstacles (robot base frame)
+        self.obstacles = static_solids_in_base(scene, scene_robot) if scene is not None else []
         self.robot = RobotModel(cfg, motion)
         self.motion = self.robot.motion
         if rate_hz is not None:
@@ -62,7 +72,7 @@ class MotionGenerator:
             self.motion.rate_hz = float(rate_hz)
         r, mc = self.robot, self.motion
         self.dt = mc.dt
-        self.collision = CollisionModel(r, mc.collision)
+        self.collision = CollisionModel(r, mc.collision, self.obstacles)
         check_links_exist(self.collision)
         self.margin = self.collision.pair_margin.copy()       # per pair; lowered for pairs that start inside
         self.streamer = JointStreamer(r.v_max, r.a_max, r.j_max, self.dt)

@@ -58,7 +58,18 @@ class MotionNode(AnyteleopNode):
         if self.output_format not in OUTPUT_FORMATS:
             raise ValueError(f'parameter output_format: {self.output_format!r} is not one of {OUTPUT_FORMATS}')
 
-        self.gen = MotionGenerator(str(robot), rate_hz=rate if rate > 0 else None)
+        # the scene the robot stands in (config/scenes/<name>.yaml or a path; the sim's scene) and the
+        # robot's slot there ('' = this node's namespace): its static geometry is the collision world
+        scene = str(self.declare_parameter('scene', '').value)
+        scene_robot = str(self.declare_parameter('scene_robot', '').value) or self.get_namespace().strip('/')
+        self.gen = MotionGenerator(str(robot), rate_hz=rate if rate > 0 else None, scene=scene or None,
+                                   scene_robot=scene_robot)
+        if scene:
+            self.get_logger().info(f'collision world: scene {scene}, robot {scene_robot} at its base there: '
+                                   f'{[o.name for o in self.gen.obstacles]}')
+        else:
+            self.get_logger().warning('no scene (parameter scene): no environment obstacles, '
+                                      'only self-collision is checked')
         self.period = self.gen.dt
         self.joint_names = self.gen.joint_names
         names = [n for n in names if n]

@@ -5,7 +5,7 @@ pybullet's forward kinematics of the composed URDF (not pinocchio), geometry is
 read from the URDF ``<collision>`` elements here (not through pinocchio's
 URDF parser) with meshes loaded as full triangle BVHs by coal's mesh loader
 (not convex hulls), and distances are computed pair by pair with
-``coal.distance``. Scene obstacles are the configured primitives (the same
+``coal.distance``. Scene obstacles are the scene's primitives (the same
 numbers, built again here).
 """
 from __future__ import annotations
@@ -13,11 +13,12 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Sequence
 
 import coal
 import numpy as np
 
-from anyteleop_motion.config import Obstacle
+from anyteleop_core.scenes import Solid
 
 
 def _rpy(r: float, p: float, y: float) -> np.ndarray:
@@ -68,7 +69,7 @@ class _Geom:
 class MeshCollisionChecker:
     """Full-mesh distances between named links (and scene obstacles) at joint configurations."""
 
-    def __init__(self, urdf_path: str | Path, obstacles: list[Obstacle] = (), base_link: str | None = None) -> None:
+    def __init__(self, urdf_path: str | Path, obstacles: Sequence[Solid] = (), base_link: str | None = None) -> None:
         import pybullet as pb
         self._pb = pb
         self.client = pb.connect(pb.DIRECT)
@@ -110,16 +111,14 @@ class MeshCollisionChecker:
         self.obstacles: dict[str, _Geom] = {}
         for ob in obstacles:
             T = np.eye(4)
-            T[:3, :3] = _rpy(*ob.rpy)
-            T[:3, 3] = ob.xyz
-            if ob.shape == 'box':
-                geom = coal.Box(*ob.size)
-            elif ob.shape == 'sphere':
-                geom = coal.Sphere(ob.size[0])
-            elif ob.shape == 'cylinder':
-                geom = coal.Cylinder(*ob.size)
+            T[:3, :3] = _rpy(*ob.pose.rpy)
+            T[:3, 3] = ob.pose.xyz
+            if ob.shape.kind == 'box':
+                geom = coal.Box(*ob.shape.size)
+            elif ob.shape.kind == 'sphere':
+                geom = coal.Sphere(ob.shape.size[0])
             else:
-                geom = coal.Capsule(*ob.size)
+                geom = coal.Cylinder(*ob.shape.size)
             self.obstacles[ob.name] = _Geom(geom, self._T_root_base @ T)
 
     @staticmethod

@@ -4,7 +4,6 @@ from __future__ import annotations
 import textwrap
 
 import pytest
-import yaml
 
 from anyteleop_core.robots import RobotConfigError, list_robots, load_robot_config
 from anyteleop_motion.config import load_motion_config, parse_motion_config
@@ -18,10 +17,9 @@ def test_required_robots_exist():
 
 
 @pytest.mark.parametrize('name', sorted(REQUIRED))
-def test_every_robot_config_is_valid_with_a_table_workspace_and_home(name):
+def test_every_robot_config_is_valid_with_a_workspace_and_home(name):
     cfg = load_robot_config(name)
     mc = load_motion_config(cfg)
-    assert any(o.name == 'table' for o in mc.collision.obstacles)
     assert mc.workspace.min != (-1.0, -1.0, 0.0) or mc.workspace.max != (1.0, 1.0, 1.0), 'workspace not set'
     assert cfg.home, 'robot.home missing'
     model = RobotModel(cfg, mc)
@@ -47,11 +45,13 @@ def test_joint_overrides_by_pattern():
     ({'limits': {'arm': {'speed': 1.0}}}, "unknown key(s) ['speed']"),
     ({'collision': {'margin': 0.01, 'qp_buffer': 0.01, 'influence_distance': 0.015}},
      'motion.collision.influence_distance'),
-    ({'collision': {'obstacles': [{'name': 'table'}]}}, 'motion.collision.obstacles[0] (table)'),
-    ({'collision': {'obstacles': [{'box': [1, 1]}]}}, 'motion.collision.obstacles[0].box'),
-    ({'collision': {'obstacles': [{'name': 'a', 'sphere': 0.1}, {'name': 'a', 'sphere': 0.2}]}}, 'unique'),
+    # the environment is the scene's, not the robot config's
+    ({'collision': {'obstacles': [{'name': 'table', 'box': [1, 1, 0.1]}]}},
+     "motion.collision: unknown key(s) ['obstacles']"),
+    ({'collision': {'scene': 'relocate'}}, "motion.collision: unknown key(s) ['scene']"),
     ({'collision': {'allowed_pairs': [['a']]}}, 'motion.collision.allowed_pairs[0]'),
-    ({'collision': {'scene': 'no_such_scene'}}, 'motion.collision.scene'),
+    ({'collision': {'allowed_pairs': 'a'}}, 'motion.collision.allowed_pairs'),
+    ({'collision': {'ignore_links': [1]}}, 'motion.collision.ignore_links'),
     ({'workspace': {'min': [0, 0, 1], 'max': [1, 1, 0]}}, 'motion.workspace'),
     ({'safety': {'target_timeout_s': 0}}, 'motion.safety.target_timeout_s'),
     ({'ik': {'horizon': 1}}, "unknown key(s) ['horizon']"),
@@ -96,11 +96,3 @@ def test_collision_link_typos_are_errors(tmp_path):
     """)
     with pytest.raises(RobotConfigError, match='forarm_link'):
         MotionGenerator(load_robot_config(p))
-
-
-def test_scene_file_reference(tmp_path):
-    scene = tmp_path / 'walls.yaml'
-    scene.write_text(yaml.safe_dump({'obstacles': [{'name': 'wall', 'box': [0.1, 2, 2], 'xyz': [-0.5, 0, 1]}]}))
-    mc = parse_motion_config({'collision': {'scene': str(scene), 'obstacles': [{'name': 'table', 'box': [1, 1, 0.1]}]}},
-                             'r.yaml')
-    assert [o.name for o in mc.collision.obstacles] == ['table', 'wall']

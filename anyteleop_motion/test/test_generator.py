@@ -131,8 +131,8 @@ def adversarial(run: Run, n: int, seed: int) -> None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize('robot', ROBOTS)
-def test_adversarial_targets_never_violate_limits_or_margin(robot):
-    run = Run(MotionGenerator(robot))
+def test_adversarial_targets_never_violate_limits_or_margin(robot, make_generator):
+    run = Run(make_generator(robot))
     adversarial(run, 1500, seed=zlib.crc32(robot.encode()))
     assert run.rejections > 50                              # the NaN targets were refused, not followed
     check_limits(run)
@@ -141,10 +141,10 @@ def test_adversarial_targets_never_violate_limits_or_margin(robot):
 
 @pytest.mark.slow
 @pytest.mark.parametrize('robot', ['ur5_allegro', 'xarm7_allegro', 'floating_allegro'])
-def test_safety_filter_alone_keeps_the_margin(robot):
+def test_safety_filter_alone_keeps_the_margin(robot, make_generator):
     """Without the IK's collision rows the targets drive into the table and the robot itself;
     only the braking-trajectory verification stands between them and a collision."""
-    gen = MotionGenerator(robot)
+    gen = make_generator(robot)
     gen.collision_limit.influence = -1.0                   # no collision rows in the QP
     run = Run(gen)
     adversarial(run, 1200, seed=7)
@@ -162,10 +162,10 @@ def circle(T0, t, radius=0.1, freq=0.25):
 
 
 @pytest.mark.parametrize('robot', ['ur5_allegro', 'xarm7_allegro'])
-def test_tracking_a_smooth_reference(robot):
+def test_tracking_a_smooth_reference(robot, make_generator):
     """A 0.1 m circle at 0.157 m/s with a +-0.3 rad wrist rotation, sampled at 30 Hz.
     Measured (docs/motion.md): median error about 2-3 mm, p95 about 4 mm, lag under 20 ms."""
-    gen = MotionGenerator(robot)
+    gen = make_generator(robot)
     run = Run(gen)
     T0 = gen.robot.ee_pose(gen.robot.home)
     t0 = run.now
@@ -195,8 +195,8 @@ def test_tracking_a_smooth_reference(robot):
     check_limits(run)
 
 
-def test_jittery_25hz_input_gives_a_smooth_120hz_output():
-    gen = MotionGenerator('ur5_allegro')
+def test_jittery_25hz_input_gives_a_smooth_120hz_output(make_generator):
+    gen = make_generator('ur5_allegro')
     run = Run(gen)
     rng = np.random.default_rng(2)
     T0 = gen.robot.ee_pose(gen.robot.home)
@@ -224,8 +224,8 @@ def test_jittery_25hz_input_gives_a_smooth_120hz_output():
     assert acc_out < 0.8 * acc_in, (acc_out, acc_in)
 
 
-def test_stale_target_stops_within_timeout_plus_braking_and_resumes():
-    gen = MotionGenerator('ur5_allegro')
+def test_stale_target_stops_within_timeout_plus_braking_and_resumes(make_generator):
+    gen = make_generator('ur5_allegro')
     run = Run(gen)
     T0 = gen.robot.ee_pose(gen.robot.home)
     t0 = run.now
@@ -264,8 +264,8 @@ def test_stale_target_stops_within_timeout_plus_braking_and_resumes():
     check_limits(run)                                               # across stop and resume
 
 
-def test_startup_from_the_measured_state_without_a_jump():
-    gen = MotionGenerator('xarm7_allegro')
+def test_startup_from_the_measured_state_without_a_jump(make_generator):
+    gen = make_generator('xarm7_allegro')
     q0 = gen.robot.clip(gen.robot.home + 0.1)
     run = Run(gen, q0=q0)
     run.wrist(gen.robot.ee_pose(gen.robot.home))
@@ -273,11 +273,11 @@ def test_startup_from_the_measured_state_without_a_jump():
     assert np.abs(c.state.q - q0).max() < gen.robot.v_max.max() * gen.dt
     check_limits(run)
     with pytest.raises(RuntimeError, match='start'):
-        MotionGenerator('xarm7_allegro').step(0.0)
+        make_generator('xarm7_allegro').step(0.0)
 
 
-def test_far_joint_state_holds_and_reports_then_resumes():
-    gen = MotionGenerator('ur5_allegro')
+def test_far_joint_state_holds_and_reports_then_resumes(make_generator):
+    gen = make_generator('ur5_allegro')
     run = Run(gen)
     T0 = gen.robot.ee_pose(gen.robot.home)
     t0 = run.now
@@ -303,8 +303,8 @@ def test_far_joint_state_holds_and_reports_then_resumes():
     check_limits(run)
 
 
-def test_unreachable_targets_go_to_the_closest_feasible_pose():
-    gen = MotionGenerator('ur5_allegro')
+def test_unreachable_targets_go_to_the_closest_feasible_pose(make_generator):
+    gen = make_generator('ur5_allegro')
     run = Run(gen)
     T0 = gen.robot.ee_pose(gen.robot.home)
     # inside the table: the hand goes down as far as the margins allow, above the target's x, y
@@ -336,8 +336,8 @@ def test_unreachable_targets_go_to_the_closest_feasible_pose():
     check_collisions(run, every=20)
 
 
-def test_nan_targets_are_rejected_and_leave_the_state_alone():
-    gen = MotionGenerator('panda_gripper')
+def test_nan_targets_are_rejected_and_leave_the_state_alone(make_generator):
+    gen = make_generator('panda_gripper')
     run = Run(gen)
     before = gen.wrist_gate.last
     with pytest.raises(TargetRejected, match='non_finite'):
@@ -351,13 +351,13 @@ def test_nan_targets_are_rejected_and_leave_the_state_alone():
 
 
 @pytest.mark.parametrize('robot', ['ur5_allegro', 'iiwa_inspire'])
-def test_finger_collision_option_keeps_the_fingers_apart(robot):
+def test_finger_collision_option_keeps_the_fingers_apart(robot, make_generator):
     from anyteleop_core.robots import load_robot_config
     from anyteleop_motion.config import load_motion_config
     cfg = load_robot_config(robot)
     mc = load_motion_config(cfg)
     mc.collision.finger_collision = True
-    gen = MotionGenerator(cfg, mc)
+    gen = make_generator(cfg, mc)
     fingers = np.array([p.fingers for p in gen.collision.pairs])
     assert fingers.sum() > 50
     assert np.all(gen.collision.pair_margin[fingers] == mc.collision.finger_margin)
@@ -378,11 +378,10 @@ def test_finger_collision_option_keeps_the_fingers_apart(robot):
     assert np.ptp(Q[:, r.hand_idx], axis=0).max() > 0.5
 
 
-def test_start_from_a_measured_state_just_outside_a_limit_commands_inside_it():
+def test_start_from_a_measured_state_just_outside_a_limit_commands_inside_it(make_generator):
     """pybullet reports the Allegro thumb at 0.26299999 for a lower limit of 0.263: the first
     command (the start state at rest) must still be inside the limits."""
-    from anyteleop_motion.generator import MotionGenerator
-    gen = MotionGenerator('ur5_allegro')
+    gen = make_generator('ur5_allegro')
     q = gen.robot.home.copy()
     j = gen.joint_names.index('joint_12.0')
     q[j] = gen.robot.lower[j] - 8e-9

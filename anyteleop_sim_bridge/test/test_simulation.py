@@ -7,7 +7,7 @@ import pytest
 
 from anyteleop_core.transforms import matrix_to_quat, rpy_to_matrix
 from anyteleop_sim_bridge.commands import JointCommand, Rejection, TrajectoryPoint
-from anyteleop_sim_bridge.scene_config import load_scene, parse_scene
+from anyteleop_core.scenes import load_scene, parse_scene
 from anyteleop_sim_bridge.simulation import Simulation
 
 #: Stated tracking bounds (rad / m), measured 2.6e-5 (arm) and 1.5e-4 (hand) with gravity, no contact.

@@ -1,7 +1,7 @@
 """The scripted controllers solve every task through the joint-command path (the physics allow it)."""
 import pytest
 
-from anyteleop_sim_bridge.scene_config import load_scene
+from anyteleop_core.scenes import load_scene
 from anyteleop_sim_bridge.simulation import Simulation
 from anyteleop_sim_bridge.solvers import make_solver
 

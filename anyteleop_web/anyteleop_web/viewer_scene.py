@@ -65,18 +65,18 @@ class ViewerScene:
         self.scene = scene or SceneModel(ROOT)
         self.robots: dict[str, _Robot] = {}
         self.objects: dict[str, SceneObject] = {}
-        self._object_scale: dict[str, np.ndarray] = {}
         self.operators: dict[str, np.ndarray] = {}
         self._pending_stamps: dict[str, float] = {}
 
     # ------------------------------------------------------------------ construction
     def add_robot(self, name: str, model: RobotVisualModel, base_pose: np.ndarray | None = None,
                   workspace: tuple[np.ndarray, np.ndarray] | None = None, home: dict[str, float] | None = None,
-                  obstacles: Sequence[SceneObject] = (), simplify_m: float = 0.0) -> int:
+                  simplify_m: float = 0.0) -> int:
         """Send a robot's meshes once (posed at ``home`` until joint states arrive); returns the triangle count.
 
-        ``workspace`` (center, size) and ``obstacles`` are in the robot base frame; ``simplify_m``
-        > 0 sends meshes simplified on a grid of that size (fewer triangles for slow browsers).
+        ``workspace`` (center, size) is in the robot base frame; ``simplify_m`` > 0 sends meshes
+        simplified on a grid of that size (fewer triangles for slow browsers). The environment
+        (table, objects) is the scene's: :meth:`add_object`.
         """
         if name in self.robots:
             raise ValueError(f'robot {name!r} added twice')
@@ -106,11 +106,6 @@ class ViewerScene:
                 f'{base}/workspace', mg.Box([float(s) for s in size]),
                 meshcat_codec.material(WORKSPACE_RGBA, kind='lambert')))
             self.scene.set_transform(f'{base}/workspace', _translation(*center))
-        for ob in obstacles:
-            p = f'{base}/obstacles/{ob.name}'
-            self.scene.set_object(p, meshcat_codec.encode_set_object(p, ob.shape.geometry(),
-                                                                      meshcat_codec.material(ob.shape.rgba)))
-            self.scene.set_transform(p, ob.pose)
         self.robots[name] = r
         self._push_robot(r)
         self.set_robot_stale(name, True)
@@ -120,9 +115,8 @@ class ViewerScene:
         path = f'{ROOT}/objects/{obj.name}' if obj.name != 'table' else f'{ROOT}/table'
         self.scene.set_object(path, meshcat_codec.encode_set_object(
             path, obj.shape.geometry(), meshcat_codec.material(obj.shape.rgba)))
-        self._object_scale[obj.name] = np.diag([*obj.shape.scale, 1.0])
         self.objects[obj.name] = obj
-        self.scene.set_transform(path, obj.pose @ self._object_scale[obj.name])
+        self.scene.set_transform(path, obj.pose)
 
     def add_operator(self, name: str, anchor: np.ndarray | None = None) -> None:
         if name in self.operators:
@@ -186,7 +180,7 @@ class ViewerScene:
                 self.add_object(SceneObject(n, shape, np.asarray(T, float)))
                 new.append(n)
             path = f'{ROOT}/objects/{n}' if n != 'table' else f'{ROOT}/table'
-            items.append((path, np.asarray(T, float) @ self._object_scale[n]))
+            items.append((path, np.asarray(T, float)))
         self.scene.set_transforms(items)
         return new
 

@@ -35,11 +35,14 @@ from sensor_msgs.msg import CompressedImage, JointState
 from std_srvs.srv import Trigger
 
 from anyteleop_core import robots as robot_registry
+from anyteleop_core import scenes
+from anyteleop_core.paths import project_root
 from anyteleop_core.interfaces import EPISODE_NAMES
 from anyteleop_ros.node_common import (AnyteleopNode, QOS_DIAGNOSTICS, QOS_LATCHED, QOS_PREVIEW, QOS_STREAM,
                                            DiagnosticsReporter, all_finite, pose_to_matrix, run_node,
                                            stamp_to_ns)
 from anyteleop_msgs.msg import HandDetection
+from anyteleop_motion.config import load_motion_config
 from anyteleop_web import scene_config
 from anyteleop_web.robot_geometry import RobotVisualModel
 from anyteleop_web.server import WebServer, is_loopback
@@ -108,7 +111,7 @@ class WebViewerNode(AnyteleopNode):
         for op in p['operators']:
             self._add_operator(op)
         for entry in p['cameras']:
-            op, cam = scene_config.parse_named(entry, 'parameter cameras')
+            op, cam = scenes.split_named(entry, 'parameter cameras')
             self._add_camera(op, cam)
         self._episode_clients = {a: self.create_client(Trigger, f'scene/{s}') for a, s in EPISODE_SERVICES.items()}
 
@@ -145,6 +148,7 @@ class WebViewerNode(AnyteleopNode):
         p = {
             'robots': dp('robots', [''],
                          'robots to show: "<namespace>:<robot config>" (config from config/robots/ or a path); '
+                         'with scene_file: robots put into its slots (as the simulator does); '
                          'empty: the scene file\'s robots, else robot0:ur5_allegro'),
             'scene_file': dp('scene_file', '', 'scene YAML (config/scenes/*.yaml): base poses, table, objects'),
             'base_poses': dp('base_poses', [''], 'overrides: "<robot>: x y z [roll pitch yaw]" (world, m, rad)'),
@@ -171,8 +175,6 @@ class WebViewerNode(AnyteleopNode):
             'nice': dp('nice', 10, 'raise this process\'s niceness by this much (the viewer yields the CPU to '
                                    'the control loop); 0 = unchanged'),
             'show_workspaces': dp('show_workspaces', True, 'draw each robot config\'s motion.workspace box'),
-            'show_robot_obstacles': dp('show_robot_obstacles', True,
-                                       'draw robot configs\' motion.collision.obstacles (when no scene table)'),
         }
         for key in ('robots', 'base_poses', 'cameras', 'operator_anchors'):
             p[key] = [s for s in p[key] if s.strip()]
@@ -190,53 +192,43 @@ class WebViewerNode(AnyteleopNode):
         return p
 
     def _build_scene(self, p: dict) -> None:
-        scene_file = None
+        """The robots at their bases and the scene's table and objects.
+
+        With ``scene_file`` the robots are the scene's (``robots`` entries ``<slot>:<config>`` put other
+        robots into its slots, as the simulator does); without it ``robots`` names them
+        (``<namespace>:<config>``, default robot0:ur5_allegro) at the origin, side by side along y.
+        """
+        spec = None
         if p['scene_file']:
             path = Path(p['scene_file'])
-            if not path.is_absolute():
-                path = robot_registry.project_root() / path
-            scene_file = scene_config.load_scene_file(path)
-        overrides = dict(scene_config.parse_named_pose(e, 'parameter base_poses') for e in p['base_poses'])
-        entries = []
-        robots = p['robots'] or (list(scene_file.robots) if scene_file and scene_file.robots
-                                 else ['robot0:ur5_allegro'])
-        for e in robots:
-            name, cfg = scene_config.parse_named(e, 'parameter robots') if ':' in e or '=' in e else (e, '')
-            if not _NAME.match(name):
-                raise ValueError(f'parameter robots: {name!r} is not a valid namespace name')
-            if not cfg and scene_file and name in scene_file.robots:
-                cfg = scene_file.robots[name].config or ''
-            if not cfg:
-                raise ValueError(f'parameter robots: no robot config for {name!r} (use "{name}:<config>")')
-            entries.append((name, cfg))
-        for i, (name, cfg) in enumerate(entries):
-            if name in overrides:
-                base = overrides[name]
-            elif scene_file and name in scene_file.robots:
-                base = scene_file.robots[name].base_pose
-            else:
+            spec = scenes.load_scene(path if path.is_absolute() else project_root() / path)
+            spec = scenes.override_robots(spec, p['robots'])
+            placements = [(r.name, r.robot, r.base.matrix(), r.home or {}) for r in spec.robots]
+        else:
+            placements = []
+            for i, e in enumerate(p['robots'] or ['robot0:ur5_allegro']):
+                name, cfg = scenes.split_named(e, 'parameter robots')
                 base = np.eye(4)
                 base[1, 3] = 1.0 * i
-                if len(entries) > 1:
-                    self.get_logger().warning(f'{name}: no base pose (scene_file or base_poses); drawn at y={i:.1f} m')
+                placements.append((name, cfg, base, {}))
+        overrides = dict(scene_config.parse_named_pose(e, 'parameter base_poses') for e in p['base_poses'])
+        for name, cfg, base, scene_home in placements:
+            if name in overrides:
+                base = overrides[name]
+            elif spec is None and len(placements) > 1:
+                self.get_logger().warning(f'{name}: no base pose (scene_file or base_poses); '
+                                          f'drawn at y={base[1, 3]:.1f} m')
             t0 = time.perf_counter()
             rcfg = robot_registry.load_robot_config(cfg)
             model = RobotVisualModel(robot_registry.compose_urdf(rcfg), name)
-            ws = scene_config.workspace_box(rcfg.sections, str(rcfg.path)) if p['show_workspaces'] else None
-            home = dict(getattr(rcfg, 'home', {}) or {})
-            if scene_file and name in scene_file.robots:
-                home.update(scene_file.robots[name].home)
-            # the robot config's collision obstacles (its table) unless the scene file draws the table
-            obstacles = scene_config.robot_obstacles(rcfg.sections, str(rcfg.path)) \
-                if p['show_robot_obstacles'] and not (scene_file and scene_file.table) else []
-            tris = self.scene.add_robot(name, model, base, ws, home, obstacles, p['mesh_simplify_m'])
+            ws = scene_config.workspace_box(load_motion_config(rcfg).workspace) if p['show_workspaces'] else None
+            home = {**rcfg.home, **scene_home}
+            tris = self.scene.add_robot(name, model, base, ws, home, p['mesh_simplify_m'])
             self.robot_board.add(name, rcfg.name)
             self.get_logger().info(f'{name}: {rcfg.name}, {len(model.joint_names)} joints, '
                                    f'{tris} triangles, loaded in {time.perf_counter() - t0:.2f} s')
-        if scene_file is not None:
-            if scene_file.table is not None:
-                self.scene.add_object(scene_file.table)
-            for obj in scene_file.objects.values():
+        if spec is not None:
+            for obj in scene_config.scene_objects(spec):
                 self.scene.add_object(obj)
         self._anchors = dict(scene_config.parse_named_pose(e, 'parameter operator_anchors')
                              for e in p['operator_anchors'])

@@ -17,18 +17,18 @@ def _props(scene):
     return {(p, k): v for p, k, v in scene.scene.changes_since(0).properties}
 
 
-def test_robot_objects_base_home_workspace_obstacles(model):
+def test_robot_objects_base_home_workspace(model):
     vs = ViewerScene()
     base = np.eye(4)
     base[:3, 3] = (0, 1, 0)
     n_vis = len(model.visuals())
-    ob = SceneObject('table', ShapeSpec('box', (1, 1, 0.05)), np.eye(4))
     vs.add_robot('robot1', RobotVisualModel.from_robot_config('ur5_allegro', 'robot1'), base,
-                 (np.array([0.5, 0, 0.4]), np.array([0.6, 1.2, 0.7])), {'elbow_joint': 1.0}, [ob])
+                 (np.array([0.5, 0, 0.4]), np.array([0.6, 1.2, 0.7])), {'elbow_joint': 1.0})
     paths = vs.scene.paths()['objects']
     assert sum(p.startswith('/meshcat/robots/robot1/links/') for p in paths) == n_vis
-    for p in ('target', 'stale', 'workspace', 'obstacles/table'):
+    for p in ('target', 'stale', 'workspace'):
         assert f'/meshcat/robots/robot1/{p}' in paths
+    assert not any('/obstacles/' in p for p in paths)     # the environment is the scene's (world), not per robot
     assert np.allclose(vs.scene.transform('/meshcat/robots/robot1'), base)
     assert vs.robots['robot1'].model.joint_positions()['elbow_joint'] == 1.0
     props = _props(vs)

@@ -18,9 +18,9 @@ include:
   - file: config/graphs/parts/operator_synthetic.yaml
     args: {operator: /operator1, motion: relocate, hand: right, background: office}
   - file: config/graphs/parts/robot.yaml
-    args: {robot_ns: /robot0, robot: ur5_allegro, operator: /operator0}
+    args: {robot_ns: /robot0, robot: ur5_allegro, operator: /operator0, scene: handover}
   - file: config/graphs/parts/robot.yaml
-    args: {robot_ns: /robot1, robot: ur5_allegro, operator: /operator1}
+    args: {robot_ns: /robot1, robot: ur5_allegro, operator: /operator1, scene: handover}
   - file: config/graphs/parts/sim_scene.yaml
     args:
       duration: "${arg:duration}"

@@ -28,7 +28,7 @@ include:
     args: {operator: /operator0, motion: "${arg:motion}", hand: "${arg:hand}", background: "${arg:background}",
            depth: true, model: "${arg:model}", camera_nice: "${arg:camera_nice}"}
   - file: config/graphs/parts/robot.yaml
-    args: {robot_ns: /robot0, robot: "${arg:robot}", operator: /operator0}
+    args: {robot_ns: /robot0, robot: "${arg:robot}", operator: /operator0, scene: "${arg:scene}"}
   - file: config/graphs/parts/sim_scene.yaml
     args: {duration: "${arg:duration}", scene: "${arg:scene}", robots: ["robot0:${arg:robot}"], bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}", viewer_host: "${arg:viewer_host}",
            sim_nice: "${arg:sim_nice}",

@@ -11,6 +11,6 @@ include:
   - file: config/graphs/parts/operator_synthetic.yaml
     args: {operator: /operator0, motion: "${arg:motion}"}
   - file: config/graphs/parts/robot.yaml
-    args: {robot_ns: /robot0, robot: floating_allegro, operator: /operator0}
+    args: {robot_ns: /robot0, robot: floating_allegro, operator: /operator0, scene: relocate_floating}
   - file: config/graphs/parts/sim_scene.yaml
     args: {duration: "${arg:duration}", scene: relocate_floating, bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}"}

@@ -8,6 +8,7 @@ args:
   device: "0"
   camera_info: ""
   fake_driver: false              # true: fake_ros2_control stands in for the drivers (no hardware)
+  scene: real_xarm6               # the cell (config/scenes/<scene>.yaml): the table motion avoids, drawn by the viewer
   bag: "bags/real_{stamp}"
   duration: 0                     # s once the pipeline is up (0 = until Ctrl-C)
   port: 7070
@@ -15,7 +16,7 @@ include:
   - file: config/graphs/parts/operator_camera.yaml
     args: {operator: /operator0, source: webcam, device: "${arg:device}", camera_info_file: "${arg:camera_info}"}
   - file: config/graphs/parts/robot.yaml
-    args: {robot_ns: /robot0, robot: xarm6_allegro, operator: /operator0}
+    args: {robot_ns: /robot0, robot: xarm6_allegro, operator: /operator0, scene: "${arg:scene}"}
 nodes:
   - name: real_bridge
     package: anyteleop_sim_bridge
@@ -33,7 +34,8 @@ nodes:
     package: anyteleop_web
     executable: web_viewer
     params_files: [config/nodes/web_viewer.yaml]
-    parameters: {robots: ["robot0:xarm6_allegro"], operators: [operator0], port: "${arg:port}"}
+    parameters: {scene_file: "config/scenes/${arg:scene}.yaml", robots: ["robot0:xarm6_allegro"], operators: [operator0],
+                 port: "${arg:port}"}
   - name: recorder
     package: anyteleop_bringup
     executable: recorder

@@ -12,6 +12,6 @@ include:
   - file: config/graphs/parts/operator_synthetic.yaml
     args: {operator: /operator0, motion: "${arg:motion}", depth: false}
   - file: config/graphs/parts/robot.yaml
-    args: {robot_ns: /robot0, robot: "${arg:robot}", operator: /operator0}
+    args: {robot_ns: /robot0, robot: "${arg:robot}", operator: /operator0, scene: "${arg:scene}"}
   - file: config/graphs/parts/sim_scene.yaml
     args: {duration: "${arg:duration}", scene: "${arg:scene}", robots: ["robot0:${arg:robot}"], bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}"}

@@ -16,6 +16,6 @@ include:
     args: {operator: /operator0, source: webcam, device: "${arg:device}", camera_info_file: "${arg:camera_info}",
            depth: false}
   - file: config/graphs/parts/robot.yaml
-    args: {robot_ns: /robot0, robot: "${arg:robot}", operator: /operator0}
+    args: {robot_ns: /robot0, robot: "${arg:robot}", operator: /operator0, scene: "${arg:scene}"}
   - file: config/graphs/parts/sim_scene.yaml
     args: {duration: "${arg:duration}", scene: "${arg:scene}", robots: ["robot0:${arg:robot}"], bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}"}

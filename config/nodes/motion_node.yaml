@@ -4,6 +4,9 @@
 /**:
   ros__parameters:
     robot: ur5_allegro            # a name from config/robots/ or a path to a robot config YAML
+    scene: ""                     # the scene the robot stands in (config/scenes/<name>.yaml or a path): its static
+                                  #   geometry (table, fixed objects) is the collision world; "" = self-collision only
+    scene_robot: ""               # the robot's slot in the scene; "" = this node's namespace (robot0, ...)
     output_format: trajectory     # trajectory (joint_command) | forward_position (forward_position_controller/commands)
     rate_hz: 0.0                  # command rate; 0 = motion.rate_hz of the robot config (120)
     joint_names: [""]             # forward_position order; [""] = all joints in the model order

@@ -20,4 +20,3 @@
     mesh_simplify_m: 0.003        # robot meshes merged on a 3 mm grid (123k -> 40k triangles for UR5 + Allegro); 0 = full
     nice: 10                      # the viewer yields the CPU to the control loop (0 = normal priority)
     show_workspaces: true         # robot config motion.workspace as a translucent box
-    show_robot_obstacles: true    # robot config motion.collision.obstacles (the table) when no scene_file table

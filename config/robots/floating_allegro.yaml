@@ -24,6 +24,4 @@ motion:
     margin: 0.01
     qp_buffer: 0.01
     influence_distance: 0.08
-    obstacles:
-      - {name: table, box: [1.6, 1.6, 0.05], xyz: [0.0, 0.0, -0.025]}
   workspace: {min: [-0.5, -0.5, 0.03], max: [0.5, 0.5, 0.6]}

@@ -19,8 +19,6 @@ motion:
     margin: 0.01
     qp_buffer: 0.01
     influence_distance: 0.08
-    obstacles:
-      - {name: table, box: [1.4, 1.6, 0.05], xyz: [0.35, 0.0, -0.025]}
   workspace: {min: [0.15, -0.6, 0.03], max: [0.75, 0.6, 0.8]}
 # the gripper is part of the arm URDF: its retargeting config (thumb-index distance -> opening)
 retargeting:

@@ -19,6 +19,4 @@ motion:
     margin: 0.01
     qp_buffer: 0.01
     influence_distance: 0.08
-    obstacles:
-      - {name: table, box: [2.0, 2.2, 0.05], xyz: [0.5, 0.0, -0.025]}
   workspace: {min: [0.15, -0.9, 0.03], max: [1.1, 0.9, 1.0]}

@@ -23,6 +23,4 @@ motion:
     damper_gain: 0.5
     self_collision: true
     finger_collision: false
-    obstacles:
-      - {name: table, box: [1.4, 1.6, 0.05], xyz: [0.35, 0.0, -0.025]}
   workspace: {min: [0.1, -0.6, 0.03], max: [0.8, 0.6, 0.75]}

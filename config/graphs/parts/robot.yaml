@@ -5,6 +5,8 @@ args:
   robot: ur5_allegro             # config/robots/<name>.yaml
   operator: /operator0           # whose operator_hand drives this robot
   workspace_scale: 1.0
+  scene: ""                      # the scene the robot stands in (config/scenes/<name>.yaml, the sim's scene):
+                                 #   its static geometry is motion's collision world; "" = self-collision only
 nodes:
   - name: retargeting
     package: anyteleop_retargeting
@@ -18,4 +20,4 @@ nodes:
     executable: motion_node
     namespace: "${arg:robot_ns}"
     params_files: [config/nodes/motion_node.yaml]
-    parameters: {robot: "${arg:robot}"}
+    parameters: {robot: "${arg:robot}", scene: "${arg:scene}"}
