@@ -289,7 +289,7 @@ def test_rigs_load_and_bad_rigs_name_the_key(tmp_path):
         C.rig('nonexistent')
 
 
-@pytest.mark.parametrize('text, key, message', [
+RIG_ERRORS = [
     # unknown keys
     ('rigs: {a: {cameras: {c0: {position: [0, -1, 0], look_at: [0, 0, 0], dpeth: false}}}}', 'rigs.a.cameras.c0',
      "unknown key(s) ['dpeth']"),
@@ -307,17 +307,8 @@ def test_rigs_load_and_bad_rigs_name_the_key(tmp_path):
     ('rigs: {a: {cameras: {c0: {pose: [0, 0, 0, 0, 0, 0, 1]}}}}', 'rigs.a.cameras.c0.pose', 'expected a mapping'),
     ('rigs: {a: {cameras: {c0: {position: [0, 0, 0], look_at: [0, 0, 0]}}}}', 'rigs.a.cameras.c0',
      'camera position equals its target'),
-])
-def test_rig_errors_start_with_file_and_key(tmp_path, text, key, message):
-    p = tmp_path / 'r.yaml'
-    p.write_text(text)
-    with pytest.raises(C.RigConfigError) as e:
-        C.load_rigs(p)
-    assert isinstance(e.value, ConfigError)
-    assert str(e.value).startswith(f'{p}: {key}: ' if key else f'{p}: ') and message in str(e.value), str(e.value)
-
-
-@pytest.mark.parametrize('text, key, message', [
+]
+MOTION_ERRORS = [
     # unknown keys
     ('motions: {m: {start: {shape: open, pos: [0, 0, 0.2]}, segments: [{name: a}]}}', 'motions.m.start',
      "unknown key(s) ['pos']"),
@@ -335,14 +326,19 @@ def test_rig_errors_start_with_file_and_key(tmp_path, text, key, message):
     # missing required keys
     ('motions: {m: {segments: [{duration: 1}]}}', 'motions.m.segments[0]', "missing key 'name'"),
     ('motions: {m: {start: {shape: open}}}', 'motions.m', "missing key 'segments'"),
-])
-def test_motion_errors_start_with_file_and_key(tmp_path, text, key, message):
-    p = tmp_path / 'm.yaml'
+]
+
+
+@pytest.mark.parametrize('load, error, text, key, message',
+                         [(C.load_rigs, C.RigConfigError, *c) for c in RIG_ERRORS]
+                         + [(M.load_motions, M.MotionConfigError, *c) for c in MOTION_ERRORS])
+def test_rig_and_motion_errors_start_with_file_and_key(tmp_path, load, error, text, key, message):
+    p = tmp_path / 'f.yaml'
     p.write_text(text)
-    with pytest.raises(M.MotionConfigError) as e:
-        M.load_motions(p)
+    with pytest.raises(error) as e:
+        load(p)
     assert isinstance(e.value, ConfigError)
-    assert str(e.value).startswith(f'{p}: {key}: ') and message in str(e.value), str(e.value)
+    assert str(e.value).startswith(f'{p}: {key}: ' if key else f'{p}: ') and message in str(e.value), str(e.value)
 
 
 def test_keypoint_stream_is_consistent_across_cameras():
