@@ -61,6 +61,7 @@ def test_trajectory_output_rate_format_and_safety(model):
         wait_for(lambda: probe.count(f'{NS}/joint_command') >= 20, 40, 'first joint commands', feeder, motion)
         first = probe.get(f'{NS}/joint_command')[0]
         assert list(first.joint_names) == model.joint_names
+        assert 'no scene (parameter scene): no environment obstacles' in motion.output()
         assert len(first.points) == 1
         assert np.allclose(first.points[0].positions, model.home, atol=1e-9)
         probe.wait_for_subscribers(f'{NS}/wrist_target', 1)
@@ -152,11 +153,11 @@ def test_bad_parameters_exit_with_a_clear_error():
 def test_with_the_simulation_bridge(model):
     """sim_bridge (pybullet, relocate scene: robot0 = UR5 + Allegro at the scene's own home) + motion_node:
     the motion node starts from the simulated joint state, the sim accepts every command and its
-    joints follow them."""
+    joints follow them. The motion node is given the same scene: its collision world is the scene's table."""
     sim = NodeProcess('anyteleop_sim_bridge', 'sim_bridge', name='sim',
                       ros_args=['--params-file', 'config/nodes/sim_bridge.yaml', '-p', 'scene:=relocate'])
     motion = NodeProcess('anyteleop_motion', 'motion_node', name='motion',
-                         ros_args=['-r', f'__ns:={NS}', '-p', 'robot:=ur5_allegro'])
+                         ros_args=['-r', f'__ns:={NS}', '-p', 'robot:=ur5_allegro', '-p', 'scene:=relocate'])
     with sim, motion, TopicProbe() as probe:
         probe.subscribe(f'{NS}/joint_command', JointTrajectory)
         probe.subscribe(f'{NS}/joint_states', JointState)
@@ -191,6 +192,7 @@ def test_with_the_simulation_bridge(model):
         sim_diag = _diag(probe, '/sim_bridge')
         assert sim_diag is not None and sim_diag.get('rejected_total', 0) == 0
         assert motion.alive() and sim.alive()
+        assert "collision world: scene relocate, robot robot0 at its base there: ['table']" in motion.output()
 
 
 def test_bridge_hold_signal_holds_at_the_measured_state_and_resumes(model):
