@@ -1,0 +1,311 @@
+"""docs/benchmarks.md: one table of measured numbers, generated from the benchmarks' JSON files in docs/benchmarks/.
+
+    .venv/bin/python test/bench/write_benchmarks_md.py measure bench_sim.py --quick   # run a benchmark, keep its JSON
+    .venv/bin/python test/bench/write_benchmarks_md.py write                         # regenerate docs/benchmarks.md
+    .venv/bin/python test/bench/write_benchmarks_md.py check                         # exit 1 if the doc differs
+
+``measure`` runs ``test/bench/<script> <args> --json docs/benchmarks/<script stem>.json`` and adds to the JSON a
+``recorded`` object: the command, the date, the duration, the machine, and the 1-minute load average sampled
+every second during the run (start, min, max, end), so every row of the table states the load it was measured at.
+Each row of the table names the JSON file and the key its value came from; ``test/test_benchmarks_doc.py`` checks
+that the committed document equals what this script writes from the committed JSON files.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import shlex
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+BENCH_DIR = REPO / 'test' / 'bench'
+JSON_DIR = REPO / 'docs' / 'benchmarks'
+DOC = REPO / 'docs' / 'benchmarks.md'
+
+
+@dataclass(frozen=True)
+class Row:
+    """One measured figure: ``keys`` are '/'-separated paths into the JSON file, formatted together by ``fmt``;
+    ``targets`` (one per key, or None) are (operator, threshold) pairs the value is judged against."""
+    what: str
+    file: str
+    keys: tuple[str, ...]
+    fmt: str
+    targets: tuple[tuple[str, float] | None, ...] = ()
+
+
+def _ms(path: str) -> tuple[str, str]:
+    return f'{path}/median', f'{path}/p99'
+
+
+ROWS: tuple[Row, ...] = (
+    Row('detection: raw MediaPipe per frame, 640x480, full / lite model (median)', 'bench_detection.json',
+        ('raw_mediapipe_ms/640x480_full/median', 'raw_mediapipe_ms/640x480_lite/median'), '{:.1f} / {:.1f} ms'),
+    Row('detection: `HandDetector` overhead over raw MediaPipe, 640x480, full / lite (median)',
+        'bench_detection.json',
+        ('detector_overhead_ms/640x480_full/median', 'detector_overhead_ms/640x480_lite/median'),
+        '{:.2f} / {:.2f} ms', (('<=', 2.0), ('<=', 2.0))),
+    Row('detection: image hop between processes, the nodes\' default (SHM profile, reliable, events executor), '
+        'median / p99', 'bench_detection.json', _ms('image_hop_variants/shm_profile_reliable_events/image_hop_ms'),
+        '{:.2f} / {:.1f} ms', (('<=', 3.0), None)),
+    Row('detection: frames lost in that hop (of 150)', 'bench_detection.json',
+        ('image_hop_variants/shm_profile_reliable_events/frames_lost',), '{}', (('==', 0),)),
+    Row('detection: image hop with Fast DDS defaults, reliable / best effort (median)', 'bench_detection.json',
+        ('image_hop_variants/fastdds_default_reliable_single/image_hop_ms/median',
+         'image_hop_variants/fastdds_default_best_effort_single/image_hop_ms/median'), '{:.2f} / {:.2f} ms'),
+    Row('detection: frames lost with Fast DDS defaults, best effort (of 150)', 'bench_detection.json',
+        ('image_hop_variants/fastdds_default_best_effort_single/frames_lost',), '{}'),
+    Row('detection: in-process capture (`capture: true`), capture to detection (median)', 'bench_detection.json',
+        ('image_hop_ms_capture/median',), '{:.2f} ms', (('<=', 3.0),)),
+    Row('detection: two 30 Hz cameras at once, driver + detector processes, full / lite (slower camera)',
+        'bench_detection.json', ('fps_two_cameras/full_processes/min_fps', 'fps_two_cameras/lite_processes/min_fps'),
+        '{:.1f} / {:.1f} Hz', (('>=', 29.7), ('>=', 29.7))),
+    Row('detection: two 30 Hz cameras at once, in-process capture, full / lite (slower camera)',
+        'bench_detection.json', ('fps_two_cameras/full_capture/min_fps', 'fps_two_cameras/lite_capture/min_fps'),
+        '{:.1f} / {:.1f} Hz', (('>=', 29.7), ('>=', 29.7))),
+    Row('retargeting: Allegro right, vector, solve per frame (median / p99)', 'bench_retargeting.json',
+        _ms('vector/ours/time_ms'), '{:.2f} / {:.2f} ms', (('<=', 1.0), ('<=', 3.0))),
+    Row('retargeting: Allegro right, vector, thread CPU time per frame (median / p99)', 'bench_retargeting.json',
+        _ms('vector/ours/cpu_time_ms'), '{:.2f} / {:.2f} ms'),
+    Row('retargeting: Allegro right, DexPilot, solve per frame (median / p99)', 'bench_retargeting.json',
+        _ms('dexpilot/ours/time_ms'), '{:.2f} / {:.2f} ms'),
+    Row('retargeting: Allegro right, vector, mean keypoint-vector error', 'bench_retargeting.json',
+        ('vector/ours/mean_error_m',), '{:.4f} m'),
+    Row('retargeting: `retargeting_node.on_hand`, whole callback in process (median / p99)',
+        'bench_retargeting.json', _ms('node/on_hand_ms'), '{:.2f} / {:.2f} ms'),
+    Row('retargeting: node overhead around the solve (median)', 'bench_retargeting.json',
+        ('node/overhead_ms_median',), '{:.2f} ms'),
+    Row('retargeting: parallel gripper, distance, solve per frame (median / p99)', 'bench_retargeting.json',
+        ('per_hand/parallel_gripper/median_ms', 'per_hand/parallel_gripper/p99_ms'), '{:.2f} / {:.2f} ms'),
+    Row('motion: UR5 + Allegro, cycle time, teleop workload (median / p99)', 'bench_motion.json',
+        _ms('cycle_ms/ur5_allegro'), '{:.2f} / {:.2f} ms', (None, ('<=', 2.0))),
+    Row('motion: UR5 + Allegro, cycle time, teleop workload, intrinsic (min of two runs per cycle, p99)',
+        'bench_motion.json', ('cycle_ms_intrinsic/ur5_allegro/p99',), '{:.2f} ms', (('<=', 2.0),)),
+    Row('motion: UR5 + Allegro, cycle time, adversarial targets (median / p99)', 'bench_motion.json',
+        _ms('cycle_ms_adversarial/ur5_allegro'), '{:.2f} / {:.2f} ms'),
+    Row('motion: xArm7 + Allegro, cycle time, teleop workload (median / p99)', 'bench_motion.json',
+        _ms('cycle_ms/xarm7_allegro'), '{:.2f} / {:.2f} ms', (None, ('<=', 2.0))),
+    Row('motion: xArm7 + Allegro, cycle time, teleop workload, intrinsic (p99)', 'bench_motion.json',
+        ('cycle_ms_intrinsic/xarm7_allegro/p99',), '{:.2f} ms', (('<=', 2.0),)),
+    Row('motion: xArm7 + Allegro, cycle time, adversarial targets (median / p99)', 'bench_motion.json',
+        _ms('cycle_ms_adversarial/xarm7_allegro'), '{:.2f} / {:.2f} ms'),
+    Row('motion: joint limit / collision margin violations (all commands, both workloads)', 'bench_motion.json',
+        ('limit_violations', 'margin_violations'), '{} / {}', (('==', 0), ('==', 0))),
+    Row('motion: `motion_node` command rate over DDS, default scheduler', 'bench_motion.json',
+        ('rate_hz_detail/default/rate_hz',), '{:.1f} Hz', (('>=', 118.8),)),
+    Row('motion: `motion_node` command rate over DDS, `realtime_priority: 20` (SCHED_FIFO)', 'bench_motion.json',
+        ('rate_hz_detail/sched_fifo_20/rate_hz',), '{:.1f} Hz', (('>=', 118.8),)),
+    Row('sim: physics step, one UR5 + Allegro (median / p99)', 'bench_sim.json', _ms('step_ms/one_robot'),
+        '{:.2f} / {:.2f} ms'),
+    Row('sim: physics step, relocate scene (median / p99)', 'bench_sim.json', _ms('step_ms/relocate'),
+        '{:.2f} / {:.2f} ms'),
+    Row('sim: physics step, handover scene, two robots (median / p99)', 'bench_sim.json', _ms('step_ms/two_robots'),
+        '{:.2f} / {:.2f} ms'),
+    Row('sim: real-time factor of `sim_bridge` unpaced (one robot / relocate / handover)', 'bench_sim.json',
+        ('real_time_factor/one_robot', 'real_time_factor/relocate', 'real_time_factor/two_robots'),
+        '{:.1f} / {:.1f} / {:.1f}', (('>=', 1.0), ('>=', 1.0), ('>=', 1.0))),
+    Row('sim: joint states received, paced, one robot', 'bench_sim.json', ('joint_states_hz/one_robot/robot0',),
+        '{:.1f} Hz', (('>=', 100.0),)),
+    Row('sim: joint states received, paced, handover (robot0 / robot1)', 'bench_sim.json',
+        ('joint_states_hz/two_robots/robot0', 'joint_states_hz/two_robots/robot1'), '{:.1f} / {:.1f} Hz',
+        (('>=', 100.0), ('>=', 100.0))),
+    Row('fusion: node work per fused frame without DDS, 2 cameras (median / p99)', 'bench_fusion.json',
+        _ms('fuse_ms_by_cameras/2_cameras'), '{:.2f} / {:.2f} ms', (('<=', 0.3), None)),
+    Row('fusion: node work per fused frame without DDS, 3 cameras (median / p99)', 'bench_fusion.json',
+        _ms('fuse_ms_by_cameras/3_cameras'), '{:.2f} / {:.2f} ms'),
+    Row('fusion: self-calibration error after 50 frames, 2 cameras, worst camera (mean / max over seeds)',
+        'bench_fusion.json',
+        ('calibration_error_deg_detail/2_cameras/mean', 'calibration_error_deg_detail/2_cameras/max'),
+        '{:.2f} / {:.2f} deg', (('<=', 2.0), None)),
+    Row('fusion: self-calibration error after 50 frames, 3 cameras (mean / max over seeds)', 'bench_fusion.json',
+        ('calibration_error_deg_detail/3_cameras/mean', 'calibration_error_deg_detail/3_cameras/max'),
+        '{:.2f} / {:.2f} deg', (('<=', 2.0), None)),
+    Row('fusion: self-calibration error, 2 cameras, an outlier frame every 4th (mean over seeds)',
+        'bench_fusion.json', ('calibration_error_deg/2_cameras_outliers',), '{:.2f} deg', (('<=', 2.0),)),
+    Row('fusion: self-calibration through the real detector on the rendered operator, stereo RGB-D / RGB only',
+        'bench_fusion.json', ('calibration_error_deg_real_detector/stereo_rgbd',
+                              'calibration_error_deg_real_detector/stereo_rgb'), '{:.1f} / {:.1f} deg',
+        (('<=', 2.0), ('<=', 2.0))),
+    Row('fusion: fused wrist error minus the best single camera under occlusion, 2 / 3 cameras (mean)',
+        'bench_fusion.json', ('fused_vs_best_single_mm/2_cameras', 'fused_vs_best_single_mm/3_cameras'),
+        '{:+.1f} / {:+.1f} mm', (('<=', 10.0), ('<=', 10.0))),
+    Row('fusion: largest step error at a camera switch, fusion / naive absolute switching', 'bench_fusion.json',
+        ('switch_jump_mm_max', 'naive_switch_jump_mm_max'), '{:.1f} / {:.1f} mm', (('<=', 10.0), None)),
+)
+
+
+# ----------------------------------------------------------------------------- reading the JSON
+
+def lookup(data: dict, key: str):
+    """The value at a '/'-separated key path; KeyError naming the missing part."""
+    node = data
+    for part in key.split('/'):
+        if not isinstance(node, dict) or part not in node:
+            raise KeyError(f'{key!r}: no {part!r}')
+        node = node[part]
+    return node
+
+
+def load(json_dir: Path, name: str) -> dict:
+    path = json_dir / name
+    try:
+        return json.loads(path.read_text())
+    except FileNotFoundError:
+        raise SystemExit(f'{path}: missing (run: {Path(__file__).name} measure {Path(name).stem}.py ...)') from None
+
+
+def judge(value, target: tuple[str, float]) -> bool:
+    op, threshold = target
+    return {'<=': value <= threshold, '>=': value >= threshold, '==': value == threshold}[op]
+
+
+def conditions(recorded: dict) -> str:
+    la = recorded['loadavg_1min']
+    return (f"{recorded['processor']}, {recorded['cpu_count']} cores; load {la['min']:.1f}-{la['max']:.1f}; "
+            f"{recorded['date_utc'][:10]}")
+
+
+def cell(text: str) -> str:
+    return text.replace('|', '\\|')
+
+
+def render(json_dir: Path = JSON_DIR, rows: tuple[Row, ...] = ROWS) -> str:
+    """The whole document, from the JSON files the rows name."""
+    data = {name: load(json_dir, name) for name in dict.fromkeys(r.file for r in rows)}
+    lines = [
+        '# Measured numbers',
+        '',
+        '<!-- generated by test/bench/write_benchmarks_md.py from docs/benchmarks/*.json: do not edit by hand -->',
+        '',
+        'Every figure below comes from a benchmark script in `test/bench/`, run with the command in its row; the',
+        'script wrote the JSON file named in the row, and the value is the key given there. The load is the',
+        "machine's 1-minute load average sampled during the run (min-max): the machine is shared, so absolute",
+        'times follow the load; ratios measured side by side within one run are the reliable part. Targets are',
+        'the requirements each module is specified against (one per judged value, in the order of the values);',
+        '`met` is computed from the value.',
+        '',
+        'To re-measure one benchmark and regenerate this file:',
+        '',
+        '```bash',
+        '.venv/bin/python test/bench/write_benchmarks_md.py measure bench_motion.py --rate-duration 30',
+        '.venv/bin/python test/bench/write_benchmarks_md.py write',
+        '```',
+        '',
+        '| what | value | target | met | command | source (file: key) | machine, load, date |',
+        '|---|---|---|---|---|---|---|',
+    ]
+    for r in rows:
+        d = data[r.file]
+        values = [lookup(d, k) for k in r.keys]
+        targets = r.targets or (None,) * len(r.keys)
+        if len(targets) != len(r.keys):
+            raise ValueError(f'{r.what}: {len(targets)} targets for {len(r.keys)} keys')
+        judged = [(v, t) for v, t in zip(values, targets) if t is not None]
+        target = ' / '.join(f'{t[0]} {t[1]:g}' for _, t in judged) or '-'
+        met = ' / '.join('yes' if judge(v, t) else 'no' for v, t in judged) or '-'
+        common = os.path.commonprefix([k.rsplit('/', 1)[0] + '/' for k in r.keys]) if len(r.keys) > 1 else ''
+        keys = ', '.join(f'`{k[len(common):]}`' for k in r.keys)
+        source = f'`{r.file}`: ' + (f'`{common.rstrip("/")}/` {keys}' if common else keys)
+        rec = d['recorded']
+        command = rec['command']
+        lines.append(f'| {cell(r.what)} | {cell(r.fmt.format(*values))} | {target} | {met} | `{cell(command)}` '
+                     f'| {cell(source)} | {cell(conditions(rec))} |')
+    lines += ['', *NOT_REMEASURED, '']
+    return '\n'.join(lines)
+
+
+NOT_REMEASURED = (
+    '## Benchmarks without a committed result',
+    '',
+    'These measure whole graphs (many processes, minutes each) and have no JSON file here; run them on a quiet',
+    'machine with `--json PATH`, add the file to `docs/benchmarks/` and rows to `ROWS` in the generator.',
+    '',
+    '| benchmark | what it measures | command |',
+    '|---|---|---|',
+    '| end to end | capture -> first joint command latency (median, p99) of the `make demo` graph, one and two '
+    'operators; per module time per output, rate, input age and CPU (the paper\'s Table II form) '
+    '| `.venv/bin/python test/bench/bench_e2e.py --duration 60 --setups one_operator one_operator_full '
+    'two_operators` |',
+    '| camera configurations | wrist position / rotation error, frames with a fused hand, re-acquisitions and task '
+    'success for 1 RGB, 1 RGB-D and 2 fused RGB-D cameras on the scripted `relocate` motion (the paper\'s Table V) '
+    '| `.venv/bin/python test/bench/bench_camera_study.py --runs 3` |',
+    '| web viewer | scene updates per second with one and two robots, scene and browser latency, page load, '
+    'viewer CPU, the 120 Hz control rate with and without viewer and browser '
+    '| `.venv/bin/python test/bench/bench_web.py` |',
+)
+
+
+# ----------------------------------------------------------------------------- measuring
+
+def measure(script: str, args: list[str], json_dir: Path = JSON_DIR) -> Path:
+    """Run one benchmark script, writing its JSON into json_dir, and add the ``recorded`` object to it."""
+    path = BENCH_DIR / script
+    if not path.is_file() or not path.name.startswith('bench_'):
+        raise SystemExit(f'{path}: not a benchmark script')
+    out = json_dir / f'{path.stem}.json'
+    cmd = [sys.executable, str(path.relative_to(REPO)), *args, '--json', str(out.relative_to(REPO))]
+    shown = shlex.join(['.venv/bin/python', *cmd[1:]])
+    samples = [os.getloadavg()[0]]
+    done = threading.Event()
+
+    def sample():
+        while not done.wait(1.0):
+            samples.append(os.getloadavg()[0])
+
+    sampler = threading.Thread(target=sample, daemon=True)
+    start = time.time()
+    sampler.start()
+    try:
+        rc = subprocess.run(cmd, cwd=REPO).returncode
+    finally:
+        done.set()
+        sampler.join()
+    if rc != 0:
+        raise SystemExit(f'{shown}: exit code {rc}')
+    result = json.loads(out.read_text())
+    result['recorded'] = {
+        'command': shown,
+        'date_utc': datetime.datetime.fromtimestamp(start, datetime.timezone.utc).isoformat(timespec='seconds'),
+        'duration_s': round(time.time() - start, 1),
+        'processor': platform.processor() or platform.machine(),
+        'cpu_count': os.cpu_count(),
+        'loadavg_1min': {'start': samples[0], 'min': min(samples), 'max': max(samples), 'end': samples[-1]},
+    }
+    out.write_text(json.dumps(result, indent=2, default=float) + '\n')
+    print(f'recorded {out.relative_to(REPO)} (load {min(samples):.1f}-{max(samples):.1f})')
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    sub = ap.add_subparsers(dest='action', required=True)
+    m = sub.add_parser('measure', help='run a benchmark script and keep its JSON in docs/benchmarks/')
+    m.add_argument('script', help='e.g. bench_sim.py')
+    m.add_argument('args', nargs=argparse.REMAINDER, help="the script's own options (not --json)")
+    sub.add_parser('write', help='write docs/benchmarks.md')
+    sub.add_parser('check', help='exit 1 if docs/benchmarks.md differs from what write would produce')
+    a = ap.parse_args(argv)
+    if a.action == 'measure':
+        measure(a.script, a.args)
+        return 0
+    text = render()
+    if a.action == 'write':
+        DOC.write_text(text)
+        print(f'wrote {DOC.relative_to(REPO)}')
+        return 0
+    if DOC.read_text() != text:
+        print(f'{DOC.relative_to(REPO)} differs from the JSON files; run: {Path(__file__).name} write')
+        return 1
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
