@@ -53,6 +53,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import benchlib  # noqa: E402
 
 PACKAGES = ('numpy', 'pin', 'coal', 'proxsuite', 'ruckig', 'pybullet', 'ros-jazzy-rclpy')
+#: the scene the robots stand in (slot robot0): its table is the collision world
+SCENE = 'relocate'
 
 
 # ----------------------------------------------------------------------------- workloads
@@ -90,7 +92,7 @@ class Recorder:
 
 
 def run_teleop(robot: str, seconds: float) -> tuple[Recorder, dict]:
-    g = MotionGenerator(robot)
+    g = MotionGenerator(robot, scene=SCENE)
     r = g.robot
     g.start(r.home)
     rec = Recorder(g)
@@ -113,7 +115,7 @@ def run_teleop(robot: str, seconds: float) -> tuple[Recorder, dict]:
 
 
 def run_adversarial(robot: str, n: int, seed: int = 0) -> tuple[Recorder, dict]:
-    g = MotionGenerator(robot)
+    g = MotionGenerator(robot, scene=SCENE)
     r = g.robot
     g.start(r.home)
     rec = Recorder(g)
@@ -187,7 +189,7 @@ def margin_check(rec: Recorder, every: int) -> dict:
 
 
 def tracking(robot: str, speed_freq: float, seconds: float = 10.0) -> dict:
-    g = MotionGenerator(robot)
+    g = MotionGenerator(robot, scene=SCENE)
     r = g.robot
     g.start(r.home)
     T0 = r.ee_pose(r.home)
@@ -230,12 +232,13 @@ def node_rate(duration: float, rt_priority: int) -> dict:
     from anyteleop_ros.node_common import matrix_to_pose, parse_diagnostic_values
     from anyteleop_ros.testing import NodeProcess, TopicProbe, wait_for
     ns = '/robot0'
-    g = MotionGenerator('ur5_allegro')
+    g = MotionGenerator('ur5_allegro', scene=SCENE)
     T0 = g.robot.ee_pose(g.robot.home)
     args = ['-r', f'__ns:={ns}', '-p', 'robot:=ur5_allegro']
     with NodeProcess('anyteleop_motion', 'joint_state_feeder', ros_args=args, name='feeder') as feeder, \
             NodeProcess('anyteleop_motion', 'motion_node', name='motion',
-                        ros_args=args + ['-p', f'realtime_priority:={rt_priority}']) as motion, \
+                        ros_args=args + ['-p', f'realtime_priority:={rt_priority}', '-p', f'scene:={SCENE}']) \
+            as motion, \
             TopicProbe('bench_probe') as probe:
         probe.subscribe(f'{ns}/joint_command', JointTrajectory)
         probe.subscribe('/diagnostics', DiagnosticArray)
