@@ -178,11 +178,9 @@ def _reader(value: Any, where: str) -> Reader:
 
 
 def parse_pose(value: Any, where: str) -> Pose:
-    """A pose ``{xyz, rpy}`` (``where`` names it in errors; None is the identity)."""
-    r = _reader(value, where)
-    pose = Pose(r.vec('xyz', 3, (0.0, 0.0, 0.0)), r.vec('rpy', 3, (0.0, 0.0, 0.0)))   # type: ignore[arg-type]
-    r.finish()
-    return pose
+    """A pose ``{xyz, rpy}`` (``where`` names it in errors; None is the identity): :meth:`Reader.pose`."""
+    parent, _, key = where.rpartition('.')
+    return Reader({key: value}, parent, '', SceneConfigError).pose(key)
 
 
 def _randomization(r: Reader) -> Randomization:
