@@ -5,12 +5,9 @@ Subscribes ``/diagnostics`` (every node's DiagnosticsReporter) and prints, every
 state. On shutdown it prints the Table II-style profile (per module: mean +- std
 time, rate, input age) and writes it as JSON to ``summary_path`` (if set).
 
-Parameters: ``status_period`` (s, default 2.0; 0 disables the live line),
-``summary_path`` (str, default ''), ``banner`` (str: printed once at start, e.g. the viewer URL),
-``duration`` (s, default 0 = run until stopped): once the pipeline is up (a node of module
-``ready_module``, default ``detection``, reports a non-zero rate) run this long, then exit
-cleanly (with ``shutdown_on_exit`` in the graph, that ends the whole graph: start-up time such
-as the synthetic operator's first render does not eat into the demo).
+Parameters: :data:`PARAMETERS`. With ``duration`` and ``shutdown_on_exit`` in the graph, the
+monitor's exit ends the whole graph; the duration counts from the moment the pipeline is up, so
+start-up time such as the synthetic operator's first render does not eat into the demo.
 """
 from __future__ import annotations
 
@@ -19,22 +16,31 @@ import time
 from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rcl_interfaces.msg import ParameterDescriptor
 
+from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_ros.node_common import AnyteleopNode, QOS_DIAGNOSTICS, parse_diagnostic_values, run_node
 from anyteleop_core.profiling import GraphProfile
+
+
+PARAMETERS = ParameterTable('monitor', [
+    Param('status_period', 2.0, 's between status lines (0: none)', minimum=0.0),
+    Param('summary_path', '', 'write the profile at the end as JSON here ("" = do not)'),
+    Param('banner', '', 'printed once at start (e.g. the viewer URL)'),
+    Param('duration', 0.0, 's to run once the pipeline is up (a node of `ready_module` reports a non-zero rate), '
+          'then exit cleanly (0: until stopped)', minimum=0.0),
+    Param('ready_module', 'detection', 'the module (diagnostics `hardware_id`) whose rate says the pipeline is up'),
+])
 
 
 class MonitorNode(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('monitor')
-        period = self.declare_parameter('status_period', 2.0, ParameterDescriptor(
-            description='seconds between status lines (0: none)')).value
-        self.summary_path = self.declare_parameter('summary_path', '').value
-        banner = self.declare_parameter('banner', '').value
-        self.duration = self.declare_parameter('duration', 0.0, ParameterDescriptor(
-            description='seconds to run once the pipeline is up (0: no limit)')).value
-        self.ready_module = self.declare_parameter('ready_module', 'detection').value
+        p = self.declare_table(PARAMETERS)
+        period = p['status_period']
+        self.summary_path = p['summary_path']
+        banner = p['banner']
+        self.duration = p['duration']
+        self.ready_module = p['ready_module']
         self.ready_at: float | None = None
         self.profile = GraphProfile()
         self.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, QOS_DIAGNOSTICS)

@@ -1,15 +1,6 @@
 """Recorder node: writes chosen topics to a rosbag2 (mcap or sqlite3) with their exact wire bytes.
 
-Parameters
-    output (str)            bag directory, ``{stamp}`` replaced by the start date and time;
-                            default ``bags/anyteleop_{stamp}`` (relative to the working directory)
-    storage (str)           ``mcap`` (default) or ``sqlite3``
-    topics (str[])          topics to record (relative names resolve in the node's namespace)
-    all_topics (bool)       record every topic seen (default false); ``exclude_regex`` filters
-    exclude_regex (str)     topics matching it are not recorded when all_topics is set
-    discovery_period (s)    how often the graph is scanned for the topics (default 0.5)
-    drain_timeout (s)       on Ctrl-C/SIGTERM, keep receiving until the topics are quiet for
-                            0.1 s or this long (default 1.0), then finalise the bag
+Parameters: :data:`PARAMETERS`.
 
 Subscriptions are raw (``raw=True``), so the bag stores the bytes DDS
 delivered, as ``ros2 bag record`` does. The subscription QoS follows the
@@ -32,6 +23,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from anyteleop_core.bag import BagError, BagWriter, qos_to_rosbags
+from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_ros.node_common import AnyteleopNode, DiagnosticsReporter
 
 
@@ -41,21 +33,34 @@ def message_class(typename: str):
     return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
 
 
+PARAMETERS = ParameterTable('recorder', [
+    Param('output', 'bags/anyteleop_{stamp}', 'bag directory (relative to the working directory), `{stamp}` '
+          'replaced by the start date and time'),
+    Param('storage', 'mcap', 'bag storage', choices=('mcap', 'sqlite3')),
+    Param('topics', [''], 'topics to record (relative names resolve in the node\'s namespace); [""] = none'),
+    Param('all_topics', False, 'record every topic seen (`exclude_regex` filters)'),
+    Param('exclude_regex', '', 'with `all_topics`: topics matching it are not recorded'),
+    Param('discovery_period', 0.5, 's between scans of the graph for the topics', positive=True),
+    Param('drain_timeout', 1.0, 'on Ctrl-C / SIGTERM keep receiving until the topics are quiet for 0.1 s or this '
+          'long (s), then finalise the bag', minimum=0.0),
+])
+
+
 class RecorderNode(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('recorder')
         stamp = datetime.datetime.now().strftime('%Y%m%d_%H%M%S')
-        self.output = self.declare_parameter('output', 'bags/anyteleop_{stamp}').value.replace('{stamp}', stamp)
-        storage = self.declare_parameter('storage', 'mcap').value
-        self.all_topics = self.declare_parameter('all_topics', False).value
-        self.exclude = self.declare_parameter('exclude_regex', '').value
-        topics = self.declare_parameter('topics', rclpy.Parameter.Type.STRING_ARRAY).value \
-            if not self.has_parameter('topics') else self.get_parameter('topics').value
-        period = self.declare_parameter('discovery_period', 0.5).value
-        self.drain_timeout = self.declare_parameter('drain_timeout', 1.0).value
+        p = self.declare_table(PARAMETERS)
+        self.output = p['output'].replace('{stamp}', stamp)
+        storage = p['storage']
+        self.all_topics = p['all_topics']
+        self.exclude = p['exclude_regex']
+        topics = [t for t in p['topics'] if t]
+        period = p['discovery_period']
+        self.drain_timeout = p['drain_timeout']
         if not topics and not self.all_topics:
             raise ValueError('recorder: set parameter "topics" (a list of topic names) or all_topics:=true')
-        self.wanted = {self.resolve_topic_name(t) for t in (topics or []) if t}
+        self.wanted = {self.resolve_topic_name(t) for t in topics}
         self._exclude_re = re.compile(self.exclude) if self.exclude else None
         try:
             self.writer = BagWriter(self.output, storage)

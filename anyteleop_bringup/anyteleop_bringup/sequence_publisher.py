@@ -6,11 +6,7 @@ the other. Every message's content is a function of its sequence number
 (:func:`expected_joint_state`, :func:`expected_detection`), so a receiver can
 check it bit for bit.
 
-Parameters
-    joint_states_count / joint_states_rate   N JointState on ``joint_states`` at this rate (Hz)
-    detections_count / detections_rate       M HandDetection on ``cam0/hand_detection`` at this rate
-    wait_for_subscribers (int)               wait until both topics have this many subscribers
-    wait_timeout (s)                         give up waiting (exit 3) after this long
+Parameters: :data:`PARAMETERS`.
 """
 from __future__ import annotations
 
@@ -21,6 +17,7 @@ import numpy as np
 from anyteleop_msgs.msg import HandDetection
 from sensor_msgs.msg import JointState
 
+from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_ros.node_common import AnyteleopNode, QOS_STREAM, run_node
 
 JOINTS = [f'joint_{i}' for i in range(22)]
@@ -34,15 +31,23 @@ def expected_detection_keypoints(seq: int) -> np.ndarray:
     return np.sin(seq * 0.1 + np.arange(63) * 0.05) * 0.1
 
 
+PARAMETERS = ParameterTable('sequence_publisher', [
+    Param('joint_states_count', 300, 'JointState messages on `joint_states`', minimum=0),
+    Param('joint_states_rate', 100.0, 'their rate (Hz)'),
+    Param('detections_count', 90, 'HandDetection messages on `cam0/hand_detection`', minimum=0),
+    Param('detections_rate', 30.0, 'their rate (Hz)'),
+    Param('wait_for_subscribers', 1, 'wait until both topics have this many subscribers', minimum=0),
+    Param('wait_timeout', 30.0, 'give up waiting (exit 3) after this long (s)', positive=True),
+])
+
+
 class SequencePublisher(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('sequence_publisher')
-        self.n_js = self.declare_parameter('joint_states_count', 300).value
-        self.rate_js = self.declare_parameter('joint_states_rate', 100.0).value
-        self.n_det = self.declare_parameter('detections_count', 90).value
-        self.rate_det = self.declare_parameter('detections_rate', 30.0).value
-        self.wait_subs = self.declare_parameter('wait_for_subscribers', 1).value
-        self.wait_timeout = self.declare_parameter('wait_timeout', 30.0).value
+        p = self.declare_table(PARAMETERS)
+        self.n_js, self.rate_js = p['joint_states_count'], p['joint_states_rate']
+        self.n_det, self.rate_det = p['detections_count'], p['detections_rate']
+        self.wait_subs, self.wait_timeout = p['wait_for_subscribers'], p['wait_timeout']
         if self.rate_js <= 0 or self.rate_det <= 0:
             raise ValueError('rates must be positive')
         self.pub_js = self.create_publisher(JointState, 'joint_states', QOS_STREAM)

@@ -4,9 +4,8 @@ Topics (relative, inside the operator namespace; docs/interfaces.md):
 ``<camera_id>/color/image_raw`` (rgb8), ``<camera_id>/color/camera_info``,
 and for a RealSense with depth ``<camera_id>/aligned_depth_to_color/image_raw``
 (16UC1, mm) and its ``camera_info``. The header stamp is the capture time.
-Parameters: ``capture_params.SOURCE_PARAMETERS`` plus ``camera_id``,
-``frame_id``, ``exit_at_end`` and ``wait_for_subscribers`` (start capturing
-only once that many readers subscribe to the colour image; 0 = at once).
+Parameters: :data:`PARAMETERS` (``capture_params.SOURCE_PARAMETERS`` plus
+``camera_id``, ``frame_id``, ``exit_at_end`` and ``wait_for_subscribers``).
 """
 from __future__ import annotations
 
@@ -17,13 +16,24 @@ from anyteleop_msgs.msg import HandDetection
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image
 
+from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_ros.node_common import (AnyteleopNode, QOS_IMAGE, QOS_STREAM, DiagnosticsReporter, make_executor,
                                            run_node, stamp_to_ns)
 from anyteleop_detection import image_transport
-from anyteleop_detection.capture_params import (capture_setup, declare_source_parameters,
-                                                optical_frame_id, resolve_intrinsics)
+from anyteleop_detection.capture_params import (SOURCE_PARAMETERS, capture_setup, optical_frame_id,
+                                                resolve_intrinsics)
 from anyteleop_detection.ros_convert import fill_camera_info, fill_image
 from anyteleop_detection.sources import CaptureLoop, Frame, make_source
+
+
+PARAMETERS = ParameterTable('camera_driver', [
+    Param('camera_id', 'cam0', 'topic prefix `<camera_id>/...`'),
+    Param('frame_id', '', '"" = `<namespace>/<camera_id>_optical_frame`'),
+    *SOURCE_PARAMETERS,
+    Param('exit_at_end', False, 'shut the node down when the source ends (a file played once, `max_frames`)'),
+    Param('wait_for_subscribers', 0, 'start capturing only once this many readers subscribe to '
+          '`<camera_id>/color/image_raw` (0 = at once; offline and benchmark use)', minimum=0),
+])
 
 
 def stamp_msg(header, stamp_ns: int) -> None:
@@ -75,17 +85,13 @@ class CameraPublisher:
 class CameraDriver(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('camera_driver')
-        self.declare_parameter('camera_id', 'cam0')
-        self.declare_parameter('frame_id', '')
-        self.declare_parameter('exit_at_end', False)
-        self.declare_parameter('wait_for_subscribers', 0)
-        declare_source_parameters(self)
-        self.camera_id = str(self.get_parameter('camera_id').value)
+        p = self.declare_table(PARAMETERS)
+        self.camera_id = p['camera_id']
         if not self.camera_id:
             raise ValueError('parameter camera_id must not be empty')
-        self.frame_id = optical_frame_id(self, self.camera_id, str(self.get_parameter('frame_id').value))
-        self.exit_at_end = bool(self.get_parameter('exit_at_end').value)
-        self.setup = capture_setup(self)
+        self.frame_id = optical_frame_id(self, self.camera_id, p['frame_id'])
+        self.exit_at_end = p['exit_at_end']
+        self.setup = capture_setup(p)
         self.source = make_source(self.setup.config)
         self.source.open()                     # SourceUnavailable (RuntimeError) names the missing device
         depth = self.setup.config.kind == 'realsense' and self.setup.config.enable_depth
@@ -105,7 +111,7 @@ class CameraDriver(AnyteleopNode):
                                f' at {self.source.nominal_fps:.1f} Hz nominal), publishing '
                                f'{self.camera_id}/color/image_raw, pace {self.setup.pace}'
                                if self.source.size else f'{self.setup.config.kind} source open')
-        self._wait_subs = int(self.get_parameter('wait_for_subscribers').value)
+        self._wait_subs = p['wait_for_subscribers']
         if self._wait_subs > 0:
             self._wait_timer = self.create_timer(0.05, self._start_when_subscribed)
         else:

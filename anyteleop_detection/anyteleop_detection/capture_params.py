@@ -1,7 +1,7 @@
 """Camera-source parameters shared by ``camera_driver`` and the detector's in-process capture mode.
 
-Declares the ROS parameters, builds the :class:`~anyteleop_detection.sources.SourceConfig`,
-and resolves the intrinsics (device > calibration file > stated field of view).
+The source rows of both nodes' parameter tables, the :class:`~anyteleop_detection.sources.SourceConfig`
+built from their values, and the intrinsics (device > calibration file > stated field of view).
 """
 from __future__ import annotations
 
@@ -9,38 +9,33 @@ from dataclasses import dataclass
 
 from rclpy.node import Node
 
+from anyteleop_core.parameters import Param
+
 from anyteleop_detection.camera_model import CameraIntrinsics, load_camera_info_yaml
 from anyteleop_detection.sources import FrameResizer, FrameSource, SourceConfig
 
-SOURCE_PARAMETERS = {
-    'source': 'video',            # video | images | webcam | realsense
-    'video_path': '',
-    'image_dir': '',              # a folder, or a glob pattern
-    'loop': True,
-    'pace': 'realtime',           # realtime | max | consumer (files; live devices pace themselves)
-    'rate': 0.0,                  # Hz; 0 = the file's / device's own rate
-    'width': 0,                   # requested capture size (webcam, realsense); files: output size
-    'height': 0,                  # (centre crop to the aspect ratio, then resize); 0 = native
-    'device': '0',                # webcam index or /dev/videoN
-    'serial': '',                 # realsense serial number ('' = the first one)
-    'enable_depth': True,         # realsense aligned depth
-    'camera_info_file': '',       # ROS camera_info YAML calibration
-    'fov_deg': 60.0,              # horizontal FOV guess when no device/file intrinsics exist
-    'max_frames': 0,              # stop after this many frames (0 = no limit)
-}
-
-
-#: numeric-looking strings ("0", a RealSense serial) arrive as integers from the command line or YAML
-_STRING_OR_NUMBER = ('device', 'serial')
-
-
-def declare_source_parameters(node: Node) -> None:
-    from rcl_interfaces.msg import ParameterDescriptor
-    for name, default in SOURCE_PARAMETERS.items():
-        if name in _STRING_OR_NUMBER:
-            node.declare_parameter(name, default, ParameterDescriptor(dynamic_typing=True))
-        else:
-            node.declare_parameter(name, default)
+#: the camera-source rows of the camera_driver's and the hand_detector's parameter tables
+SOURCE_PARAMETERS = [
+    Param('source', 'video', 'the camera source', choices=('video', 'images', 'webcam', 'realsense')),
+    Param('video_path', '', 'source video: the file'),
+    Param('image_dir', '', 'source images: a folder, or a glob pattern'),
+    Param('loop', True, 'files: loop, or play once'),
+    Param('pace', 'realtime', 'files: `realtime` (the file\'s rate or `rate`), `max` (as fast as it reads), '
+          '`consumer` (next frame when the detector has published the previous one\'s detection: offline '
+          'processing of every frame); live devices pace themselves', choices=('realtime', 'max', 'consumer')),
+    Param('rate', 0.0, 'Hz; 0 = the file\'s / device\'s rate (image folders: 30)', minimum=0.0),
+    Param('width', 0, 'webcam/RealSense: requested capture width; files: output width (centre crop to the '
+          'aspect ratio, then resize; intrinsics follow); 0 = native', minimum=0),
+    Param('height', 0, 'requested capture / output height, as `width`; 0 = native', minimum=0),
+    Param('device', '0', 'webcam index or `/dev/videoN`', text=True),
+    Param('serial', '', 'RealSense serial number ("" = the first)', text=True),
+    Param('enable_depth', True, 'RealSense depth aligned to colour (16UC1, mm)'),
+    Param('camera_info_file', '', 'calibration in the ROS camera_info YAML format ("" = device intrinsics or '
+          'the FOV guess)'),
+    Param('fov_deg', 60.0, 'horizontal FOV used when neither device nor file gives intrinsics (logged as a guess; '
+          'diagnostics `intrinsics_source: fov_guess`)', positive=True, maximum=180.0),
+    Param('max_frames', 0, 'stop after this many frames (0 = no limit)', minimum=0),
+]
 
 
 @dataclass
@@ -54,8 +49,8 @@ class CaptureSetup:
     max_frames: int
 
 
-def capture_setup(node: Node) -> CaptureSetup:
-    p = {name: node.get_parameter(name).value for name in SOURCE_PARAMETERS}
+def capture_setup(p: dict) -> CaptureSetup:
+    """The capture settings from the node's parameter values (the ``SOURCE_PARAMETERS`` rows)."""
     kind = str(p['source'])
     path = str(p['video_path'] if kind == 'video' else p['image_dir'])
     live = kind in ('webcam', 'realsense')
@@ -65,8 +60,6 @@ def capture_setup(node: Node) -> CaptureSetup:
                        fps=float(p['rate']) if live or kind == 'images' else 0.0,
                        enable_depth=bool(p['enable_depth']))
     resizer = FrameResizer(w, h) if (w and h and not live) else None
-    if float(p['rate']) < 0:
-        raise ValueError(f"parameter rate must be >= 0, got {p['rate']}")
     return CaptureSetup(cfg, str(p['pace']), float(p['rate']), resizer, str(p['camera_info_file']),
                         float(p['fov_deg']), int(p['max_frames']))
 

@@ -24,11 +24,12 @@ from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 
 from anyteleop_ros.node_common import (AnyteleopNode, QOS_IMAGE, QOS_PREVIEW, QOS_STREAM, DiagnosticsReporter,
                                            make_executor, run_node, stamp_to_ns)
+from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_core.stats import RollingStats
 from anyteleop_detection import image_transport
 from anyteleop_detection.camera_driver_node import CameraPublisher, stamp_msg
-from anyteleop_detection.capture_params import (capture_setup, declare_source_parameters,
-                                                optical_frame_id, resolve_intrinsics)
+from anyteleop_detection.capture_params import (SOURCE_PARAMETERS, capture_setup, optical_frame_id,
+                                                resolve_intrinsics)
 from anyteleop_detection.depth import depth_to_metres
 from anyteleop_detection.detector import DetectorConfig, HandDetector, HandResult
 from anyteleop_detection.frame_sync import ColorDepthSync, GapCounter
@@ -39,44 +40,53 @@ from anyteleop_detection.ros_convert import (FrameRejected, camera_info_to_intri
 from anyteleop_detection.sources import CaptureLoop, Frame, make_source
 from anyteleop_detection.tracking import STATE_NAMES, TrackerConfig
 
-PARAMETERS = {
-    'camera_id': 'cam0',
-    'frame_id': '',                  # '' = <namespace>/<camera_id>_optical_frame (capture mode)
-    'model': 'full',                 # full | lite
-    'hands': 'right',                # right | left | both | any
-    'max_num_hands': 0,              # 0 = 1 (or 2 for 'both')
-    'min_detection_confidence': 0.5,
-    'min_tracking_confidence': 0.5,
-    'image_mirrored': False,         # true for a selfie-mirrored camera stream
-    'use_depth': False,              # subscribe the aligned depth image (RGB-D wrist pose)
-    'depth_wait_s': 0.05,            # how long a colour frame waits for its depth frame
-    'depth_window_radius': 2,
-    'depth_min_m': 0.1,
-    'depth_max_m': 3.0,
-    'depth_tolerance_m': 0.02,
-    'depth_outlier_m': 0.015,
-    'pnp_refine': True,
-    'max_image_speed': 40.0,         # palm lengths / s; faster = implausible jump
-    'max_speed_mps': 5.0,            # RGB-D wrist speed; faster = implausible jump
-    'max_gap_s': 0.5,                # longer frame gaps re-acquire
-    'reacquire_frames': 1,           # consecutive detections before a new hand is reported
-    'image_qos': 'reliable',         # reliable | best_effort (match an external driver's publisher)
-    'image_queue_depth': 2,          # images kept while busy; 1 = always the newest frame (lowest latency)
-    'preview_rate': 10.0,            # Hz, 0 = no preview
-    'preview_max_width': 640,
-    'preview_jpeg_quality': 70,
-    'capture': False,                # own the camera in-process (camera_driver source parameters)
-    'publish_images': True,          # capture mode: also publish the image topics
-    'wait_for_subscribers': 0,       # capture mode: start once this many readers take hand_detection
-}
+PARAMETERS = ParameterTable('hand_detector', [
+    Param('camera_id', 'cam0', 'subscribes `<camera_id>/color/...`, publishes `<camera_id>/hand_detection`'),
+    Param('frame_id', '', 'capture mode: the images\' frame; "" = `<namespace>/<camera_id>_optical_frame`'),
+    Param('model', 'full', 'MediaPipe model complexity 1 (`full`) or 0 (`lite`)', choices=('full', 'lite')),
+    Param('hands', 'right', '`both`: bimanual, one message per hand per frame; `any`: the best hand, whichever '
+          'it is', choices=('right', 'left', 'both', 'any')),
+    Param('max_num_hands', 0, '0 = 1 (2 for `both`); more makes MediaPipe run palm detection every frame',
+          minimum=0),
+    Param('min_detection_confidence', 0.5, 'MediaPipe\'s', minimum=0.0, maximum=1.0),
+    Param('min_tracking_confidence', 0.5, 'MediaPipe\'s', minimum=0.0, maximum=1.0),
+    Param('image_mirrored', False, 'the stream is selfie-mirrored (see *Handedness*)'),
+    Param('use_depth', False, 'RGB-D: subscribe `<camera_id>/aligned_depth_to_color/image_raw`'),
+    Param('depth_wait_s', 0.05, 'how long a colour frame waits for its depth frame', minimum=0.0),
+    Param('depth_window_radius', 2, 'depth lookup window radius (2: 5x5 px)', minimum=0),
+    Param('depth_min_m', 0.1, 'valid depth range: nearest (m)', minimum=0.0),
+    Param('depth_max_m', 3.0, 'valid depth range: farthest (m)', positive=True),
+    Param('depth_tolerance_m', 0.02, 'in-window depth tolerance (m)', minimum=0.0),
+    Param('depth_outlier_m', 0.015, '3D outlier threshold of the wrist fit (m)', positive=True),
+    Param('pnp_refine', True, 'RGB only: refine the pose on the reprojection error'),
+    Param('max_image_speed', 40.0, 'tracking: faster image motion (palm lengths / s) is an implausible jump '
+          '(re-acquired)', positive=True),
+    Param('max_speed_mps', 5.0, 'tracking with depth: a faster wrist (m/s) is an implausible jump (re-acquired)',
+          positive=True),
+    Param('max_gap_s', 0.5, 'tracking: a longer frame gap re-acquires', positive=True),
+    Param('reacquire_frames', 1, 'consecutive detections before a new hand is reported', minimum=1),
+    Param('image_qos', 'reliable', '`best_effort` matches an external driver that publishes best effort',
+          choices=('reliable', 'best_effort')),
+    Param('image_queue_depth', 2, 'images kept while the detector is busy; 1 = always process the newest frame '
+          '(lowest latency when the detector is slower than the camera; the teleop graphs use 1)',
+          minimum=1, maximum=100),
+    Param('preview_rate', 10.0, 'Hz of the preview (encoded only while someone subscribes); 0 = no preview',
+          minimum=0.0),
+    Param('preview_max_width', 640, 'preview width at most (px)', positive=True),
+    Param('preview_jpeg_quality', 70, 'preview JPEG quality', minimum=1, maximum=100),
+    Param('capture', False, 'in-process capture: the node owns the camera (the source parameters below, as '
+          'camera_driver\'s)'),
+    Param('publish_images', True, 'capture mode: also publish the image topics (only while someone subscribes)'),
+    Param('wait_for_subscribers', 0, 'capture mode: start once this many readers take `hand_detection`',
+          minimum=0),
+    *SOURCE_PARAMETERS,
+])
 
 
 class HandDetectorNode(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('hand_detector')
-        for name, default in PARAMETERS.items():
-            self.declare_parameter(name, default)
-        p = {name: self.get_parameter(name).value for name in PARAMETERS}
+        p = self.declare_table(PARAMETERS)
         self.p = p
         self.camera_id = str(p['camera_id'])
         if not self.camera_id:
@@ -90,12 +100,6 @@ class HandDetectorNode(AnyteleopNode):
             depth_window_radius=int(p['depth_window_radius']), depth_min_m=float(p['depth_min_m']),
             depth_max_m=float(p['depth_max_m']), depth_tolerance_m=float(p['depth_tolerance_m']),
             depth_outlier_m=float(p['depth_outlier_m']), pnp_refine=bool(p['pnp_refine']), tracker=tracker)
-        if float(p['preview_rate']) < 0:
-            raise ValueError(f"preview_rate must be >= 0, got {p['preview_rate']}")
-        if not 1 <= int(p['image_queue_depth']) <= 100:
-            raise ValueError(f"image_queue_depth must be 1-100, got {p['image_queue_depth']!r}")
-        if str(p['image_qos']) not in ('reliable', 'best_effort'):
-            raise ValueError(f"image_qos must be 'reliable' or 'best_effort', got {p['image_qos']!r}")
         self.detector = HandDetector(self.config)
         self.diag = DiagnosticsReporter(self, 'detection')
         self.diag.set('model', self.config.model)
@@ -183,8 +187,7 @@ class HandDetectorNode(AnyteleopNode):
 
     # ------------------------------------------------------------------ capture mode
     def _start_capture(self) -> None:
-        declare_source_parameters(self)
-        setup = capture_setup(self)
+        setup = capture_setup(self.p)
         self._setup = setup
         self.frame_id = optical_frame_id(self, self.camera_id, str(self.p['frame_id']))
         self.source = make_source(setup.config)

@@ -189,7 +189,7 @@ def test_invalid_parameter_exits_with_a_clear_error():
     with NodeProcess('anyteleop_detection', 'hand_detector', name='detector',
                      ros_args=['-p', 'model:=huge']) as det:
         code = det.wait(60)
-    assert code == 2 and 'model must be one of' in det.output()
+    assert code == 2 and "parameter model: expected one of full, lite, got 'huge'" in det.output()
 
 
 def test_camera_driver_missing_devices_exit_with_a_named_error(tmp_path):

@@ -29,10 +29,10 @@ from pathlib import Path
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
-from rcl_interfaces.msg import ParameterDescriptor
 from std_srvs.srv import Trigger
 
 from anyteleop_core.interfaces import CALIBRATION_NAMES
+from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_ros.node_common import (AnyteleopNode, QOS_STREAM, DiagnosticsReporter, make_executor,
                                            matrix_to_pose, run_node, stamp_to_ns)
 from anyteleop_fusion.calibration import load_calibration, save_calibration
@@ -44,32 +44,48 @@ from anyteleop_msgs.msg import HandDetection, OperatorHand
 
 _NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
 
-# name: (default, description); FusionConfig fields are forwarded by name.
-PARAMETERS = {
-    'cameras': (['cam0'], 'camera ids of this operator, the reference camera (operator frame) first'),
-    'operator_id': ('', 'operator id in the output (default: the node namespace without "/")'),
-    'pairing_tolerance_s': (0.02, 'max capture-time difference of detections fused together'),
-    'max_wait_s': (0.1, 'max wait for a missing camera after the first detection of a frame arrived'),
-    'camera_timeout_s': (1.0, 'a camera silent for this long is dropped from pairing and selection'),
-    'max_stamp_age_s': (1.0, 'detections captured longer ago than this are rejected (stamp_in_past)'),
-    'max_stamp_future_s': (0.2, 'detections stamped further ahead than this are rejected (stamp_in_future)'),
-    'calibration_file': ('', 'YAML file of the self-calibration ("" = none); written when a calibration finishes'),
-    'load_calibration': (False, 'start from calibration_file if it exists instead of calibrating'),
-    'save_calibration': (True, 'write calibration_file when a calibration finishes'),
-    'poll_period_s': (0.02, 'period of the check for frames whose missing cameras waited long enough'),
-    'calibration_frames': (50, 'simultaneous frames per camera for the self-calibration'),
-    'calibration_min_inlier_fraction': (0.5, 'fraction of inlier frames a calibration needs (else it continues)'),
-    'calibration_outlier_floor_deg': (3.0, 'a calibration frame closer than this to the median is never an outlier'),
-    'calibration_outlier_k': (2.5, 'outlier cut at k times the median residual'),
-    'shape_min_scale': (0.03, 'smallest shape-error scale of the confidence (fraction of the palm length)'),
-    'shape_scale_k': (3.0, 'shape-error scale = k times the median shape error of the calibration frames'),
-    'switch_margin': (0.2, 'confidence margin another camera needs for switch_hold_frames frames to take over'),
-    'switch_hold_frames': (5, 'frames the margin must hold before switching'),
-    'switch_immediate_margin': (0.4, 'confidence margin that switches at once'),
-    'min_confidence': (0.0, 'cameras below this confidence are not selected'),
-    'orientation_gain': (0.05, 'per-frame pull of the fused orientation to a trusted selected camera (0 = none)'),
-    'position_gain': (0.05, 'per-frame pull of the fused position to a trusted selected camera (0 = none)'),
-}
+# FusionConfig fields are forwarded by name.
+PARAMETERS = ParameterTable('fusion_node', [
+    Param('cameras', ['cam0'], 'camera ids of this operator, the reference camera (operator frame) first; '
+          'topics `<camera>/hand_detection`'),
+    Param('operator_id', '', 'operator id in the output, frame `<operator_id>/operator` ("" = the node namespace '
+          'without "/")'),
+    Param('pairing_tolerance_s', 0.02, 'max capture-time difference of detections fused together', minimum=0.0),
+    Param('max_wait_s', 0.1, 'max wait for a missing camera after the first detection of a frame arrived',
+          minimum=0.0),
+    Param('camera_timeout_s', 1.0, 'a camera silent for this long is dropped from pairing and selection',
+          positive=True),
+    Param('max_stamp_age_s', 1.0, 'detections captured longer ago than this are rejected (`stamp_in_past`)',
+          positive=True),
+    Param('max_stamp_future_s', 0.2, 'detections stamped further ahead than this are rejected '
+          '(`stamp_in_future`)', minimum=0.0),
+    Param('calibration_file', '', 'YAML file of the self-calibration ("" = none); written when a calibration '
+          'finishes if `save_calibration`'),
+    Param('load_calibration', False, 'start from `calibration_file` if it exists instead of calibrating'),
+    Param('save_calibration', True, 'write `calibration_file` when a calibration finishes'),
+    Param('poll_period_s', 0.02, 'period of the check for frames whose missing cameras waited long enough',
+          positive=True),
+    Param('calibration_frames', 50, 'simultaneous frames per camera for the self-calibration', minimum=1),
+    Param('calibration_min_inlier_fraction', 0.5, 'fraction of inlier frames a calibration needs (else it '
+          'keeps collecting)', minimum=0.0, maximum=1.0),
+    Param('calibration_outlier_floor_deg', 3.0, 'outlier cut `max(floor, k * median residual)`: the floor',
+          minimum=0.0),
+    Param('calibration_outlier_k', 2.5, 'outlier cut `max(floor, k * median residual)`: k', positive=True),
+    Param('shape_min_scale', 0.03, 'smallest shape-error scale of the confidence (fraction of the palm length)',
+          positive=True),
+    Param('shape_scale_k', 3.0, 'shape-error scale = k times the median shape error of the calibration frames',
+          positive=True),
+    Param('switch_margin', 0.2, 'confidence margin another camera needs for `switch_hold_frames` frames to take '
+          'over', minimum=0.0),
+    Param('switch_hold_frames', 5, 'frames the margin must hold before switching', minimum=0),
+    Param('switch_immediate_margin', 0.4, 'confidence margin that switches at once', minimum=0.0),
+    Param('min_confidence', 0.0, 'cameras below this confidence are not selected', minimum=0.0, maximum=1.0),
+    Param('orientation_gain', 0.05, 'per-frame pull of the fused orientation towards the selected camera\'s '
+          'absolute one when trusted (reference or keypoint-calibrated; 0 = pure relative motion)',
+          minimum=0.0, maximum=1.0),
+    Param('position_gain', 0.05, 'per-frame pull of the fused position towards the selected camera\'s absolute '
+          'one when trusted (0 = pure relative motion)', minimum=0.0, maximum=1.0),
+])
 _CONFIG_FIELDS = set(FusionConfig.__dataclass_fields__)
 
 
@@ -102,10 +118,7 @@ def fused_to_msg(f: FusedHand, frame_id: str, operator_id: str) -> OperatorHand:
 class FusionNode(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('fusion_node')
-        p = {}
-        for name, (default, description) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=description))
-            p[name] = self.get_parameter(name).value
+        p = self.declare_table(PARAMETERS)
         self.cameras = [str(c) for c in p['cameras']]
         bad = [c for c in self.cameras if not _NAME.match(c)]
         if not self.cameras or bad or len(set(self.cameras)) != len(self.cameras):

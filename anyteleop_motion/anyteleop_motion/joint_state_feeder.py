@@ -19,22 +19,32 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
+from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_ros.node_common import AnyteleopNode, QOS_STREAM, make_executor, run_node
 
 from anyteleop_motion.model import RobotModel
+
+
+PARAMETERS = ParameterTable('joint_state_feeder', [
+    Param('robot', 'ur5_allegro', 'robot config name (config/robots/) or path'),
+    Param('rate_hz', 200.0, 'joint state rate', positive=True),
+    Param('tau_s', 0.0, 'time constant of the first-order lag towards the command (0: exact)', minimum=0.0),
+    Param('start', [0.0], 'start positions, one per joint in the model order (else the robot config\'s home)'),
+    Param('joint_names', [''], 'order of `forward_position_controller/commands`; [""] = all joints in the model '
+          'order'),
+])
 
 
 class JointStateFeeder(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('joint_state_feeder')
         from anyteleop_core.robots import load_robot_config
-        robot = self.declare_parameter('robot', 'ur5_allegro').value
-        self.rate = float(self.declare_parameter('rate_hz', 200.0).value)
-        self.tau = float(self.declare_parameter('tau_s', 0.0).value)
-        start = list(self.declare_parameter('start', [0.0]).value)
-        names = [n for n in self.declare_parameter('joint_names', ['']).value if n]
-        if not self.rate > 0:
-            raise ValueError(f'parameter rate_hz must be > 0, got {self.rate}')
+        p = self.declare_table(PARAMETERS)
+        robot = p['robot']
+        self.rate = p['rate_hz']
+        self.tau = p['tau_s']
+        start = p['start']
+        names = [n for n in p['joint_names'] if n]
         model = RobotModel(load_robot_config(str(robot)))
         self.names = model.joint_names
         self.q = model.home.copy()

@@ -28,23 +28,32 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
+from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_ros.node_common import AnyteleopNode, QOS_STREAM, DiagnosticsReporter, run_node
 
 from anyteleop_sim_bridge.commands import points_from_msg
 from anyteleop_sim_bridge.real_bridge import load_real_config
 
 
+PARAMETERS = ParameterTable('fake_ros2_control', [
+    Param('config', 'ur5_allegro', 'config/real/<name>.yaml: the controllers and driver joint names it serves'),
+    Param('rate', 100.0, 'Hz of its joint states', positive=True),
+    Param('joint_order', [''], 'joint order of its joint states; [""] = alphabetical (like ur_robot_driver: the '
+          'bridge must reorder)'),
+    Param('initial_positions', [0.0], 'one per `joint_order` entry, or [0.0] for zeros'),
+    Param('start_delay_s', 0.0, 'publish joint states only after this long', minimum=0.0),
+    Param('joint_states_topic', '/joint_states', 'where it publishes its joint states'),
+])
+
+
 class FakeControllerNode(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('fake_ros2_control')
-        config = self.declare_parameter('config', 'ur5_allegro').value
-        rate = float(self.declare_parameter('rate', 100.0).value)
-        order = [s for s in self.declare_parameter('joint_order', ['']).value if s]
-        initial = list(self.declare_parameter('initial_positions', [0.0]).value)
-        self.start_delay = float(self.declare_parameter('start_delay_s', 0.0).value)
-        topic = self.declare_parameter('joint_states_topic', '/joint_states').value
-        if not rate > 0:
-            raise ValueError(f'parameter rate must be positive, got {rate}')
+        p = self.declare_table(PARAMETERS)
+        config, rate, topic = p['config'], p['rate'], p['joint_states_topic']
+        order = [s for s in p['joint_order'] if s]
+        initial = p['initial_positions']
+        self.start_delay = p['start_delay_s']
         cfg = load_real_config(config)
         all_joints = [j.driver for c in cfg.controllers for j in c.joints]
         self.order = order or sorted(all_joints)

@@ -34,6 +34,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_ros.node_common import (AnyteleopNode, QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, run_node,
                                            stamp_to_sec)
 
@@ -46,14 +47,19 @@ def _duration(seconds: float) -> Duration:
     return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
+PARAMETERS = ParameterTable('real_bridge', [
+    Param('config', 'ur5_allegro', 'joint maps, controllers, timeouts and limits: config/real/<name>.yaml or a '
+          'path'),
+    Param('robot', '', 'overrides the config\'s robot (config/robots/<name>.yaml); "" = the config\'s'),
+    Param('watchdog_rate', 50.0, 'Hz of the stale-command / stale-state check', positive=True),
+])
+
+
 class RealBridgeNode(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('real_bridge')
-        config = self.declare_parameter('config', 'ur5_allegro').value
-        robot = self.declare_parameter('robot', '').value
-        watchdog_rate = float(self.declare_parameter('watchdog_rate', 50.0).value)
-        if not watchdog_rate > 0:
-            raise ValueError(f'parameter watchdog_rate must be positive, got {watchdog_rate}')
+        p = self.declare_table(PARAMETERS)
+        config, robot, watchdog_rate = p['config'], p['robot'], p['watchdog_rate']
         self.cfg = load_real_config(config, robot_override=robot or None)
         self.state = DriverState(self.cfg)
         self.forwarder = CommandForwarder(self.cfg)

@@ -37,6 +37,7 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
+from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_ros.node_common import (AnyteleopNode, QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, make_executor,
                                            run_node, stamp_to_sec)
 from anyteleop_core.scenes import load_scene, override_robots
@@ -71,30 +72,50 @@ class PacedClock:
             self.anchor(sim_time)
 
 
+PARAMETERS = ParameterTable('sim_bridge', [
+    Param('scene', 'relocate', 'the scene: config/scenes/<name>.yaml or a path'),
+    Param('robots', [''], 'robot overrides `"<robot name>:<robot config>"` (e.g. `robot0:xarm7_allegro`); [""] = '
+          'the scene\'s robots'),
+    Param('seed', 0, 'randomisation seed of the initial states'),
+    Param('real_time', True, 'pace physics to the wall clock; false = as fast as possible'),
+    Param('joint_states_rate', 120.0, 'Hz: joint states every `round(physics rate / this)` steps (240 / 120 = 2)',
+          positive=True),
+    Param('object_poses_rate', 60.0, 'Hz (rounded to a divisor of the joint-state rate)', positive=True),
+    Param('task_state_rate', 10.0, 'Hz, and on every change (latched topic)', positive=True),
+    Param('reset_randomize', True, '`scene/reset` draws a new random initial state (false: the first one again)'),
+    Param('success_hold_s', 0.5, 'the success test must hold this long to end an episode as succeeded',
+          minimum=0.0),
+    Param('gui', False, 'pybullet GUI (needs a display)'),
+    Param('camera_enabled', False, 'render `scene/camera/color/image_raw` (TINY renderer, CPU)'),
+    Param('camera_rate', 10.0, 'scene camera Hz', positive=True),
+    Param('camera_width', 320, 'scene camera image width (px)', positive=True),
+    Param('camera_height', 240, 'scene camera image height (px)', positive=True),
+    Param('camera_eye', [1.3, 0.0, 0.7], 'scene camera position (world, m)'),
+    Param('camera_target', [0.4, 0.0, 0.1], 'point the scene camera looks at (world, m)'),
+    Param('camera_fov_deg', 60.0, 'scene camera vertical field of view', positive=True, maximum=180.0),
+])
+
+
 class SimBridgeNode(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('sim_bridge')
-        p = self.declare_parameter
-        scene = p('scene', 'relocate').value
-        robot_overrides = [e for e in p('robots', ['']).value if e.strip()]
-        self.seed = int(p('seed', 0).value)
-        self.real_time = bool(p('real_time', True).value)
-        js_rate = float(p('joint_states_rate', 120.0).value)
-        poses_rate = float(p('object_poses_rate', 60.0).value)
-        task_rate = float(p('task_state_rate', 10.0).value)
-        self.reset_randomize = bool(p('reset_randomize', True).value)
-        success_hold = float(p('success_hold_s', 0.5).value)
-        gui = bool(p('gui', False).value)
-        self.camera_enabled = bool(p('camera_enabled', False).value)
-        cam_rate = float(p('camera_rate', 10.0).value)
-        self.cam_size = (int(p('camera_width', 320).value), int(p('camera_height', 240).value))
-        self.cam_eye = [float(v) for v in p('camera_eye', [1.3, 0.0, 0.7]).value]
-        self.cam_target = [float(v) for v in p('camera_target', [0.4, 0.0, 0.1]).value]
-        self.cam_fov = float(p('camera_fov_deg', 60.0).value)
-        for name, v in (('joint_states_rate', js_rate), ('object_poses_rate', poses_rate),
-                        ('task_state_rate', task_rate), ('camera_rate', cam_rate)):
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f'parameter {name} must be a positive number, got {v}')
+        p = self.declare_table(PARAMETERS)
+        scene = p['scene']
+        robot_overrides = [e for e in p['robots'] if e.strip()]
+        self.seed = p['seed']
+        self.real_time = p['real_time']
+        js_rate = p['joint_states_rate']
+        poses_rate = p['object_poses_rate']
+        task_rate = p['task_state_rate']
+        self.reset_randomize = p['reset_randomize']
+        success_hold = p['success_hold_s']
+        gui = p['gui']
+        self.camera_enabled = p['camera_enabled']
+        cam_rate = p['camera_rate']
+        self.cam_size = (p['camera_width'], p['camera_height'])
+        self.cam_eye = p['camera_eye']
+        self.cam_target = p['camera_target']
+        self.cam_fov = p['camera_fov_deg']
 
         spec = load_scene(scene)
         if robot_overrides:

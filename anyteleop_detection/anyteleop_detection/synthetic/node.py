@@ -28,41 +28,51 @@ import time
 import numpy as np
 from anyteleop_msgs.msg import HandDetection, HandGroundTruth
 
+from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_ros.node_common import (AnyteleopNode, QOS_STREAM, DiagnosticsReporter, make_executor,
                                            matrix_to_pose, run_node, stamp_to_ns)
 from anyteleop_detection.camera_driver_node import CameraPublisher, stamp_msg
 from anyteleop_detection.camera_model import PIXEL_CENTER_OFFSET, CameraIntrinsics
 from anyteleop_detection.sources import Frame
+from anyteleop_detection.synthetic.backgrounds import STYLES
 from anyteleop_detection.synthetic.camera import VirtualCamera, rig as load_rig
+from anyteleop_detection.synthetic.hand_mesh import SKIN_TONES, SLEEVE_COLOURS
 from anyteleop_detection.synthetic.scene import CameraView, HandTruth, SyntheticOperator
 
-PARAMETERS = {
-    'cameras': [''],                # camera ids of the rig to serve; [''] / [] = all cameras of the rig
-    'rig': 'front',                 # rig name (synthetic/rigs.yaml) or a rig YAML path ('file.yaml[:name]')
-    'motion': 'teleop_demo',        # motion name (synthetic/motions.yaml) or a YAML path ('file.yaml[:name]')
-    'handedness': 'right',
-    'hand_scale': 1.0,
-    'skin': 'light',                # light | medium | dark
-    'sleeve': 'navy',               # navy | grey | black | red
-    'background': 'plain',          # plain | office | checker | noise
-    'background_seed': 0,
-    'background_depth_m': 1.6,      # depth of the background wall, 0 = no depth return
-    'noise_sigma': 2.0,             # sensor noise, 8-bit levels
-    'rate': 30.0,                   # Hz
-    'mode': 'live',                 # live | cached
-    'cache_dir': '',                # '' = ~/.cache/anyteleop/synthetic/frames ($ANYTELEOP_CACHE)
-    'pacing': 'realtime',           # realtime | lockstep
-    'lockstep_timeout_s': 2.0,
-    'lockstep_connect_s': 30.0,     # lockstep: wait this long for the detectors before the first frame
-    'time_scale': 1.0,              # motion speed factor (0.5 = slow motion)
-    'start_time': 0.0,              # s into the motion
-    'loop': True,                   # restart the motion at its end
-    'exit_at_end': False,           # with loop false: shut the node down at the end
-    'publish_depth': True,          # publish aligned depth for RGB-D cameras
-    'frame_id_prefix': '',          # '' = the namespace: '<ns>/<camera>_optical_frame'
-}
 MODES = ('live', 'cached')
 PACINGS = ('realtime', 'lockstep')
+PARAMETERS = ParameterTable('synthetic_camera', [
+    Param('cameras', [''], 'camera ids of the rig to serve ([""] = all cameras of the rig)'),
+    Param('rig', 'front', 'rig name (synthetic/rigs.yaml) or a rig YAML path (`file.yaml[:name]`)'),
+    Param('motion', 'teleop_demo', 'motion name (synthetic/motions.yaml) or a motion YAML path (`file.yaml[:name]`)'),
+    Param('handedness', 'right', 'the operator\'s hand', choices=('right', 'left')),
+    Param('hand_scale', 1.0, 'hand size factor (1.0 = wrist to middle fingertip 17.9 cm)', positive=True),
+    Param('skin', 'light', 'skin tone', choices=tuple(SKIN_TONES)),
+    Param('sleeve', 'navy', 'sleeve colour', choices=tuple(SLEEVE_COLOURS)),
+    Param('background', 'plain', 'backdrop', choices=STYLES),
+    Param('background_seed', 0, 'backdrop seed (each camera gets seed + its index)'),
+    Param('background_depth_m', 1.6, 'depth of the background wall in the depth image (0 = no depth return)',
+          minimum=0.0),
+    Param('noise_sigma', 2.0, 'sensor noise, 8-bit levels', minimum=0.0),
+    Param('rate', 30.0, 'frames per second', positive=True),
+    Param('mode', 'cached', '`live`: render every frame; `cached`: render the motion once into a disk cache '
+          '(progress bar on stderr), then play it back', choices=MODES),
+    Param('cache_dir', '', '"" = `~/.cache/anyteleop/synthetic/frames` (`$ANYTELEOP_CACHE`)'),
+    Param('pacing', 'realtime', '`realtime`: the motion runs on the wall clock (a slow renderer drops frames, like '
+          'a real camera); `lockstep`: next frame when every camera\'s `<camera>/hand_detection` for the current '
+          'stamp arrived (or after `lockstep_timeout_s`), for offline evaluation without drops', choices=PACINGS),
+    Param('lockstep_timeout_s', 2.0, 'lockstep: publish the next frame after this long without every answer',
+          positive=True),
+    Param('lockstep_connect_s', 30.0, 'lockstep: the first frame waits up to this long until every camera\'s image '
+          'has a subscriber and its `hand_detection` a publisher (no frame lost to discovery); then it starts '
+          'anyway, with a warning', minimum=0.0),
+    Param('time_scale', 1.0, 'motion speed factor (0.5 = slow motion)', positive=True),
+    Param('start_time', 0.0, 's into the motion'),
+    Param('loop', True, 'restart the motion at its end'),
+    Param('exit_at_end', False, 'with `loop: false`: shut the node down at the end of the motion'),
+    Param('publish_depth', True, 'publish aligned depth for RGB-D cameras'),
+    Param('frame_id_prefix', '', '"" = the namespace: `<ns>/<camera>_optical_frame`'),
+])
 
 
 def ros_intrinsics(cam: VirtualCamera) -> CameraIntrinsics:
@@ -92,18 +102,8 @@ def truth_msg(truth: HandTruth, view: CameraView, camera_id: str, frame_id: str,
 class SyntheticCameraNode(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('synthetic_camera')
-        for name, default in PARAMETERS.items():
-            self.declare_parameter(name, default)
-        p = {name: self.get_parameter(name).value for name in PARAMETERS}
+        p = self.declare_table(PARAMETERS)
         self.p = p
-        if p['mode'] not in MODES:
-            raise ValueError(f'parameter mode: expected one of {MODES}, got {p["mode"]!r}')
-        if p['pacing'] not in PACINGS:
-            raise ValueError(f'parameter pacing: expected one of {PACINGS}, got {p["pacing"]!r}')
-        if not p['rate'] > 0:
-            raise ValueError(f'parameter rate: must be positive, got {p["rate"]}')
-        if not p['time_scale'] > 0:
-            raise ValueError(f'parameter time_scale: must be positive, got {p["time_scale"]}')
         cams = [c for c in (p['cameras'] or []) if c]
         rig = load_rig(p['rig'])
         self.op = SyntheticOperator(
