@@ -187,12 +187,13 @@ class ParameterTable:
         """Every parameter's value: ``values`` (checked and converted) over the defaults.
 
         Unknown names are an error (:meth:`unknown`); so is a value of the wrong
-        type or out of range, named ``<where>: <parameter>: <problem>``.
+        type or out of range: ``<where>: parameter <name>: <problem>``.
         """
         err = self.unknown(values, where)
         if err is not None:
             raise err
-        r = Reader(dict(values), path=where or self.node, error=ParameterError)
+        prefix = where or self.node
+        r = Reader(dict(values), error=lambda message: ParameterError(f'{prefix}: parameter {message}'))
         out = {p.name: p.read(r) for p in self}
         r.finish()
         return out

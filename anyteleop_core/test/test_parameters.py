@@ -46,16 +46,16 @@ def test_read_gives_defaults_and_converted_values():
 
 
 @pytest.mark.parametrize('values, message', [
-    ({'rate': 0}, 'node /a/b: rate: must be > 0, got 0.0'),
-    ({'rate': 'fast'}, "node /a/b: rate: expected a number, got 'fast'"),
-    ({'rate': True}, 'node /a/b: rate: expected a number, got True'),
-    ({'count': -1}, 'node /a/b: count: must be >= 0, got -1'),
-    ({'count': 1.5}, 'node /a/b: count: expected an integer, got 1.5'),
-    ({'pace': 'slow'}, "node /a/b: pace: expected one of realtime, max, got 'slow'"),
-    ({'device': True}, 'node /a/b: device: expected a string, got True'),
-    ({'names': 'a'}, "node /a/b: names: expected a list of strings, got 'a'"),
-    ({'offset': ['x']}, "node /a/b: offset: expected a list of numbers, got \\['x'\\]"),
-    ({'loop': 'yes'}, "node /a/b: loop: expected true or false, got 'yes'"),
+    ({'rate': 0}, 'node /a/b: parameter rate: must be > 0, got 0.0'),
+    ({'rate': 'fast'}, "node /a/b: parameter rate: expected a number, got 'fast'"),
+    ({'rate': True}, 'node /a/b: parameter rate: expected a number, got True'),
+    ({'count': -1}, 'node /a/b: parameter count: must be >= 0, got -1'),
+    ({'count': 1.5}, 'node /a/b: parameter count: expected an integer, got 1.5'),
+    ({'pace': 'slow'}, "node /a/b: parameter pace: expected one of realtime, max, got 'slow'"),
+    ({'device': True}, 'node /a/b: parameter device: expected a string, got True'),
+    ({'names': 'a'}, "node /a/b: parameter names: expected a list of strings, got 'a'"),
+    ({'offset': ['x']}, "node /a/b: parameter offset: expected a list of numbers, got \\['x'\\]"),
+    ({'loop': 'yes'}, "node /a/b: parameter loop: expected true or false, got 'yes'"),
     ({'rat': 1.0}, "node /a/b: unknown parameter 'rat' \\(did you mean 'rate'\\?\\)"),
 ])
 def test_read_names_node_and_parameter_in_every_error(values, message):

@@ -23,7 +23,6 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 
-from anyteleop_core.config import Reader
 from anyteleop_core.parameters import Param, ParameterTable, value_type
 from anyteleop_core.stats import RateMeter, RejectionCounter, RollingStats
 
@@ -144,8 +143,8 @@ class AnyteleopNode(Node):
         given = self._parameter_overrides.get(name)
         if (is_float or is_float_list) and given is not None and not ignore_override \
                 and not (descriptor is not None and descriptor.dynamic_typing):
-            v = Param(name, value, '').read(Reader({name: given.value}, path=self.get_fully_qualified_name(),
-                                                    error=ValueError))
+            one = ParameterTable(self.get_fully_qualified_name(), [Param(name, value, '')])
+            v = one.read({name: given.value})[name]
             self._parameter_overrides[name] = Parameter(name, _ROS_TYPES[value_type(value)], v)
         return super().declare_parameter(name, value, descriptor, ignore_override)
 

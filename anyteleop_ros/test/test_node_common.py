@@ -38,11 +38,11 @@ def test_integer_for_a_float_parameter_is_a_float(context):
 def test_a_string_for_a_float_parameter_names_the_parameter(context):
     node = _node(context, rate_hz='fast', gains=['a'], flag=True)
     try:
-        with pytest.raises(ValueError, match="/param_test: rate_hz: expected a number, got 'fast'"):
+        with pytest.raises(ValueError, match="/param_test: parameter rate_hz: expected a number, got 'fast'"):
             node.declare_parameter('rate_hz', 60.0)
-        with pytest.raises(ValueError, match="/param_test: gains: expected a list of numbers"):
+        with pytest.raises(ValueError, match="/param_test: parameter gains: expected a list of numbers"):
             node.declare_parameter('gains', [0.0])
-        with pytest.raises(ValueError, match="/param_test: flag: expected a number"):
+        with pytest.raises(ValueError, match="/param_test: parameter flag: expected a number"):
             node.declare_parameter('flag', 1.0)
     finally:
         node.destroy_node()
@@ -97,11 +97,11 @@ def test_a_table_declares_every_parameter_with_its_descriptor(context):
 @pytest.mark.parametrize('overrides, message', [
     ({'rate_hzz': 30.0}, "/param_test: unknown parameter 'rate_hzz' \\(did you mean 'rate_hz'\\?\\)"),
     ({'colour': 'red'}, "/param_test: unknown parameter 'colour'$"),
-    ({'rate_hz': 0.0}, '/param_test: rate_hz: must be > 0, got 0.0'),
-    ({'depth': 101}, '/param_test: depth: must be <= 100, got 101'),
-    ({'mode': 'medium'}, "/param_test: mode: expected one of fast, slow, got 'medium'"),
-    ({'topics': 'a'}, "/param_test: topics: expected a list of strings, got 'a'"),
-    ({'live': 1}, '/param_test: live: expected true or false, got 1'),
+    ({'rate_hz': 0.0}, '/param_test: parameter rate_hz: must be > 0, got 0.0'),
+    ({'depth': 101}, '/param_test: parameter depth: must be <= 100, got 101'),
+    ({'mode': 'medium'}, "/param_test: parameter mode: expected one of fast, slow, got 'medium'"),
+    ({'topics': 'a'}, "/param_test: parameter topics: expected a list of strings, got 'a'"),
+    ({'live': 1}, '/param_test: parameter live: expected true or false, got 1'),
 ])
 def test_a_table_rejects_unknown_names_and_bad_values_naming_node_and_parameter(context, overrides, message):
     node = _node(context, **overrides)
