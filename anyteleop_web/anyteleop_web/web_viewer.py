@@ -30,7 +30,6 @@ import numpy as np
 from anyteleop_msgs.msg import ObjectPoses, OperatorHand, TaskState
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
-from rcl_interfaces.msg import ParameterDescriptor
 from sensor_msgs.msg import CompressedImage, JointState
 from std_srvs.srv import Trigger
 
@@ -38,6 +37,7 @@ from anyteleop_core import robots as robot_registry
 from anyteleop_core import scenes
 from anyteleop_core.paths import project_root
 from anyteleop_core.interfaces import EPISODE_NAMES
+from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_ros.node_common import (AnyteleopNode, QOS_DIAGNOSTICS, QOS_LATCHED, QOS_PREVIEW, QOS_STREAM,
                                            DiagnosticsReporter, all_finite, pose_to_matrix, run_node,
                                            stamp_to_ns)
@@ -70,6 +70,45 @@ def renice_process(increment: int) -> None:
 
 def _level(v) -> int:
     return v[0] if isinstance(v, (bytes, bytearray)) and v else int(v) if not isinstance(v, bytes) else 0
+
+
+PARAMETERS = ParameterTable('web_viewer', [
+    Param('robots', [''], 'robots to show: `"<namespace>:<robot config>"` (config from config/robots/ or a path); '
+          'with `scene_file`, robots put into its slots as the simulator does; [""]: the scene file\'s robots, '
+          'else `robot0:ur5_allegro`'),
+    Param('scene_file', '', 'scene YAML (config/scenes/*.yaml, repo-relative or absolute): robot base poses, '
+          'table, objects'),
+    Param('base_poses', [''], 'overrides: `"<robot>: x y z [roll pitch yaw]"` (world, m, rad)'),
+    Param('operators', ['operator0'], 'operator namespaces to show; more are discovered from '
+          '`/<op>/operator_hand` topics'),
+    Param('cameras', [''], 'extra preview cameras `"<operator>:<camera>"`; normally discovered from '
+          '`/<op>/<cam>/hand_preview/compressed`'),
+    Param('operator_anchors', [''], 'display pose of an operator frame (the reference camera\'s optical frame) in '
+          'the world, `"<operator>: x y z r p y"`; default camera at (-0.3, -0.6, 0.4) looking along +x'),
+    Param('discover', True, 'discover operators and preview cameras from the topic list every 2 s'),
+    Param('host', '127.0.0.1', 'address to listen on; anything but loopback exposes the viewer (see Remote '
+          'access)'),
+    Param('port', 7070, 'TCP port (0: any free port, printed in the log)', minimum=0, maximum=65535),
+    Param('access_token', '', 'if set, every browser must open the URL once with `?token=<it>` (then a cookie)'),
+    Param('update_rate_hz', 60.0, 'scene updates pushed to the browsers, at most', positive=True),
+    Param('preview_rate_hz', 10.0, 'MJPEG frames per second per browser, at most', positive=True),
+    Param('stale_timeout_s', 2.0, 'a robot without joint states this long gets a red marker (last pose kept)',
+          positive=True),
+    Param('hand_timeout_s', 0.5, 'the hand skeleton hides after this long without `OperatorHand` (or on '
+          '`STATE_LOST`)', positive=True),
+    Param('target_timeout_s', 1.0, 'the wrist-target triad hides after this long', positive=True),
+    Param('module_stale_s', 3.0, 'a module row greys out after this long without diagnostics', positive=True),
+    Param('camera_position', [0.0], 'initial browser camera position (world); anything but 3 numbers = auto '
+          '(frames the robots)'),
+    Param('camera_target', [0.0], 'initial browser camera target (world); anything but 3 numbers = auto'),
+    Param('hide_axes', False, 'hide meshcat\'s world axes'),
+    Param('mesh_simplify_m', 0.003, 'robot meshes merged on a grid of this size (m) before sending (3 mm: UR5 + '
+          'Allegro 122,930 -> about 40,000 triangles); 0 = full meshes', minimum=0.0),
+    Param('nice', 10, 'raise the viewer\'s niceness (all its threads) by this much so it yields the CPU to the '
+          'control loop; on a saturated machine this starves the viewer, `nice:=0` gives it a fair share',
+          minimum=0, maximum=19),
+    Param('show_workspaces', True, 'draw each robot config\'s `motion.workspace` box (translucent blue)'),
+])
 
 
 class WebViewerNode(AnyteleopNode):
@@ -142,50 +181,11 @@ class WebViewerNode(AnyteleopNode):
 
     # ------------------------------------------------------------------ parameters
     def _declare_parameters(self) -> dict:
-        def dp(name, default, desc):
-            return self.declare_parameter(name, default, ParameterDescriptor(description=desc)).value
-
-        p = {
-            'robots': dp('robots', [''],
-                         'robots to show: "<namespace>:<robot config>" (config from config/robots/ or a path); '
-                         'with scene_file: robots put into its slots (as the simulator does); '
-                         'empty: the scene file\'s robots, else robot0:ur5_allegro'),
-            'scene_file': dp('scene_file', '', 'scene YAML (config/scenes/*.yaml): base poses, table, objects'),
-            'base_poses': dp('base_poses', [''], 'overrides: "<robot>: x y z [roll pitch yaw]" (world, m, rad)'),
-            'operators': dp('operators', ['operator0'], 'operator namespaces to show'),
-            'cameras': dp('cameras', [''], 'extra preview cameras "<operator>:<camera>" (also discovered)'),
-            'operator_anchors': dp('operator_anchors', [''],
-                                   'display pose of an operator frame in the world: "<operator>: x y z r p y"'),
-            'discover': dp('discover', True, 'find operators and preview cameras from the topic list'),
-            'host': dp('host', '127.0.0.1', 'address to listen on; anything but loopback exposes the viewer'),
-            'port': dp('port', 7070, 'TCP port (0: any free port, printed in the log)'),
-            'access_token': dp('access_token', '', 'if set, browsers must open the URL once with ?token=<it>'),
-            'update_rate_hz': dp('update_rate_hz', 60.0, 'scene update rate to the browsers'),
-            'preview_rate_hz': dp('preview_rate_hz', 10.0, 'maximum MJPEG frame rate per browser'),
-            'stale_timeout_s': dp('stale_timeout_s', 2.0, 'a robot without joint states this long is marked stale'),
-            'hand_timeout_s': dp('hand_timeout_s', 0.5, 'hide the hand skeleton after this long without data'),
-            'target_timeout_s': dp('target_timeout_s', 1.0, 'hide the wrist target after this long'),
-            'module_stale_s': dp('module_stale_s', 3.0, 'a module without diagnostics this long shows as stale'),
-            'camera_position': dp('camera_position', [0.0], 'initial browser camera position (world), [] = auto'),
-            'camera_target': dp('camera_target', [0.0], 'initial browser camera target (world), [] = auto'),
-            'hide_axes': dp('hide_axes', False, 'hide meshcat\'s world axes'),
-            'mesh_simplify_m': dp('mesh_simplify_m', 0.003,
-                                  'merge robot mesh vertices on a grid of this size (m) before sending; 0 = full '
-                                  'meshes (3 mm: UR5 + Allegro 123k -> 40k triangles)'),
-            'nice': dp('nice', 10, 'raise this process\'s niceness by this much (the viewer yields the CPU to '
-                                   'the control loop); 0 = unchanged'),
-            'show_workspaces': dp('show_workspaces', True, 'draw each robot config\'s motion.workspace box'),
-        }
+        p = self.declare_table(PARAMETERS)
         for key in ('robots', 'base_poses', 'cameras', 'operator_anchors'):
             p[key] = [s for s in p[key] if s.strip()]
         for key in ('camera_position', 'camera_target'):
             p[key] = list(p[key]) if len(p[key]) == 3 else []
-        if p['update_rate_hz'] <= 0 or p['preview_rate_hz'] <= 0:
-            raise ValueError('update_rate_hz and preview_rate_hz must be positive')
-        if p['mesh_simplify_m'] < 0 or not 0 <= p['nice'] <= 19:
-            raise ValueError('mesh_simplify_m must be >= 0 and nice in 0..19')
-        if not 0 <= int(p['port']) <= 65535:
-            raise ValueError(f'port {p["port"]} out of range')
         for op in p['operators']:
             if not _NAME.match(op):
                 raise ValueError(f'parameter operators: {op!r} is not a valid namespace name')
