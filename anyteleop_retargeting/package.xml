@@ -14,12 +14,12 @@
   <exec_depend>anyteleop_msgs</exec_depend>
   <exec_depend>anyteleop_core</exec_depend>
   <exec_depend>anyteleop_ros</exec_depend>
-  <exec_depend>anyteleop_motion</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>pinocchio</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>anyteleop_motion</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -217,6 +217,29 @@ def merge_registries(registries: list[Registry]) -> Registry:
 
 # --------------------------------------------------------------------------- robot config
 
+@dataclass(frozen=True)
+class Workspace:
+    """Axis-aligned box (robot base frame, m) the wrist target position is clamped into: the robot
+    config's ``motion.workspace: {min: [x, y, z], max: [x, y, z]}``, the one workspace box of a robot."""
+    min: tuple[float, float, float] = (-1.0, -1.0, 0.0)
+    max: tuple[float, float, float] = (1.0, 1.0, 1.0)
+
+
+def read_workspace(r: Reader) -> Workspace:
+    """The workspace box from its Reader (``motion.workspace``); absent keys keep the defaults."""
+    ws = Workspace(r.vec('min', 3, Workspace.min), r.vec('max', 3, Workspace.max))  # type: ignore[arg-type]
+    if any(lo >= hi for lo, hi in zip(ws.min, ws.max)):
+        raise r.fail(None, f'min {ws.min} must be below max {ws.max}')
+    r.finish()
+    return ws
+
+
+def robot_workspace(cfg: 'RobotConfig') -> Workspace:
+    """The workspace box of a robot config (its ``motion.workspace``)."""
+    motion = Reader(cfg.sections.get('motion'), 'motion', cfg.path, RobotConfigError)
+    return read_workspace(motion.sub('workspace'))
+
+
 @dataclass
 class RobotConfig:
     """A composed arm-hand robot. ``sections`` holds the module sections verbatim."""

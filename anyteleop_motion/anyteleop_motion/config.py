@@ -55,7 +55,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from anyteleop_core.config import Reader
-from anyteleop_core.robots import RobotConfig, RobotConfigError
+from anyteleop_core.robots import RobotConfig, RobotConfigError, Workspace, read_workspace  # noqa: F401 (Workspace: part of the motion config)
 
 
 # --------------------------------------------------------------------------- dataclasses
@@ -128,13 +128,6 @@ class CollisionConfig:
 
     def ignored(self, link: str) -> bool:
         return any(fnmatch.fnmatchcase(link, p) for p in self.ignore_links)
-
-
-@dataclass
-class Workspace:
-    """Axis-aligned box (robot base frame, m) the wrist target position is clamped into."""
-    min: tuple[float, float, float] = (-1.0, -1.0, 0.0)
-    max: tuple[float, float, float] = (1.0, 1.0, 1.0)
 
 
 @dataclass
@@ -230,12 +223,7 @@ def parse_motion_config(section: dict | None, path: str | Path) -> MotionConfig:
     cr.finish()
     mc.collision = col
 
-    wr = top.sub('workspace')
-    ws = Workspace(wr.vec('min', 3, Workspace.min), wr.vec('max', 3, Workspace.max))
-    if any(lo >= hi for lo, hi in zip(ws.min, ws.max)):
-        raise wr.fail(None, f'min {ws.min} must be below max {ws.max}')
-    wr.finish()
-    mc.workspace = ws
+    mc.workspace = read_workspace(top.sub('workspace'))
 
     sr = top.sub('safety')
     sf = SafetyConfig()

@@ -36,9 +36,8 @@ import numpy as np
 
 from anyteleop_core.hand import check_handedness
 from anyteleop_core.interfaces import STATE_LOST, STATE_REACQUIRED
-from anyteleop_core.robots import load_robot_config
+from anyteleop_core.robots import load_robot_config, robot_workspace
 from anyteleop_core.transforms import make_transform, quat_to_matrix
-from anyteleop_motion.config import load_motion_config
 from anyteleop_retargeting.config import HandTarget, load_config, resolve_hand
 from anyteleop_retargeting.retargeter import RetargetOutput, Retargeter
 from anyteleop_retargeting.wrist_mapping import WristMapper, WristMappingConfig, config_kwargs
@@ -96,9 +95,9 @@ def wrist_matrix(position: Sequence[float], quaternion: Sequence[float]) -> np.n
     return make_transform(quat_to_matrix(q), p)
 
 
-def robot_workspace(robot: str) -> dict:
+def workspace_kwargs(robot: str) -> dict:
     """The robot config's ``motion.workspace`` as WristMappingConfig keyword arguments."""
-    ws = load_motion_config(load_robot_config(robot)).workspace
+    ws = robot_workspace(load_robot_config(robot))
     return {'workspace_min': tuple(ws.min), 'workspace_max': tuple(ws.max)}
 
 
@@ -117,7 +116,7 @@ class HandPipeline:
         values (``wrist_mapping.PARAMETERS`` names; missing ones keep the defaults)."""
         target = resolve_hand(robot, hand, config)
         retargeter = Retargeter(load_config(target.config_path, urdf_dir or None))
-        box = robot_workspace(robot) if robot else {}
+        box = workspace_kwargs(robot) if robot else {}
         mapper = WristMapper(WristMappingConfig(wrist_to_root=retargeter.config.wrist_to_root,
                                                 **config_kwargs(wrist or {}), **box))
         return cls(retargeter, mapper, target)

@@ -24,7 +24,7 @@ from meshcat import geometry as mg
 
 from anyteleop_core import scenes
 from anyteleop_core.config import Pose
-from anyteleop_motion.config import Workspace
+from anyteleop_core.robots import Workspace
 
 #: one error class for the scene files and the viewer's own configuration (the message names where and which key)
 SceneConfigError = scenes.SceneConfigError

@@ -42,7 +42,6 @@ from anyteleop_ros.node_common import (AnyteleopNode, QOS_DIAGNOSTICS, QOS_LATCH
                                            DiagnosticsReporter, all_finite, pose_to_matrix, run_node,
                                            stamp_to_ns)
 from anyteleop_msgs.msg import HandDetection
-from anyteleop_motion.config import load_motion_config
 from anyteleop_web import scene_config
 from anyteleop_web.robot_geometry import RobotVisualModel
 from anyteleop_web.server import WebServer, is_loopback
@@ -221,7 +220,7 @@ class WebViewerNode(AnyteleopNode):
             t0 = time.perf_counter()
             rcfg = robot_registry.load_robot_config(cfg)
             model = RobotVisualModel(robot_registry.compose_urdf(rcfg), name)
-            ws = scene_config.workspace_box(load_motion_config(rcfg).workspace) if p['show_workspaces'] else None
+            ws = scene_config.workspace_box(robot_registry.robot_workspace(rcfg)) if p['show_workspaces'] else None
             home = {**rcfg.home, **scene_home}
             tris = self.scene.add_robot(name, model, base, ws, home, p['mesh_simplify_m'])
             self.robot_board.add(name, rcfg.name)

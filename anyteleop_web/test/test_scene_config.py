@@ -5,7 +5,7 @@ import pytest
 from anyteleop_core.robots import load_robot_config
 from anyteleop_core.scenes import Shape, list_scenes, load_scene, parse_scene
 from anyteleop_core.transforms import rpy_to_matrix
-from anyteleop_motion.config import Workspace, load_motion_config
+from anyteleop_core.robots import Workspace, robot_workspace
 from anyteleop_web import scene_config as sc
 
 
@@ -57,7 +57,7 @@ def test_scene_objects_follow_the_parsed_scene():
 
 
 def test_workspace_of_a_robot_config():
-    c, s = sc.workspace_box(load_motion_config(load_robot_config('ur5_allegro')).workspace)
+    c, s = sc.workspace_box(robot_workspace(load_robot_config("ur5_allegro")))
     assert np.all(s > 0)
     c, s = sc.workspace_box(Workspace((0, 0, 0), (1, 2, 3)))
     assert c.tolist() == [0.5, 1, 1.5] and s.tolist() == [1, 2, 3]
