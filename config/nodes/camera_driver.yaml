@@ -1,5 +1,7 @@
 # Defaults of anyteleop_detection camera_driver (docs/detection.md). The source
 # itself (source, video_path / image_dir / device / serial) belongs to the graph.
+# Every value here is the node's declared default (its PARAMETERS table; test/test_parameters.py
+# keeps them equal): a starting point to copy and change for a graph.
 /**:
   ros__parameters:
     camera_id: cam0

@@ -1,4 +1,6 @@
 # Defaults of `anyteleop_sim_bridge fake_ros2_control` (a stand-in driver for tests and demos).
+# Every value here is the node's declared default (its PARAMETERS table; test/test_parameters.py
+# keeps them equal): a starting point to copy and change for a graph.
 /**:
   ros__parameters:
     config: ur5_allegro         # config/real/<name>.yaml: the controllers and driver joint names it serves

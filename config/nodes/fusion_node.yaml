@@ -1,5 +1,7 @@
 # Defaults of anyteleop_fusion fusion_node (docs/fusion.md). The camera list
 # (`cameras`, reference camera first) belongs to the graph, not here.
+# Every value here is the node's declared default (its PARAMETERS table; test/test_parameters.py
+# keeps them equal): a starting point to copy and change for a graph.
 /**:
   ros__parameters:
     pairing_tolerance_s: 0.02        # capture-time difference fused together (< half a 30 Hz frame)

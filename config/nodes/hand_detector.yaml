@@ -1,4 +1,6 @@
 # Defaults of anyteleop_detection hand_detector (docs/detection.md).
+# Every value here is the node's declared default (its PARAMETERS table; test/test_parameters.py
+# keeps them equal): a starting point to copy and change for a graph.
 /**:
   ros__parameters:
     camera_id: cam0

@@ -2,6 +2,8 @@
 # Joint maps, controllers, timeouts and limits are in config/real/<config>.yaml.
 # Run it in the robot's namespace (/robot0): it subscribes joint_command and
 # publishes joint_states and hold there.
+# Every value here is the node's declared default (its PARAMETERS table; test/test_parameters.py
+# keeps them equal): a starting point to copy and change for a graph.
 /**:
   ros__parameters:
     config: ur5_allegro         # config/real/<name>.yaml or a path

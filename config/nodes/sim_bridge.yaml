@@ -1,5 +1,7 @@
 # Defaults of `anyteleop_sim_bridge sim_bridge` (standard ROS 2 params file; docs/sim.md).
 # The scene (robots, namespaces, base poses, objects, task) is config/scenes/<scene>.yaml.
+# Every value here is the node's declared default (its PARAMETERS table; test/test_parameters.py
+# keeps them equal): a starting point to copy and change for a graph.
 /**:
   ros__parameters:
     scene: relocate             # config/scenes/<name>.yaml or a path

@@ -1,5 +1,7 @@
 # Defaults of anyteleop_detection synthetic_camera (docs/synthetic.md). The rig, its
 # camera list and the hand belong to the graph; these are the node-level defaults.
+# Every value here is the node's declared default (its PARAMETERS table; test/test_parameters.py
+# keeps them equal): a starting point to copy and change for a graph.
 /**:
   ros__parameters:
     rig: front                   # synthetic/rigs.yaml name, or a rig YAML path ('file.yaml[:name]')

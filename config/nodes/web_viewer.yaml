@@ -1,6 +1,8 @@
 # Defaults of anyteleop_web web_viewer (docs/web.md). Which robots and
 # operators a setup has belongs to the graph file (parameters robots,
 # operators, scene_file, base_poses), not here.
+# Every value here is the node's declared default (its PARAMETERS table; test/test_parameters.py
+# keeps them equal): a starting point to copy and change for a graph.
 /**:
   ros__parameters:
     # Loopback only. Setting host to a LAN address or 0.0.0.0 lets anyone who
