@@ -52,7 +52,8 @@ def make_operator_bag(path, n=N, bad=None):
 def test_replay_onto_another_robot(tmp_path, robot):
     from anyteleop_motion.generator import MotionGenerator
     kp, wrist = make_operator_bag(tmp_path / 'in')
-    st = replay(tmp_path / 'in', tmp_path / 'out', robot, progress=False)
+    # placed in the relocate scene's robot0 slot: motion avoids that scene's table, as the motion node does
+    st = replay(tmp_path / 'in', tmp_path / 'out', robot, progress=False, scene='relocate')
     assert st.hands == N and st.accepted == N and st.rejected == 0
     assert st.cycles >= int((N - 1) / FPS * 118)            # ~120 Hz over the demo
     out = read_bag(tmp_path / 'out')

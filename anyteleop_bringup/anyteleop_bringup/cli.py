@@ -62,6 +62,9 @@ def main(argv: list[str] | None = None) -> int:
     p_replay.add_argument('--operator-ns', default='/operator0')
     p_replay.add_argument('--robot-ns', default='/robot0')
     p_replay.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
+    p_replay.add_argument('--scene', default='', help='the scene the robot is placed in (config/scenes/ name or '
+                          'path): the static geometry motion avoids; default none (self-collision only)')
+    p_replay.add_argument('--scene-robot', default='', help='the robot slot in --scene (default: --robot-ns)')
     ns = parser.parse_args(argv)
 
     if ns.cmd == 'replay':
@@ -70,7 +73,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f'anyteleop: error: {ns.bag} is not a rosbag2 folder (no metadata.yaml)', file=sys.stderr)
             return 2
         try:
-            st = replay(ns.bag, ns.out, ns.robot, ns.operator_ns, ns.robot_ns, ns.storage)
+            st = replay(ns.bag, ns.out, ns.robot, ns.operator_ns, ns.robot_ns, ns.storage,
+                        scene=ns.scene or None, scene_robot=ns.scene_robot)
         except (ValueError, RobotConfigError) as e:
             print(f'anyteleop: error: {e}', file=sys.stderr)
             return 2

@@ -22,6 +22,7 @@ import numpy as np
 
 from anyteleop_core.bag import read_bag
 from anyteleop_core.interfaces import EPISODE_RUNNING
+from anyteleop_core.robots import FLOATING_JOINTS
 from anyteleop_core.transforms import matrix_to_quat, matrix_to_rpy, quat_to_matrix
 
 
@@ -264,7 +265,6 @@ def to_floating_hand(joint_positions: np.ndarray, joint_names: list[str],
     float_y, float_z (m), float_roll, float_pitch, float_yaw (rad, the URDF
     rpy convention, unwrapped over time), then the hand joints.
     """
-    from anyteleop_core.robots import FLOATING_JOINTS
     idx = [joint_names.index(n) for n in hand_joint_names]
     out = np.zeros((len(joint_positions), 6 + len(idx)))
     for i, q in enumerate(joint_positions):

@@ -107,10 +107,13 @@ class _Out:
 
 def replay(in_bag: str | Path, out_bag: str | Path, robot: str, operator_ns: str = '/operator0',
            robot_ns: str = '/robot0', storage: str = 'mcap', wrist_mapping: dict | None = None,
-           progress: bool = True) -> ReplayStats:
+           progress: bool = True, scene: str | None = None, scene_robot: str = '') -> ReplayStats:
     """Replay the operator hand of ``in_bag`` onto ``robot`` (a config/robots name); write ``out_bag``.
 
-    ``wrist_mapping``: retargeting_node wrist-mapping parameter values (default: its params file)."""
+    ``wrist_mapping``: retargeting_node wrist-mapping parameter values (default: its params file).
+    ``scene`` (a config/scenes name or path) and ``scene_robot`` (its robot slot; default the robot
+    namespace) give motion its collision world, as the motion node's parameters of the same names do;
+    without a scene only the robot's own links are checked."""
     t_wall = time.perf_counter()
     topic = f'{operator_ns.rstrip("/")}/operator_hand'
     hands = read_bag(in_bag).get(topic, [])
@@ -118,7 +121,7 @@ def replay(in_bag: str | Path, out_bag: str | Path, robot: str, operator_ns: str
     if not hands:
         raise ValueError(f'{in_bag}: no {topic} messages to replay')
     pipe = HandPipeline.for_robot(robot=robot, wrist=wrist_mapping or wrist_mapping_parameters())
-    gen = MotionGenerator(robot)
+    gen = MotionGenerator(robot, scene=scene or None, scene_robot=scene_robot or robot_ns.strip('/'))
     gen.start(gen.robot.home)
     base_frame = pipe.base_frame(robot_ns)
 

@@ -67,7 +67,7 @@ _NAME = re.compile(r'^[A-Za-z_][A-Za-z0-9_]*$')
 
 __all__ = ['MODELS', 'RANDOM_KEYS', 'SHAPES', 'ObjectSpec', 'PhysicsSpec', 'Pose', 'Randomization', 'RobotSpec',
            'SceneConfigError', 'SceneSpec', 'Shape', 'Solid', 'TableSpec', 'list_scenes', 'load_scene',
-           'override_robots', 'parse_pose', 'parse_randomization', 'parse_scene', 'scene_path', 'split_named',
+           'override_robots', 'parse_randomization', 'parse_scene', 'scene_path', 'split_named',
            'static_solids', 'static_solids_in_base']
 
 
@@ -175,12 +175,6 @@ class SceneSpec:
 
 def _reader(value: Any, where: str) -> Reader:
     return Reader(value, where, '', SceneConfigError)
-
-
-def parse_pose(value: Any, where: str) -> Pose:
-    """A pose ``{xyz, rpy}`` (``where`` names it in errors; None is the identity): :meth:`Reader.pose`."""
-    parent, _, key = where.rpartition('.')
-    return Reader({key: value}, parent, '', SceneConfigError).pose(key)
 
 
 def _randomization(r: Reader) -> Randomization:

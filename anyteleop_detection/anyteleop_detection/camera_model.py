@@ -21,6 +21,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 #: corner-origin pixel coordinate minus centre-origin (K) coordinate
 PIXEL_CENTER_OFFSET = 0.5
@@ -181,7 +182,6 @@ def load_camera_info_yaml(path: str | Path) -> CameraIntrinsics:
     (rectification_matrix and projection_matrix are accepted and ignored:
     the detector works on unrectified images with K and D).
     """
-    import yaml
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f'camera_info file {path} does not exist')
@@ -207,7 +207,6 @@ def load_camera_info_yaml(path: str | Path) -> CameraIntrinsics:
 
 def save_camera_info_yaml(intr: CameraIntrinsics, path: str | Path, camera_name: str = 'camera') -> None:
     """Write intrinsics in the ROS camera_info YAML format."""
-    import yaml
     f = intr.camera_info_fields()
     doc = {'image_width': intr.width, 'image_height': intr.height, 'camera_name': camera_name,
            'camera_matrix': {'rows': 3, 'cols': 3, 'data': f['k']},

@@ -22,6 +22,7 @@
 """
 from __future__ import annotations
 
+import fnmatch
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from typing import Sequence
@@ -374,7 +375,6 @@ class CollisionModel:
 
 def check_links_exist(collision: CollisionModel) -> None:
     """Config patterns that match no link are probably typos: raise naming them."""
-    import fnmatch
     cfg = collision.config
     links = set(collision.link_of[:collision.n_robot_geoms]) | {f.name for f in collision.robot.model.frames}
     bad = [p for p in cfg.ignore_links if not any(fnmatch.fnmatchcase(x, p) for x in links)]

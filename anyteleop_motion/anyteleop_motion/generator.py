@@ -32,6 +32,7 @@ from anyteleop_motion.limits import CollisionLimit, ConfigurationLimit, StepLimi
 from anyteleop_motion.model import RobotModel
 from anyteleop_motion.safety_filter import SafetyFilter
 from anyteleop_motion.solve_ik import IKResult, QPSolver, solve_ik
+from anyteleop_motion.tasks import DampingTask, FramePoseTask, PostureTask
 from anyteleop_motion.streaming import JointStreamer, MotionState
 from anyteleop_motion.targets import (DeviationMonitor, HandTargetGate, TargetRejected, WristTarget,
                                       WristTargetGate)
@@ -78,7 +79,6 @@ class MotionGenerator:
         self.streamer = JointStreamer(r.v_max, r.a_max, r.j_max, self.dt)
         self.filter = SafetyFilter(self.collision, self.streamer, r.lower, r.upper, self.margin)
         ik = mc.ik
-        from anyteleop_motion.tasks import DampingTask, FramePoseTask, PostureTask
         self.pose_task = FramePoseTask(r.ee_frame, ik.position_cost, ik.orientation_cost)
         self.posture_task = PostureTask(r.arm_idx, r.nq, ik.posture_cost)
         self.posture_task.set_target(r.home[r.arm_idx])
