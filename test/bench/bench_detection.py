@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmark of camera drivers and hand detection (issue 3). Prints a table; --json PATH writes the results.
+"""Benchmark of camera drivers and hand detection. Prints a table; --json PATH writes the results.
 
 Measured side by side in one run on the shared real video
 (../shared/data/human_hand_video.mp4):

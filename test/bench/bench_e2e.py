@@ -18,10 +18,10 @@ and a warm-up, one measurement window of ``--duration`` seconds records:
 Setups: ``one_operator`` (demo.yaml: MediaPipe's lite hand model), ``one_operator_full``
 (the same with the full model), ``one_operator_niced`` (the simulator and the synthetic
 camera, stand-ins for other hardware, at niceness 5), ``one_operator_single_executor``
-(every node on rclpy's SingleThreadedExecutor, ``ANYTELEOP_EXECUTOR=single``: the default
-before the EventsExecutor), ``two_operators`` (collaborative.yaml, full model).
+(every node on rclpy's SingleThreadedExecutor, ``ANYTELEOP_EXECUTOR=single``), ``two_operators``
+(collaborative.yaml, full model).
 
-Targets (issue 9): e2e median <= 30 ms, p99 <= 60 ms with everything running.
+Targets: e2e median <= 30 ms, p99 <= 60 ms with everything running.
 """
 from __future__ import annotations
 

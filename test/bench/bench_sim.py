@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmark of the pybullet simulation bridge (issue 7). Prints a table; --json PATH writes the results.
+"""Benchmark of the pybullet simulation bridge. Prints a table; --json PATH writes the results.
 
 Variants (same run, side by side):
 
