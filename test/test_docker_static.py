@@ -8,6 +8,7 @@ from pathlib import Path
 import yaml
 
 from anyteleop_core import executables
+from anyteleop_core.paths import config_path
 from anyteleop_bringup.graph import load_graph
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -24,7 +25,8 @@ def check_command(argv: list[str]) -> None:
     executables.resolve(package, exe)        # raises naming what exists
     if exe == 'anyteleop' and argv[4] == 'launch':
         overrides = dict(a.split(':=', 1) for a in argv[6:] if ':=' in a)
-        load_graph(ROOT / argv[5], overrides, executable_check=executables.resolve)
+        # a graph file, or a name the launcher looks up in config/graphs/ (the same lookup as `anyteleop launch`)
+        load_graph(config_path('graphs', argv[5]), overrides, executable_check=executables.resolve)
 
 
 def test_compose_parses_and_commands_are_real():
