@@ -34,6 +34,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from anyteleop_ros.node_common import (AnyteleopNode, QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, make_executor,
                                            run_node, stamp_to_sec)
+from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_core.stats import RollingStats
 
 from anyteleop_motion.generator import DEVIATION, MotionGenerator
@@ -41,27 +42,37 @@ from anyteleop_motion.targets import TargetRejected
 
 OUTPUT_FORMATS = ('trajectory', 'forward_position')
 
+PARAMETERS = ParameterTable('motion_node', [
+    Param('robot', 'ur5_allegro', 'a name from config/robots/ or a path to a robot config YAML (limits, collision '
+          'settings, workspace and safety timeouts are its `motion:` section)'),
+    Param('scene', '', 'the scene the robot stands in (config/scenes/<name>.yaml or a path): its static geometry '
+          '(table, fixed objects) is the collision world; "" = self-collision only'),
+    Param('scene_robot', '', "the robot's slot in the scene; \"\" = this node's namespace (robot0, ...)"),
+    Param('output_format', 'trajectory', '`trajectory` (joint_command) or `forward_position` '
+          '(forward_position_controller/commands)', choices=OUTPUT_FORMATS),
+    Param('rate_hz', 0.0, 'command rate (Hz); 0 = motion.rate_hz of the robot config', minimum=0.0),
+    Param('joint_names', [''], 'forward_position order; [""] = all joints in the model order'),
+    Param('diagnostics_period_s', 1.0, 'period of the diagnostics report (s)', positive=True),
+    Param('realtime_priority', 20, '> 0: SCHED_FIFO priority of the control loop thread (executor: one lower); '
+          'needs CAP_SYS_NICE, else a warning; 0 = normal scheduling', minimum=0, maximum=99),
+    Param('max_catchup_s', 0.1, 'a loop later than this drops the missed cycles instead of catching up (s)',
+          positive=True),
+])
+
 
 class MotionNode(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('motion_node')
-        robot = self.declare_parameter('robot', 'ur5_allegro').value
-        self.output_format = self.declare_parameter('output_format', 'trajectory').value
-        rate = float(self.declare_parameter('rate_hz', 0.0).value)
-        # [''] (the default) = every joint of the robot, in the model order
-        names = list(self.declare_parameter('joint_names', ['']).value)
-        self.diag_period = float(self.declare_parameter('diagnostics_period_s', 1.0).value)
-        # > 0: run the control loop thread with SCHED_FIFO at this priority (needs CAP_SYS_NICE)
-        self.rt_priority = int(self.declare_parameter('realtime_priority', 0).value)
-        # a loop further behind its schedule than this drops the missed cycles instead of catching up
-        self.max_catchup_s = float(self.declare_parameter('max_catchup_s', 0.1).value)
-        if self.output_format not in OUTPUT_FORMATS:
-            raise ValueError(f'parameter output_format: {self.output_format!r} is not one of {OUTPUT_FORMATS}')
-
-        # the scene the robot stands in (config/scenes/<name>.yaml or a path; the sim's scene) and the
-        # robot's slot there ('' = this node's namespace): its static geometry is the collision world
-        scene = str(self.declare_parameter('scene', '').value)
-        scene_robot = str(self.declare_parameter('scene_robot', '').value) or self.get_namespace().strip('/')
+        p = self.declare_table(PARAMETERS)
+        robot = p['robot']
+        self.output_format = p['output_format']
+        rate = p['rate_hz']
+        names = list(p['joint_names'])
+        self.diag_period = p['diagnostics_period_s']
+        self.rt_priority = p['realtime_priority']
+        self.max_catchup_s = p['max_catchup_s']
+        scene = p['scene']
+        scene_robot = p['scene_robot'] or self.get_namespace().strip('/')
         self.gen = MotionGenerator(str(robot), rate_hz=rate if rate > 0 else None, scene=scene or None,
                                    scene_robot=scene_robot)
         if scene:

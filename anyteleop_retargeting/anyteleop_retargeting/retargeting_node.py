@@ -20,23 +20,32 @@ from sensor_msgs.msg import JointState
 
 from anyteleop_ros.node_common import (AnyteleopNode, QOS_STREAM, DiagnosticsReporter, make_executor,
                                            matrix_to_pose, run_node)
+from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_core.stats import RollingStats
 from anyteleop_msgs.msg import OperatorHand
 from anyteleop_retargeting.pipeline import LOST, HandInput, HandPipeline, Rejection
-from anyteleop_retargeting.wrist_mapping import parameter_defaults
+from anyteleop_retargeting.wrist_mapping import DESCRIPTIONS, parameter_defaults
+
+PARAMETERS = ParameterTable('retargeting_node', [
+    Param('robot', '', 'config/robots/<name>.yaml (its hand is retargeted; its motion.workspace boxes the wrist '
+          'target) ...'),
+    Param('hand', '', '... or a hand of robots/registry.yaml (exactly one of the two)'),
+    Param('config', '', "retargeting config; \"\" = the hand's registry `retargeting:` entry"),
+    Param('urdf_dir', '', 'for dex-retargeting configs: the folder their relative urdf_path starts from'),
+    Param('base_frame', '', '"" = <namespace>/<arm base_link> (robot) or <namespace>/<hand root> (hand)'),
+    *[Param(name, default, DESCRIPTIONS[name][0], **DESCRIPTIONS[name][1])
+      for name, default in parameter_defaults().items()],
+    Param('diagnostics_period', 1.0, 'period of the diagnostics report (s)', positive=True),
+])
 
 
 class RetargetingNode(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('retargeting_node')
-        p = self.declare_parameter
-        robot = p('robot', '').value
-        hand = p('hand', '').value
-        config = p('config', '').value
-        urdf_dir = p('urdf_dir', '').value
-        base_frame = p('base_frame', '').value
-        wrist = {name: p(name, default).value for name, default in parameter_defaults().items()}
-        diag_period = float(p('diagnostics_period', 1.0).value)
+        p = self.declare_table(PARAMETERS)
+        robot, hand, config, urdf_dir, base_frame = p['robot'], p['hand'], p['config'], p['urdf_dir'], p['base_frame']
+        wrist = {name: p[name] for name in parameter_defaults()}
+        diag_period = p['diagnostics_period']
 
         self.pipeline = HandPipeline.for_robot(robot, hand, config, urdf_dir, wrist)
         spec, config = self.pipeline.target.spec, str(self.pipeline.target.config_path)

@@ -69,6 +69,22 @@ PARAMETERS = {'wrist_mode': 'mode', 'operator_to_base_rpy': 'operator_to_base_rp
               'reanchor_max_jump_deg': 'reanchor_max_jump_deg'}
 
 
+#: retargeting_node parameter name -> (description, constraints of its ``Param`` row)
+DESCRIPTIONS = {
+    'wrist_mode': ('`relative` (re-anchored when tracking resumes) or `absolute`',
+                   {'choices': ('relative', 'absolute')}),
+    'operator_to_base_rpy': ('rotation of the operator frame in the robot base frame (roll, pitch, yaw; rad)', {}),
+    'operator_offset': ('absolute mode: base position of the operator frame origin (m)', {}),
+    'workspace_scale': ('operator motion (m) -> robot motion (m)', {'positive': True}),
+    'home_position': ('relative mode: the target position before the first anchor (base frame, m)', {}),
+    'home_rpy': ('relative mode: the target orientation before the first anchor (rad)', {}),
+    'reanchor_after_s': ('relative mode: a tracking gap shorter than this keeps the anchor ... (s)',
+                         {'minimum': 0.0}),
+    'reanchor_max_jump_m': ('... when the catch-up it implies is at most this far (m) ...', {'minimum': 0.0}),
+    'reanchor_max_jump_deg': ('... and this much rotation (deg); else re-anchored (no jump)', {'minimum': 0.0}),
+}
+
+
 def parameter_defaults() -> dict:
     """The wrist-mapping parameters of retargeting_node with WristMappingConfig's defaults (ROS types)."""
     d = WristMappingConfig()

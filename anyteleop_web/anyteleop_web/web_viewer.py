@@ -113,7 +113,7 @@ PARAMETERS = ParameterTable('web_viewer', [
 class WebViewerNode(AnyteleopNode):
     def __init__(self) -> None:
         super().__init__('web_viewer')
-        p = self._declare_parameters()
+        p = self._read_parameters()
         if p['nice'] > 0:
             renice_process(int(p['nice']))
         self.diag = DiagnosticsReporter(self, 'web')
@@ -179,7 +179,7 @@ class WebViewerNode(AnyteleopNode):
             self._discover()
 
     # ------------------------------------------------------------------ parameters
-    def _declare_parameters(self) -> dict:
+    def _read_parameters(self) -> dict:
         p = self.declare_table(PARAMETERS)
         for key in ('robots', 'base_poses', 'cameras', 'operator_anchors'):
             p[key] = [s for s in p[key] if s.strip()]
