@@ -129,10 +129,32 @@ class WristMapper:
         self._anchor_op = None
         self._last_stamp = None
 
-    def anchor(self, T_op_wrist: np.ndarray) -> None:
+    def anchor(self, T_op_wrist: np.ndarray, T_robot: np.ndarray | None = None) -> None:
+        """Relative mode: ``T_op_wrist`` now maps to ``T_robot`` (default: the last target, else home)."""
         self._anchor_op = np.array(T_op_wrist, dtype=float)
-        self._anchor_robot = self.last.copy() if self.last is not None else self.home.copy()
+        if T_robot is not None:
+            self._anchor_robot = np.array(T_robot, dtype=float)
+        else:
+            self._anchor_robot = self.last.copy() if self.last is not None else self.home.copy()
         self.anchors += 1
+
+    def inverse(self, T_base_root: np.ndarray) -> np.ndarray:
+        """The operator wrist pose (4x4, operator frame) that :meth:`map` takes to ``T_base_root``.
+
+        The inverse of the mapping as it stands (relative mode: of the current anchor, which must be
+        set); the workspace box is not inverted (a target outside it has no exact preimage: the
+        result is the preimage of the unclamped target)."""
+        T = np.asarray(T_base_root, dtype=float)
+        R, p = project_to_so3(T[:3, :3]), T[:3, 3]
+        if self.cfg.mode == 'absolute':
+            return make_transform(self.R_bo.T @ R @ self.R_wr.T,
+                                  self.R_bo.T @ (p - np.asarray(self.cfg.offset)) / self.cfg.scale)
+        if self._anchor_op is None:
+            raise ValueError('relative wrist mapping without an anchor has no inverse')
+        R0, p0 = self._anchor_op[:3, :3], self._anchor_op[:3, 3]
+        Rr0, pr0 = self._anchor_robot[:3, :3], self._anchor_robot[:3, 3]
+        return make_transform(project_to_so3(self.R_bo.T @ R @ Rr0.T @ self.R_bo @ R0),
+                              p0 + self.R_bo.T @ (p - pr0) / self.cfg.scale)
 
     def map(self, T_op_wrist: np.ndarray, reanchor: bool = False, stamp: float | None = None) -> np.ndarray:
         """4x4 target pose of the hand root in the base frame; the position always inside the box (if any).

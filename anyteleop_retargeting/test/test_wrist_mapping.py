@@ -109,3 +109,26 @@ def test_node_parameters_file_and_config_defaults_agree():
         cfg = WristMappingConfig(**config_kwargs(values))
         for f in PARAMETERS.values():
             assert np.allclose(getattr(cfg, f), getattr(defaults, f)) if f != 'mode' else cfg.mode == defaults.mode
+
+
+@pytest.mark.parametrize('mode', ['absolute', 'relative'])
+def test_inverse_round_trip_within_1_mm_and_0_1_deg(mode):
+    """operator hand -> robot target -> operator hand, and robot target -> operator hand -> robot target."""
+    rng = np.random.default_rng(3)
+    m = WristMapper(WristMappingConfig(mode=mode, scale=1.3, wrist_to_root=so3_exp(np.array([0.2, -0.1, 0.3]))))
+    m.map(pose([0.02, -0.05, 0.5], [0.3, 0.1, -0.2]))                  # anchors (relative)
+    m.anchor(pose([0.0, 0.0, 0.45]), pose([0.45, 0.1, 0.25], [0.0, 1.5, 0.0]))   # anchored at a measured pose
+    for _ in range(20):
+        T_op = pose(rng.uniform(-0.2, 0.2, 3) + [0, 0, 0.5], rng.uniform(-1.0, 1.0, 3))
+        back = m.inverse(m.map(T_op))
+        assert np.linalg.norm(back[:3, 3] - T_op[:3, 3]) < 1e-3
+        assert rotation_angle_deg(back[:3, :3], T_op[:3, :3]) < 0.1
+        T_robot = pose(rng.uniform(-0.2, 0.2, 3) + [0.4, 0, 0.3], rng.uniform(-1.0, 1.0, 3))
+        again = m.map(m.inverse(T_robot))
+        assert np.linalg.norm(again[:3, 3] - T_robot[:3, 3]) < 1e-3
+        assert rotation_angle_deg(again[:3, :3], T_robot[:3, :3]) < 0.1
+
+
+def test_relative_inverse_needs_an_anchor():
+    with pytest.raises(ValueError, match='anchor'):
+        WristMapper(WristMappingConfig()).inverse(pose([0.4, 0.0, 0.4]))

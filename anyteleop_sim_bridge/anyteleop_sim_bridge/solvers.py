@@ -22,6 +22,7 @@ from typing import Callable, Iterator
 
 import numpy as np
 
+from anyteleop_core.grasps import LATERAL, LATERAL_MIRRORED, grasp_offset, lateral_pick
 from anyteleop_core.transforms import quat_to_matrix, so3_exp, so3_log
 
 from anyteleop_sim_bridge.commands import JointCommand, TrajectoryPoint
@@ -29,11 +30,6 @@ from anyteleop_sim_bridge.kinematics import ArmIK
 from anyteleop_sim_bridge.simulation import Simulation
 
 PALM_LINK = 'palm_link'
-#: The palm of the lateral (side) power grasp: palm normal (+x palm) along world +y,
-#: fingers (+z palm) along world +x, thumb side (+y palm) up.
-LATERAL = np.column_stack([(0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (1.0, 0.0, 0.0)])
-#: The same grasp from the other side: palm normal along world -y, fingers +x, thumb down.
-LATERAL_MIRRORED = np.column_stack([(0.0, -1.0, 0.0), (0.0, 0.0, -1.0), (1.0, 0.0, 0.0)])
 
 
 def rot_z(a: float) -> np.ndarray:
@@ -85,14 +81,6 @@ POSTURES = {
     # the middle finger straight, index and ring folded at their middle joints
     'point': _allegro(fingers=(0.0, 1.7, 1.6), middle=(0.0, 0.0, 0.0)),
 }
-
-
-def grasp_offset(radius: float, along: float = -0.015) -> np.ndarray:
-    """Where a cylinder of ``radius`` sits in the palm frame in the lateral power grasp.
-
-    ``along`` is the grasp point's offset along the palm's y axis (the cylinder axis).
-    """
-    return np.array([0.011 + radius + 0.005, along, -0.036])
 
 
 @dataclass
@@ -244,15 +232,8 @@ def pick(run: ScriptRunner, robot: str, obj: str, R: np.ndarray, approach: np.nd
     ``height`` is the grasp point along the cylinder's axis from its centre (world z when standing).
     """
     c = run.object_position(obj) + run.object_rotation(obj)[:, 2] * height
-    grasp = c - R @ grasp_offset(_radius(run.sim, obj))
-    yield [Move(robot, 1.5, grasp - 0.12 * approach + [0, 0, 0.06], R, 'open')]
-    yield [Move(robot, 0.6, grasp - 0.12 * approach, R, 'open')]
-    yield [Move(robot, 1.0, grasp, R, 'open')]
-    yield [Move(robot, 0.4, posture='thumb_in')]
-    yield [Move(robot, 0.8, posture='power')]
-    yield [Move(robot, 0.3)]
-    if lift:
-        yield [Move(robot, lift_s, grasp + [0, 0, lift])]
+    for w in lateral_pick(c, _radius(run.sim, obj), R, approach, lift=lift, lift_s=lift_s):
+        yield [Move(robot, w.duration, w.position, w.rotation, w.posture)]
 
 
 def carry_to(run: ScriptRunner, robot: str, obj: str, target: np.ndarray, duration: float = 1.5,
