@@ -27,12 +27,15 @@ from anyteleop_retargeting.pipeline import LOST, HandInput, HandPipeline, Reject
 from anyteleop_retargeting.wrist_mapping import DESCRIPTIONS, parameter_defaults
 
 PARAMETERS = ParameterTable('retargeting_node', [
-    Param('robot', '', 'config/robots/<name>.yaml (its hand is retargeted; its motion.workspace boxes the wrist '
-          'target) ...'),
-    Param('hand', '', '... or a hand of robots/registry.yaml (exactly one of the two)'),
-    Param('config', '', "retargeting config; \"\" = the hand's registry `retargeting:` entry"),
-    Param('urdf_dir', '', 'for dex-retargeting configs: the folder their relative urdf_path starts from'),
-    Param('base_frame', '', '"" = <namespace>/<arm base_link> (robot) or <namespace>/<hand root> (hand)'),
+    Param('robot', '', 'a robot config (config/robots/<name>.yaml): its hand is retargeted (its optional section '
+          '`retargeting: {config: <path>}`), its `motion.workspace` boxes the wrist target; exactly one of `robot` '
+          'and `hand`'),
+    Param('hand', '', 'a hand of robots/registry.yaml (no workspace box); exactly one of `robot` and `hand`'),
+    Param('config', '', "retargeting YAML (either format); \"\" = the hand's registry `retargeting:` entry"),
+    Param('urdf_dir', '', 'dex-retargeting configs: the folder their relative `urdf_path` starts from ("" = the '
+          "config's folder)"),
+    Param('base_frame', '', 'frame of the wrist targets; "" = `<namespace>/<arm base_link>` (robot) or '
+          '`<namespace>/<hand root>` (hand)'),
     *[Param(name, default, DESCRIPTIONS[name][0], **DESCRIPTIONS[name][1])
       for name, default in parameter_defaults().items()],
     Param('diagnostics_period', 1.0, 'period of the diagnostics report (s)', positive=True),

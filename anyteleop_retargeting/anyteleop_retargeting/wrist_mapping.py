@@ -71,17 +71,22 @@ PARAMETERS = {'wrist_mode': 'mode', 'operator_to_base_rpy': 'operator_to_base_rp
 
 #: retargeting_node parameter name -> (description, constraints of its ``Param`` row)
 DESCRIPTIONS = {
-    'wrist_mode': ('`relative` (re-anchored when tracking resumes) or `absolute`',
-                   {'choices': ('relative', 'absolute')}),
-    'operator_to_base_rpy': ('rotation of the operator frame in the robot base frame (roll, pitch, yaw; rad)', {}),
+    'wrist_mode': ('`relative`: anchored at the first frame and re-anchored on `STATE_REACQUIRED` / after a loss '
+                   '(no jump); `absolute`: `p = clamp(R (s p_op) + offset)`', {'choices': ('relative', 'absolute')}),
+    'operator_to_base_rpy': ('rotation of the operator (camera optical) frame in the robot base frame (roll, pitch, '
+                             'yaw; rad); the default: towards the camera -> base +x, image right -> +y, image up -> '
+                             '+z', {}),
     'operator_offset': ('absolute mode: base position of the operator frame origin (m)', {}),
     'workspace_scale': ('operator motion (m) -> robot motion (m)', {'positive': True}),
     'home_position': ('relative mode: the target position before the first anchor (base frame, m)', {}),
     'home_rpy': ('relative mode: the target orientation before the first anchor (rad)', {}),
-    'reanchor_after_s': ('relative mode: a tracking gap shorter than this keeps the anchor ... (s)',
-                         {'minimum': 0.0}),
-    'reanchor_max_jump_m': ('... when the catch-up it implies is at most this far (m) ...', {'minimum': 0.0}),
-    'reanchor_max_jump_deg': ('... and this much rotation (deg); else re-anchored (no jump)', {'minimum': 0.0}),
+    'reanchor_after_s': ('relative mode: tracking that resumes after a gap shorter than this (s) keeps the anchor '
+                         'when the catch-up it implies is within `reanchor_max_jump_m` and `reanchor_max_jump_deg` '
+                         "(the robot's hand then moves, within the motion node's limits, to where the operator's "
+                         'hand now maps); otherwise it is re-anchored (no jump)', {'minimum': 0.0}),
+    'reanchor_max_jump_m': ('relative mode: the largest catch-up (m) that keeps the anchor', {'minimum': 0.0}),
+    'reanchor_max_jump_deg': ('relative mode: the largest catch-up rotation (deg) that keeps the anchor',
+                              {'minimum': 0.0}),
 }
 
 

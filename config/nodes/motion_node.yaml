@@ -1,6 +1,8 @@
 # Defaults of `anyteleop_motion motion_node` (standard ROS 2 params file).
 # Kinematic limits, collision settings, workspace and safety timeouts are in the
 # robot config (config/robots/<robot>.yaml, section motion:), not here.
+# Every value here is the node's declared default (its PARAMETERS table; test/test_parameters.py
+# keeps them equal): a starting point to copy and change for a graph.
 /**:
   ros__parameters:
     robot: ur5_allegro            # a name from config/robots/ or a path to a robot config YAML

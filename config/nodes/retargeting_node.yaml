@@ -1,4 +1,6 @@
 # Defaults of anyteleop_retargeting retargeting_node (docs/retargeting.md lists every parameter).
+# Every value here is the node's declared default (its PARAMETERS table; test/test_parameters.py
+# keeps them equal): a starting point to copy and change for a graph.
 /**:
   ros__parameters:
     robot: ""                     # config/robots/<name>.yaml (its hand is retargeted) ...
