@@ -1,0 +1,126 @@
+"""The synthetic operator in the loop: where its hand goes next, from what it sees (pure numpy).
+
+Each control step (:meth:`OperatorModel.step`) the operator
+
+1. sees the scene as it was ``reaction_s`` ago (seeded per operator in ``reaction_range_s``, 150-250 ms):
+   an :class:`~anyteleop_detection.synthetic.task_plans.Observation` (object poses, task state, the
+   robot hand's *measured* pose, base frame);
+2. asks its task plan for the goal of the robot hand (pose, finger posture, phase);
+3. inverts the wrist mapping anchored where it stands: "my hand is here and the robot hand is
+   *measured* there" (``mapping.anchor(T_op, T_measured)``, ``mapping.inverse(goal)``, a
+   :class:`anyteleop_retargeting.wrist_mapping.WristMapper` or anything with those two methods), so
+   it corrects from what the robot did, not from what was commanded;
+4. moves its hand towards that operator-frame pose at ``gain`` (1/s) of the remaining error, at most
+   ``max_speed_m_s`` (0.6) and ``max_turn_deg_s``, with a small seeded tremor (an Ornstein-Uhlenbeck
+   wobble of ``tremor_m`` / ``tremor_deg``), and blends its fingers towards the phase's posture
+   (a ``hand_model`` preset) at ``finger_speed_rad_s``.
+
+The output (:class:`OperatorCommand`) is the operator's wrist pose in the operator frame (the frame
+the wrist mapping reads: the camera's, for one camera) and its 21 joint angles, which the synthetic
+camera renders.
+"""
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from anyteleop_core.transforms import make_transform, so3_exp, so3_log
+from anyteleop_detection.synthetic import hand_model as hm
+from anyteleop_detection.synthetic.task_plans import Goal, Observation
+
+
+@dataclass
+class HumanLimits:
+    max_speed_m_s: float = 0.6
+    max_turn_deg_s: float = 120.0
+    gain: float = 2.0                            # 1/s: fraction of the error closed per second
+    reaction_range_s: tuple = (0.15, 0.25)
+    tremor_m: float = 0.001
+    tremor_deg: float = 0.3
+    tremor_tau_s: float = 0.3
+    finger_speed_rad_s: float = 3.0
+
+    def __post_init__(self) -> None:
+        lo, hi = self.reaction_range_s
+        if not 0.0 <= lo <= hi:
+            raise ValueError(f'reaction_range_s must be 0 <= low <= high, got {self.reaction_range_s}')
+        for k in ('max_speed_m_s', 'max_turn_deg_s', 'gain', 'tremor_tau_s', 'finger_speed_rad_s'):
+            if not getattr(self, k) > 0:
+                raise ValueError(f'{k} must be > 0, got {getattr(self, k)}')
+
+
+@dataclass
+class OperatorCommand:
+    t: float
+    T_op_wrist: np.ndarray        # 4x4 operator wrist pose in the operator frame (with tremor)
+    angles: np.ndarray            # (21,) hand_model joint angles (rad)
+    goal: Goal | None             # the plan's goal it acts on (None: nothing seen yet)
+
+
+class OperatorModel:
+    def __init__(self, plan, mapping, T_op_start: np.ndarray, limits: HumanLimits | None = None,
+                 seed: int = 0, posture: str = 'open') -> None:
+        self.plan = plan
+        self.mapping = mapping
+        self.limits = limits or HumanLimits()
+        self.rng = np.random.default_rng(seed)
+        lo, hi = self.limits.reaction_range_s
+        self.reaction_s = float(self.rng.uniform(lo, hi))
+        self.T = np.array(T_op_start, dtype=float)           # the intended hand pose (no tremor)
+        self.angles = hm.preset(posture)
+        self.goal: Goal | None = None
+        self._seen: deque[Observation] = deque()
+        self._tremor = np.zeros(6)
+        self.t: float | None = None
+        self.path_m = 0.0                                     # operator hand path length
+
+    def _perceive(self, obs: Observation | None) -> Observation | None:
+        """The newest observation at least ``reaction_s`` old (older ones are forgotten)."""
+        if obs is not None:
+            self._seen.append(obs)
+        if self.t is None:
+            return None
+        while len(self._seen) > 1 and self._seen[1].t <= self.t - self.reaction_s:
+            self._seen.popleft()
+        if self._seen and self._seen[0].t <= self.t - self.reaction_s:
+            return self._seen[0]
+        return None
+
+    def target(self, seen: Observation, goal: Goal) -> np.ndarray:
+        """Operator-frame pose that would put the robot hand at the goal, from where it was seen."""
+        self.mapping.anchor(self.T, seen.hand)
+        return self.mapping.inverse(goal.pose)
+
+    def step(self, t: float, obs: Observation | None, dt: float) -> OperatorCommand:
+        """Advance to time ``t`` (s) by ``dt`` (s); ``obs`` is what the scene shows now (None: nothing new)."""
+        if not dt > 0:
+            raise ValueError(f'dt must be > 0, got {dt}')
+        self.t = float(t)
+        lim = self.limits
+        seen = self._perceive(obs)
+        if seen is not None:
+            self.goal = self.plan.update(seen)
+            T_goal = self.target(seen, self.goal)
+            dp = T_goal[:3, 3] - self.T[:3, 3]
+            step = dp * min(lim.gain * dt, 1.0)
+            n = float(np.linalg.norm(step))
+            if n > lim.max_speed_m_s * dt:
+                step *= lim.max_speed_m_s * dt / n
+            w = so3_log(T_goal[:3, :3] @ self.T[:3, :3].T) * min(lim.gain * dt, 1.0)
+            a = float(np.linalg.norm(w))
+            a_max = np.radians(lim.max_turn_deg_s) * dt
+            if a > a_max:
+                w *= a_max / a
+            self.path_m += float(np.linalg.norm(step))
+            self.T = make_transform(so3_exp(w) @ self.T[:3, :3], self.T[:3, 3] + step)
+            want = hm.preset(self.goal.posture)
+            self.angles = self.angles + np.clip(want - self.angles, -lim.finger_speed_rad_s * dt,
+                                                lim.finger_speed_rad_s * dt)
+        # tremor: Ornstein-Uhlenbeck, stationary deviation tremor_m / tremor_deg
+        k = min(dt / lim.tremor_tau_s, 1.0)
+        sig = np.r_[np.full(3, lim.tremor_m), np.full(3, np.radians(lim.tremor_deg))]
+        self._tremor += -k * self._tremor + sig * np.sqrt(2 * k) * self.rng.standard_normal(6)
+        shown = make_transform(so3_exp(self._tremor[3:]) @ self.T[:3, :3], self.T[:3, 3] + self._tremor[:3])
+        return OperatorCommand(self.t, shown, self.angles.copy(), self.goal)

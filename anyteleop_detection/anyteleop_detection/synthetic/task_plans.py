@@ -1,0 +1,122 @@
+"""Task plans of the synthetic operator: what the robot hand should do next, from what is seen (pure numpy).
+
+A plan reads an :class:`Observation` (object poses and task state as ``/scene/object_poses`` and
+``/scene/task_state`` give them, and the robot hand's *measured* pose, all in the robot's base
+frame) and returns a :class:`Goal`: the pose the robot hand root (``palm_link``) should reach, the
+operator's finger posture (a ``hand_model`` preset) and the phase's name. A phase ends when the
+measured hand is within tolerance of its pose and the posture had its time; the grasp geometry is
+the sim's scripted solvers' (:mod:`anyteleop_core.grasps`).
+
+Postures of the phases: ``open`` (approach, release), ``pregrasp`` (pre-shape: the robot's
+``thumb_in``), ``power_grasp`` (the robot's ``power``), ``pinch``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from anyteleop_core.grasps import LATERAL, grasp_offset, lateral_pick
+from anyteleop_core.transforms import make_transform, rotation_angle_deg
+
+#: robot-hand posture of the grasp geometry -> the operator's finger posture (hand_model preset)
+POSTURE_OF = {'open': 'open', 'thumb_in': 'pregrasp', 'power': 'power_grasp', 'pinch': 'pinch'}
+#: the phases' operator finger postures (each is a hand_model preset)
+PHASE_POSTURES = ('open', 'pregrasp', 'power_grasp', 'pinch')
+
+
+@dataclass
+class Observation:
+    """What a person watching the scene sees at time ``t`` (s), in the robot's base frame."""
+    t: float
+    hand: np.ndarray                                     # 4x4 measured robot hand root pose
+    objects: dict[str, np.ndarray] = field(default_factory=dict)   # name -> 4x4 (``target``: the goal)
+    success: bool = False                                # the task's success test holds
+
+
+@dataclass
+class Goal:
+    pose: np.ndarray          # 4x4 robot hand root target (base frame)
+    posture: str              # operator finger posture (hand_model preset)
+    phase: str
+    done: bool = False        # the plan has nothing left to do (holding)
+
+
+@dataclass
+class Tolerance:
+    position_m: float = 0.015
+    rotation_deg: float = 12.0
+    posture_s: float = 0.6            # a posture change gets this long before the phase may end
+    phase_timeout_s: float = 6.0      # a phase not reached by then ends anyway
+
+
+class RelocatePlan:
+    """Relocate: lateral power grasp of the cylinder ``obj`` from +y, lift, carry its centre to ``target``.
+
+    The carry aims from the object's observed position (the error between object and target moves the
+    hand), so a can that slipped in the hand still arrives. When the object is no longer where the hand
+    holds it (more than ``lost_m`` from its grasp point) the hand opens, backs off and grasps again
+    (``regrasps`` counts it).
+    """
+
+    def __init__(self, obj: str, radius: float, tol: Tolerance | None = None, lift: float = 0.12,
+                 lost_m: float = 0.05, approach=(0.0, 1.0, 0.0)) -> None:
+        self.obj, self.radius, self.lift, self.lost_m = obj, float(radius), float(lift), float(lost_m)
+        self.tol = tol or Tolerance()
+        self.approach = np.asarray(approach, dtype=float)
+        self.R = LATERAL
+        self.regrasps = 0
+        self._steps: list[tuple[str, np.ndarray, str]] = []
+        self._k = 0
+        self._t_phase: float | None = None
+        self._posture = 'open'
+        self._posture_t = 0.0
+
+    # ---------------------------------------------------------------- plan
+    def _pick(self, obs: Observation) -> None:
+        c = obs.objects[self.obj][:3, 3]
+        steps = []
+        posture = 'open'
+        for w in lateral_pick(c, self.radius, self.R, self.approach, lift=self.lift):
+            posture = POSTURE_OF[w.posture] if w.posture else posture
+            steps.append((w.name, make_transform(w.rotation, w.position), posture))
+        self._steps = steps + [('carry', steps[-1][1], posture)]
+        self._k = 0
+        self._t_phase = obs.t
+
+    def _holding(self, obs: Observation) -> bool:
+        held = obs.hand[:3, :3] @ grasp_offset(self.radius) + obs.hand[:3, 3]
+        return float(np.linalg.norm(obs.objects[self.obj][:3, 3] - held)) <= self.lost_m
+
+    def _reached(self, obs: Observation, T: np.ndarray) -> bool:
+        return (np.linalg.norm(obs.hand[:3, 3] - T[:3, 3]) <= self.tol.position_m
+                and rotation_angle_deg(obs.hand[:3, :3], T[:3, :3]) <= self.tol.rotation_deg)
+
+    def update(self, obs: Observation) -> Goal:
+        if not self._steps:
+            self._pick(obs)
+        name, T, posture = self._steps[self._k]
+        if name in ('lift', 'carry') and not self._holding(obs):
+            self.regrasps += 1
+            back = make_transform(obs.hand[:3, :3], obs.hand[:3, 3] + [0.0, 0.0, 0.06])
+            self._pick(obs)
+            self._steps.insert(0, ('release', back, 'open'))
+            name, T, posture = self._steps[0]
+        if name == 'carry':
+            target = obs.objects['target'][:3, 3]
+            T = make_transform(self.R, obs.hand[:3, 3] + (target - obs.objects[self.obj][:3, 3]))
+            return Goal(T, posture, name, done=obs.success)
+        if posture != self._posture:
+            self._posture, self._posture_t = posture, obs.t
+        settled = obs.t - self._posture_t >= self.tol.posture_s
+        timed_out = obs.t - self._t_phase >= self.tol.phase_timeout_s
+        if (settled and self._reached(obs, T)) or timed_out:
+            self._k += 1
+            self._t_phase = obs.t
+            name, T, posture = self._steps[self._k]
+            if posture != self._posture:
+                self._posture, self._posture_t = posture, obs.t
+        return Goal(T.copy(), posture, name)
+
+
+PLANS = {'relocate': RelocatePlan}

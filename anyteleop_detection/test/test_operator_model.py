@@ -1,0 +1,158 @@
+"""The synthetic operator in the loop (pure): inverse wrist mapping, phase postures, human limits, correction."""
+import numpy as np
+import pytest
+
+from anyteleop_core.grasps import LATERAL, grasp_offset
+from anyteleop_core.transforms import make_transform, rotation_angle_deg, so3_exp, so3_log
+from anyteleop_detection.synthetic import hand_model as hm
+from anyteleop_detection.synthetic.operator_model import HumanLimits, OperatorModel
+from anyteleop_detection.synthetic.task_plans import PHASE_POSTURES, Observation, RelocatePlan
+from anyteleop_retargeting.wrist_mapping import WristMapper, WristMappingConfig
+
+DT = 1 / 30
+CAN = np.array([0.5, 0.02, 0.06])
+TARGET = np.array([0.42, 0.12, 0.22])
+#: the operator's hand 0.5 m in front of the camera, palm to it (camera optical frame)
+T_OP0 = make_transform(so3_exp(np.array([0.0, np.pi / 2, 0.0])), [0.0, 0.05, 0.5])
+
+
+def robot_home():
+    return make_transform(LATERAL, [0.45, -0.15, 0.25])
+
+
+class KinematicWorld:
+    """A robot hand that follows the retargeting's wrist mapping with a lag and an offset error (what it
+    did differs from what was commanded), and a can that follows the palm once the power grasp closed."""
+
+    def __init__(self, bias=(0.0, 0.0, 0.0), lag_s=0.15):
+        self.mapper = WristMapper(WristMappingConfig(home_position=(0.45, -0.15, 0.25), home_rpy=(0, 0, 0)))
+        self.mapper.home = robot_home()
+        self.hand = robot_home()
+        self.can = make_transform(np.eye(3), CAN)
+        self.bias, self.lag = np.asarray(bias), lag_s
+        self.held = False
+
+    def step(self, cmd, phase):
+        T = self.mapper.map(cmd.T_op_wrist)
+        k = min(DT / self.lag, 1.0)
+        p = self.hand[:3, 3] + k * (T[:3, 3] + self.bias - self.hand[:3, 3])
+        R = self.hand[:3, :3] @ so3_exp(k * so3_log(self.hand[:3, :3].T @ T[:3, :3]))
+        self.hand = make_transform(R, p)
+        if phase == 'close':
+            self.held = True
+        if self.held:
+            self.can = make_transform(np.eye(3), self.hand[:3, :3] @ grasp_offset(0.03) + self.hand[:3, 3])
+
+    def observe(self, t):
+        ok = np.linalg.norm(self.can[:3, 3] - TARGET) < 0.03
+        return Observation(t, self.hand.copy(), {'can': self.can.copy(), 'target': make_transform(None, TARGET)}, ok)
+
+
+def run(seed=0, bias=(0.0, 0.0, 0.0), seconds=25.0, limits=None):
+    world = KinematicWorld(bias)
+    op = OperatorModel(RelocatePlan('can', 0.03), WristMapper(WristMappingConfig()), T_OP0, limits, seed=seed)
+    log = []
+    t = 0.0
+    while t < seconds:
+        cmd = op.step(t, world.observe(t), DT)
+        world.step(cmd, cmd.goal.phase if cmd.goal else '')
+        log.append(cmd)
+        if cmd.goal is not None and cmd.goal.done:
+            break
+        t += DT
+    return op, world, log
+
+
+def test_inverse_wrist_mapping_round_trip_within_1_mm():
+    """operator hand -> robot hand target: the pose the operator picks maps to the goal within 1 mm / 0.1 deg."""
+    op = OperatorModel(RelocatePlan('can', 0.03), WristMapper(WristMappingConfig(scale=1.2)), T_OP0)
+    rng = np.random.default_rng(1)
+    for _ in range(10):
+        seen = make_transform(so3_exp(rng.uniform(-1, 1, 3)), rng.uniform([0.3, -0.2, 0.1], [0.6, 0.2, 0.4]))
+        goal = make_transform(so3_exp(rng.uniform(-1, 1, 3)), rng.uniform([0.3, -0.2, 0.1], [0.6, 0.2, 0.4]))
+        T_op = op.target(Observation(0.0, seen), type('G', (), {'pose': goal})())
+        # the retargeting's mapper anchored at the same moment takes that operator pose to the goal
+        m = WristMapper(WristMappingConfig(scale=1.2))
+        m.anchor(op.T, seen)
+        got = m.map(T_op)
+        assert np.linalg.norm(got[:3, 3] - goal[:3, 3]) < 1e-3
+        assert rotation_angle_deg(got[:3, :3], goal[:3, :3]) < 0.1
+
+
+def test_relocate_plan_solves_the_kinematic_task_with_each_phase_posture():
+    op, world, log = run()
+    assert log[-1].goal.done, f'not solved; last phase {log[-1].goal.phase}'
+    phases = [c.goal.phase for c in log if c.goal is not None]
+    for name in ('above', 'pregrasp', 'reach', 'thumb_in', 'close', 'lift', 'carry'):
+        assert name in phases
+    posture = {c.goal.phase: c.goal.posture for c in log if c.goal is not None}
+    assert posture['above'] == posture['reach'] == 'open'
+    assert posture['thumb_in'] == 'pregrasp' and posture['close'] == 'power_grasp' == posture['carry']
+    # at the end of each phase the fingers have (nearly) reached the phase's posture
+    last = {}
+    for c in log:
+        if c.goal is not None:
+            last[c.goal.phase] = c.angles
+    for name in ('reach', 'close', 'lift'):
+        assert np.abs(last[name] - hm.preset(posture[name])).max() < 0.05
+    assert op.plan.regrasps == 0
+
+
+@pytest.mark.parametrize('name', PHASE_POSTURES)
+def test_every_phase_posture_is_a_hand_preset(name):
+    assert hm.preset(name).shape == (hm.NUM_JOINTS,)
+
+
+def test_correction_from_what_the_robot_did():
+    """A robot that lands 3 cm off what the mapping commands: the operator still brings the can home."""
+    op, world, log = run(bias=(0.03, -0.02, 0.0))
+    assert log[-1].goal.done
+    # it had to move its own hand away from the commanded-mapping answer to make up for the offset
+    assert np.linalg.norm(world.can[:3, 3] - TARGET) < 0.03
+
+
+def test_human_limits_speed_reaction_tremor_and_seeds():
+    op, _, log = run(seed=4)
+    p = np.array([c.T_op_wrist[:3, 3] for c in log])
+    v = np.linalg.norm(np.diff(p, axis=0), axis=1) / DT
+    assert v.max() < 0.6 + 0.1          # the tremor adds a little to the 0.6 m/s of the intended motion
+    assert 0.15 <= op.reaction_s <= 0.25
+    first = next(i for i, c in enumerate(log) if c.goal is not None)
+    assert 0.15 <= first * DT + 1e-9 and first * DT <= 0.25 + DT
+    # tremor: the shown hand wobbles around the intended one by about a millimetre
+    still = OperatorModel(RelocatePlan('can', 0.03), WristMapper(WristMappingConfig()), T_OP0, seed=2)
+    wob = np.array([still.step(i * DT, None, DT).T_op_wrist[:3, 3] for i in range(300)]) - T_OP0[:3, 3]
+    assert 0.0002 < np.linalg.norm(wob, axis=1).mean() < 0.004
+    # seeded: the same seed gives the same operator, another seed another one
+    a = [c.T_op_wrist for c in run(seed=4)[2]]
+    assert all(np.array_equal(x, y) for x, y in zip(a, [c.T_op_wrist for c in log]))
+    assert run(seed=5)[0].reaction_s != op.reaction_s
+
+
+def test_a_dropped_can_is_grasped_again():
+    world = KinematicWorld()
+    op = OperatorModel(RelocatePlan('can', 0.03), WristMapper(WristMappingConfig()), T_OP0, seed=0)
+    t, dropped = 0.0, False
+    while t < 40.0:
+        cmd = op.step(t, world.observe(t), DT)
+        phase = cmd.goal.phase if cmd.goal else ''
+        if phase == 'lift' and not dropped:            # the can slips out and falls back to the table
+            world.held, dropped = False, True
+            world.can = make_transform(np.eye(3), CAN + [0.03, 0.0, 0.0])
+        world.step(cmd, phase)
+        if cmd.goal is not None and cmd.goal.done:
+            break
+        t += DT
+    assert dropped and op.plan.regrasps == 1 and cmd.goal.done
+
+
+@pytest.mark.parametrize('kw', [{'reaction_range_s': (0.3, 0.1)}, {'max_speed_m_s': 0.0}, {'gain': -1.0}])
+def test_bad_limits(kw):
+    with pytest.raises(ValueError):
+        HumanLimits(**kw)
+
+
+def test_non_positive_dt_is_an_error():
+    op = OperatorModel(RelocatePlan('can', 0.03), WristMapper(WristMappingConfig()), T_OP0)
+    with pytest.raises(ValueError, match='dt'):
+        op.step(0.0, None, 0.0)
