@@ -22,7 +22,6 @@ from anyteleop_ros.testing import NodeProcess
 from parameter_docs import BLOCK, NODES, ROOT, blocks
 
 BY_EXECUTABLE = {n.executable: n for n in NODES}
-IDS = [n.executable for n in NODES]
 
 
 def _defaults_file(path: str | Path) -> dict:
@@ -45,7 +44,8 @@ def test_every_node_executable_has_a_table():
 def test_nodes_declare_parameters_only_through_their_table():
     calls = [f'{path.relative_to(ROOT)}:{i}' for path in ROOT.glob('anyteleop_*/anyteleop_*/**/*.py')
              if path.name != 'node_common.py'
-             for i, line in enumerate(path.read_text().splitlines(), 1) if 'declare_parameter' in line]
+             for i, line in enumerate(path.read_text().splitlines(), 1)
+             if re.search(r'\.declare_parameters?\(', line)]
     assert not calls, calls
 
 
