@@ -3,11 +3,14 @@ custom HandDetection over DDS; the recorder's rosbag2 is read back by independen
 (rosbags' AnyReader and mcap + mcap-ros2-support) and holds exactly what was published."""
 import os
 import signal
+import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
+import psutil
 import pytest
 import yaml
 from anyteleop_msgs.msg import HandDetection
@@ -127,3 +130,84 @@ def test_sigterm_mid_stream_keeps_everything_published_before_the_stop(tmp_path)
         n = min(len(raw), len(det_raw))
         assert n >= seen_det
         assert det_raw[:n] == raw[:n]
+
+
+def recover(bag: Path) -> str:
+    r = subprocess.run([sys.executable, '-m', 'anyteleop_bringup.cli', 'bag', 'recover', str(bag)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return r.stdout
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_sigkill_of_the_recorder_loses_at_most_the_last_flush_and_recover_makes_a_whole_bag(tmp_path, storage):
+    """A SIGKILLed recorder leaves no metadata.yaml; ``anyteleop bag recover`` makes a bag both readers open
+    holding a contiguous prefix of what was published, at most ~1 s short of what another subscriber saw."""
+    bag = tmp_path / 'bag'
+    probe = TopicProbe('kill_probe')
+    probe.subscribe('/joint_states', JointState)
+    probe.subscribe('/cam0/hand_detection', HandDetection)
+    try:
+        with NodeProcess('anyteleop_bringup', 'recorder', ros_args=[
+                '-p', f'output:={bag}', '-p', f'storage:={storage}',
+                '-p', 'topics:=[/joint_states,/cam0/hand_detection]']) as rec, \
+             NodeProcess('anyteleop_bringup', 'sequence_publisher', ros_args=[
+                '-p', 'joint_states_count:=100000', '-p', 'detections_count:=100000',
+                '-p', 'wait_for_subscribers:=2']) as pub:
+            wait_for(lambda: probe.count('/joint_states') >= 250, 30, 'publishing', rec, pub)
+            rec.signal(signal.SIGKILL)
+            seen_js = probe.count('/joint_states')
+            seen_det = probe.count('/cam0/hand_detection')
+            assert rec.wait(timeout=10) == -signal.SIGKILL
+            pub.stop()
+    finally:
+        probe.close()
+    assert not (bag / 'metadata.yaml').exists()          # what a SIGKILL leaves
+    out = recover(bag)
+    assert f'recovered {bag}' in out and (tmp_path / 'bag.damaged').is_dir()
+    msgs = read_bag(bag)
+    js = [m for _, m in msgs['/joint_states']]
+    det = [m for _, m in msgs['/cam0/hand_detection']]
+    check_joint_states(js, len(js))                         # a contiguous prefix from the first message
+    check_detections(det, len(det))
+    assert seen_js - len(js) <= 100 and seen_det - len(det) <= 30, (seen_js, len(js), seen_det, len(det))
+    stamps = [t for t, _ in msgs['/joint_states']]
+    assert (stamps[-1] - stamps[0]) * 1e-9 >= (seen_js - 1) / 100 - 1.0
+    if storage == 'mcap':
+        dec = read_with_mcap(bag)
+        check_joint_states(dec['/joint_states'], len(js))
+        check_detections(dec['/cam0/hand_detection'], len(det))
+    again = subprocess.run([sys.executable, '-m', 'anyteleop_bringup.cli', 'bag', 'recover', str(bag)],
+                           capture_output=True, text=True, timeout=60)
+    assert again.returncode == 2 and 'nothing to recover' in again.stderr
+
+
+def test_sigkill_of_the_launcher_leaves_a_finalised_bag(tmp_path):
+    """The recorder gets SIGTERM when its launcher dies and finalises the bag (not a 0-byte mcap)."""
+    bag = tmp_path / 'bag'
+    graph = tmp_path / 'graph.yaml'
+    graph.write_text(yaml.safe_dump({'nodes': [
+        {'name': 'pub', 'package': 'anyteleop_bringup', 'executable': 'sequence_publisher',
+         'parameters': {'joint_states_count': 100000, 'detections_count': 100000, 'wait_for_subscribers': 1}},
+        {'name': 'recorder', 'package': 'anyteleop_bringup', 'executable': 'recorder',
+         'parameters': {'output': str(bag), 'topics': ['/joint_states', '/cam0/hand_detection']}},
+    ]}))
+    la = process.spawn([sys.executable, '-m', 'anyteleop_bringup.cli', 'launch', str(graph)],
+                       env=dict(os.environ, PYTHONUNBUFFERED='1'))
+    lines: list[str] = []
+    reader = threading.Thread(target=lambda: lines.extend(line.rstrip() for line in la.stdout), daemon=True)
+    reader.start()
+    wait_for(lambda: any('publishing' in x for x in lines), 30, 'the publisher up')
+    time.sleep(1.5)
+    children = [c.pid for c in psutil.Process(la.pid).children(recursive=True)]
+    la.kill()
+    la.wait(timeout=10)
+    wait_for(lambda: not any(psutil.pid_exists(p) and psutil.Process(p).status() != psutil.STATUS_ZOMBIE
+                             for p in children), 20, 'the nodes to end with the launcher')
+    assert (bag / 'metadata.yaml').exists(), '\n'.join(lines)
+    (mcap_file,) = bag.glob('*.mcap')
+    assert mcap_file.stat().st_size > 0
+    js = [m for _, m in read_bag(bag)['/joint_states']]
+    assert len(js) >= 100
+    check_joint_states(js, len(js))
+    check_joint_states(read_with_mcap(bag)['/joint_states'], len(js))

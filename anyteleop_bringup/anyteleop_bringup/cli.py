@@ -6,6 +6,8 @@
     anyteleop export BAG [BAG ...] --out PATH [--format hdf5|lerobot] [--rate HZ]
                                                      recorded demos -> a learning dataset
     anyteleop replay BAG --robot NAME --out BAG2     re-target a recorded operator hand onto another robot
+    anyteleop bag recover BAG                        finalise a bag whose recorder was killed (the damaged
+                                                     original is kept as BAG.damaged)
 """
 from __future__ import annotations
 
@@ -14,6 +16,7 @@ import sys
 from pathlib import Path
 
 from anyteleop_core import executables
+from anyteleop_core.bag import BagError, recover_bag
 from anyteleop_bringup.graph import GraphError, load_graph
 from anyteleop_core.paths import config_path, list_configs
 from anyteleop_core.robots import RobotConfigError, list_robots, load_registry
@@ -65,7 +68,22 @@ def main(argv: list[str] | None = None) -> int:
     p_replay.add_argument('--scene', default='', help='the scene the robot is placed in (config/scenes/ name or '
                           'path): the static geometry motion avoids; default none (self-collision only)')
     p_replay.add_argument('--scene-robot', default='', help='the robot slot in --scene (default: --robot-ns)')
+    p_bag = sub.add_parser('bag', help='bag tools')
+    bag_sub = p_bag.add_subparsers(dest='bag_cmd', required=True)
+    p_recover = bag_sub.add_parser('recover', help='finalise a bag left by a killed recorder (no metadata.yaml)')
+    p_recover.add_argument('bag', type=Path)
     ns = parser.parse_args(argv)
+
+    if ns.cmd == 'bag':
+        try:
+            r = recover_bag(ns.bag)
+        except BagError as e:
+            print(f'anyteleop: error: {e}', file=sys.stderr)
+            return 2
+        counts = ', '.join(f'{t}: {n}' for t, n in r.topics.items()) or 'no messages'
+        print(f'recovered {r.bag} ({r.storage}, {(r.end_ns - r.start_ns) * 1e-9:.2f} s; {counts}); '
+              f'the damaged original is in {r.damaged}')
+        return 0
 
     if ns.cmd == 'replay':
         from anyteleop_bringup.replay import replay

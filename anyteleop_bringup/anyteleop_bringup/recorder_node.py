@@ -6,6 +6,13 @@ Subscriptions are raw (``raw=True``), so the bag stores the bytes DDS
 delivered, as ``ros2 bag record`` does. The subscription QoS follows the
 publishers (reliable only if every publisher is reliable, transient local only
 if every publisher is), and the publishers' QoS goes into the metadata.
+
+Crash safety: every ``flush_interval`` the bag is flushed (mcap: the pending
+chunk is closed and written; sqlite3: a commit), so a SIGKILL loses at most
+the last ``flush_interval`` of messages, and ``anyteleop bag recover BAG``
+makes the rest a finalised bag. When the process that started the recorder
+dies (a launcher killed by SIGKILL), the recorder gets SIGTERM
+(``PR_SET_PDEATHSIG``) and finalises its bag as on Ctrl-C.
 """
 from __future__ import annotations
 
@@ -22,7 +29,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from anyteleop_core.bag import BagError, BagWriter, qos_to_rosbags
+from anyteleop_core import process
+from anyteleop_core.bag import FLUSH_INTERVAL_S, BagError, BagWriter, qos_to_rosbags
 from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_ros.node_common import AnyteleopNode, DiagnosticsReporter
 
@@ -43,6 +51,8 @@ PARAMETERS = ParameterTable('recorder', [
     Param('discovery_period', 0.5, 's between scans of the graph for the topics', positive=True),
     Param('drain_timeout', 1.0, 'on Ctrl-C / SIGTERM keep receiving until the topics are quiet for 0.1 s or this '
           'long (s), then finalise the bag', minimum=0.0),
+    Param('flush_interval', FLUSH_INTERVAL_S, 'at most this long (s) between flushes of the bag to the file: '
+          'what a SIGKILL of the recorder can lose', positive=True),
 ])
 
 
@@ -63,7 +73,7 @@ class RecorderNode(AnyteleopNode):
         self.wanted = {self.resolve_topic_name(t) for t in topics}
         self._exclude_re = re.compile(self.exclude) if self.exclude else None
         try:
-            self.writer = BagWriter(self.output, storage)
+            self.writer = BagWriter(self.output, storage, flush_interval=p['flush_interval'])
         except BagError as e:
             raise ValueError(str(e)) from e
         self.lock = threading.Lock()
@@ -72,6 +82,7 @@ class RecorderNode(AnyteleopNode):
         self.diag = DiagnosticsReporter(self, 'recorder')
         self.diag.set('output', str(self.output))
         self.create_timer(period, self.discover)
+        self.create_timer(p['flush_interval'], self.flush)
         self.discover()
         self.get_logger().info(f'recording {sorted(self.wanted) if not self.all_topics else "all topics"} '
                                f'to {self.output} ({storage})')
@@ -123,6 +134,10 @@ class RecorderNode(AnyteleopNode):
         self.last_rx = time.monotonic()
         self.diag.tick()
 
+    def flush(self) -> None:
+        with self.lock:
+            self.writer.flush()
+
     def finish(self) -> None:
         with self.lock:
             self.writer.close()
@@ -137,6 +152,7 @@ def main(args=None) -> int:
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
+    process.tie_to_parent(signal.SIGTERM)     # a parent's death finalises the bag instead of killing us
     try:
         node = RecorderNode()
     except (ValueError, RuntimeError) as e:
