@@ -1,6 +1,6 @@
 """The ``anyteleop`` command.
 
-    anyteleop launch GRAPH.yaml [name:=value ...] [--duration S] [--shutdown-timeout S]
+    anyteleop launch GRAPH.yaml [name:=value ...] [--duration S] [--shutdown-timeout S] [--bridge-grace S]
     anyteleop check  GRAPH.yaml [name:=value ...]    validate, print the node commands, start nothing
     anyteleop list                                   graph files, robots, hands
     anyteleop export BAG [BAG ...] --out PATH [--format hdf5|lerobot] [--rate HZ]
@@ -18,6 +18,7 @@ from pathlib import Path
 from anyteleop_core import executables
 from anyteleop_core.bag import BagError, recover_bag
 from anyteleop_bringup.graph import GraphError, load_graph
+from anyteleop_bringup.launcher import BRIDGE_GRACE_S, Launcher
 from anyteleop_core.paths import config_path, list_configs
 from anyteleop_core.robots import RobotConfigError, list_robots, load_registry
 
@@ -50,6 +51,9 @@ def main(argv: list[str] | None = None) -> int:
     p_launch.add_argument('--duration', type=float, default=None, help='stop cleanly after S seconds')
     p_launch.add_argument('--shutdown-timeout', type=float, default=5.0,
                           help='seconds to wait after SIGINT (then SIGTERM, then SIGKILL)')
+    p_launch.add_argument('--bridge-grace', type=float, default=BRIDGE_GRACE_S,
+                          help='seconds the bridges get to bring the robot to a stop after the upstream nodes '
+                          'stopped, before they are stopped themselves')
     sub.add_parser('list', help='list graph files, robots and hands')
     p_export = sub.add_parser('export', help='convert recorded bags to a learning dataset')
     p_export.add_argument('bags', nargs='+', type=Path)
@@ -141,8 +145,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f'{graph.path}: {len(graph.nodes)} node(s), ok')
         return 0
 
-    from anyteleop_bringup.launcher import Launcher
-    return Launcher(graph, shutdown_timeout=ns.shutdown_timeout).run(duration=ns.duration)
+    return Launcher(graph, shutdown_timeout=ns.shutdown_timeout, bridge_grace=ns.bridge_grace).run(
+        duration=ns.duration)
 
 
 if __name__ == '__main__':

@@ -19,6 +19,7 @@ one teleoperation setup::
         respawn_delay: 1.0         # optional, seconds
         nice: 10                   # optional, 0-19: lower CPU priority (nodes off the critical path)
         shutdown_on_exit: false    # optional: a clean exit (code 0) ends the graph
+        role: node                 # optional: node, bridge or recorder (default: by executable, see ROLES)
         enabled: true              # optional: a bool or "${arg:...}" that is true/false
     include:                       # optional: other graph files whose nodes are added
       - file: config/graphs/parts/robot.yaml     # repo-relative (or relative to this file)
@@ -51,7 +52,14 @@ _SUBST = re.compile(r'\$\{([^}]*)\}')
 _NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
 _NAMESPACE = re.compile(r'^(/[A-Za-z][A-Za-z0-9_]*)*/?$')
 NODE_KEYS = {'name', 'package', 'executable', 'namespace', 'parameters', 'params_files', 'remappings',
-             'arguments', 'env', 'respawn', 'respawn_delay', 'shutdown_on_exit', 'enabled', 'nice'}
+             'arguments', 'env', 'respawn', 'respawn_delay', 'shutdown_on_exit', 'enabled', 'nice', 'role'}
+#: A node's role decides the launcher's shutdown order and what its exit means: ``node`` (upstream: stopped
+#: first), ``bridge`` (drives a robot: stopped after the upstream nodes and a grace period in which it brakes
+#: the robot to a stop), ``recorder`` (stopped last, so the bag holds the stop; its exit while the graph runs
+#: is a failure: the graph stops, exit 1). Default by executable; a graph sets ``role`` for other drivers.
+ROLES = ('node', 'bridge', 'recorder')
+DEFAULT_ROLES = {('anyteleop_sim_bridge', 'sim_bridge'): 'bridge', ('anyteleop_sim_bridge', 'real_bridge'): 'bridge',
+                 ('anyteleop_bringup', 'recorder'): 'recorder'}
 TOP_KEYS = {'args', 'nodes', 'description', 'include'}
 MAX_INCLUDE_DEPTH = 8
 
@@ -75,6 +83,7 @@ class NodeSpec:
     respawn_delay: float = 1.0
     shutdown_on_exit: bool = False
     nice: int = 0
+    role: str = 'node'
 
     @property
     def fqn(self) -> str:
@@ -219,6 +228,13 @@ def _nice(value: Any, where: str, path: Path) -> int:
     return value
 
 
+def _role(raw: dict, where: str, path: Path) -> str:
+    role = raw.get('role', DEFAULT_ROLES.get((raw['package'], raw['executable']), 'node'))
+    if role not in ROLES:
+        raise GraphError(f'{path}: {where}.role: expected one of {", ".join(ROLES)}, got {role!r}')
+    return role
+
+
 def _truthy(value: Any, where: str, path: Path) -> bool:
     if isinstance(value, bool):
         return value
@@ -301,7 +317,11 @@ def load_graph(path: str | Path, overrides: Mapping[str, object] | None = None,
             respawn_delay=float(_typed(raw, 'respawn_delay', (int, float), where, path, 1.0)),
             shutdown_on_exit=_truthy(raw.get('shutdown_on_exit', False), f'{where}.shutdown_on_exit', path),
             nice=_nice(raw.get('nice', 0), f'{where}.nice', path),
+            role=_role(raw, where, path),
         )
+        if spec.role == 'recorder' and spec.respawn:
+            raise GraphError(f'{path}: {where}: a recorder cannot respawn (its exit stops the graph: a demo is '
+                             f'never left unrecorded); remove respawn')
         if spec.fqn in seen:
             raise GraphError(f'{path}: {where}: duplicate node {spec.fqn}')
         seen.add(spec.fqn)

@@ -1,12 +1,20 @@
 """Start a node graph, one process per node, and supervise it (pure Python, no rclpy).
 
 * every node's output is printed line by line, prefixed with ``[<node>]``;
-* Ctrl-C / SIGTERM of the launcher -> SIGINT to every node, then SIGTERM,
-  then SIGKILL after ``shutdown_timeout`` each; the launcher exits 0;
+* shutdown (Ctrl-C / SIGTERM of the launcher, the ``--duration`` end, a dying
+  node) goes by role (:data:`anyteleop_bringup.graph.ROLES`): first the
+  upstream nodes, then - after ``bridge_grace`` seconds in which the bridges,
+  their commands gone stale, brake the robots to a stop - the bridges, then
+  the recorders (so the bag holds the stop). Each group gets SIGINT, then
+  SIGTERM, then SIGKILL after ``shutdown_timeout`` each. Ctrl-C, SIGTERM and
+  the duration end exit 0;
 * a node that dies (non-zero exit or killed by a signal) is reported with its
   name, exit code and last output lines, the graph is shut down and the
   launcher exits 1 - unless the node is marked ``respawn``, then it restarts;
-* a node that exits cleanly (code 0) is reported; the graph keeps running
+* a recorder that exits while the graph runs, with any code (a SIGTERM of the
+  recorder alone finalises its bag and exits 0), is a failure: the demo would
+  go on unrecorded, so the graph is shut down and the launcher exits 1;
+* another node that exits cleanly (code 0) is reported; the graph keeps running
   unless the node is marked ``shutdown_on_exit``;
 * node processes die with the launcher even when it is SIGKILLed
   (``PR_SET_PDEATHSIG``, see :mod:`anyteleop_core.process`).
@@ -28,6 +36,9 @@ from anyteleop_core import executables, process
 from anyteleop_bringup.graph import Graph, NodeSpec
 
 LAST_LINES = 20
+#: seconds the bridges get to brake to a stop after the upstream nodes stopped (a bridge holds once its
+#: commands are older than its command timeout, 0.2 s by default, then brakes within its limits)
+BRIDGE_GRACE_S = 1.0
 
 
 def _describe_exit(code: int) -> str:
@@ -92,9 +103,11 @@ class ManagedNode:
 
 
 class Launcher:
-    def __init__(self, graph: Graph, shutdown_timeout: float = 5.0, out: TextIO | None = None) -> None:
+    def __init__(self, graph: Graph, shutdown_timeout: float = 5.0, out: TextIO | None = None,
+                 bridge_grace: float = BRIDGE_GRACE_S) -> None:
         self.graph = graph
         self.shutdown_timeout = shutdown_timeout
+        self.bridge_grace = bridge_grace
         self.out = out or sys.stdout
         self.lock = threading.Lock()
         self._tmp = tempfile.TemporaryDirectory(prefix='anyteleop-launch-')
@@ -158,6 +171,13 @@ class Launcher:
                 self.say(f'node {n.label} exited ({_describe_exit(code)}); respawning in {spec.respawn_delay:g} s')
                 n.respawn_at = now + spec.respawn_delay
                 n.proc = None
+            elif spec.role == 'recorder':
+                tail = '\n'.join(f'    {line}' for line in n.last) or '    (no output)'
+                self.say(f'ERROR: recorder {n.label} stopped ({_describe_exit(code)}) while the graph runs: the demo '
+                         f'is no longer recorded; last output:\n{tail}')
+                n.proc = None
+                self.result = 1
+                self._stop_requested = f'recorder {n.label} stopped'
             elif code == 0:
                 self.say(f'node {n.label} finished (exit code 0)')
                 n.proc = None
@@ -171,7 +191,32 @@ class Launcher:
                 self._stop_requested = f'{n.label} died'
 
     def _shutdown(self) -> None:
-        alive = [n for n in self.nodes if n.alive()]
+        for role in ('node', 'bridge', 'recorder'):
+            group = [n for n in self.nodes if n.spec.role == role and n.alive()]
+            if role == 'bridge' and group:
+                self.say(f'upstream nodes stopped: giving {", ".join(n.label for n in group)} '
+                         f'{self.bridge_grace:g} s to bring the robot to a stop')
+                end = time.monotonic() + self.bridge_grace
+                while time.monotonic() < end and any(n.alive() for n in group):
+                    time.sleep(0.02)
+                stopped = [n.label for n in group if not n.alive()]
+                if stopped:
+                    self.say(f'ERROR: bridge(s) {", ".join(stopped)} ended during the grace period, the robot '
+                             f'may not have been stopped')
+                    self.result = 1
+            self._stop_group([n for n in group if n.alive()])
+        for n in self.nodes:
+            if n.proc is not None:
+                code = n.proc.wait()
+                process.signal_group(n.proc, signal.SIGKILL)   # stragglers of the group
+                n.join_output()
+                if code not in (0, -signal.SIGINT, -signal.SIGTERM):
+                    self.say(f'node {n.label} ended with {_describe_exit(code)} during shutdown')
+        self.say('all nodes stopped')
+
+    def _stop_group(self, alive: list[ManagedNode]) -> None:
+        if alive:
+            self.say(f'stopping {", ".join(n.label for n in alive)}')
         for sig, wait in ((signal.SIGINT, self.shutdown_timeout), (signal.SIGTERM, self.shutdown_timeout),
                           (signal.SIGKILL, 5.0)):
             if not alive:
@@ -184,11 +229,3 @@ class Launcher:
             while time.monotonic() < end and any(n.alive() for n in alive):
                 time.sleep(0.02)
             alive = [n for n in alive if n.alive()]
-        for n in self.nodes:
-            if n.proc is not None:
-                code = n.proc.wait()
-                process.signal_group(n.proc, signal.SIGKILL)   # stragglers of the group
-                n.join_output()
-                if code not in (0, -signal.SIGINT, -signal.SIGTERM):
-                    self.say(f'node {n.label} ended with {_describe_exit(code)} during shutdown')
-        self.say('all nodes stopped')

@@ -63,6 +63,8 @@ def test_substitutions_and_overrides(tmp_path, monkeypatch):
     ({'nodes': [dict(NODE, respawn='yes')]}, 'respawn: expected true or false'),
     ({'nodes': [NODE, NODE]}, 'duplicate node /pub'),
     ({'nodes': [dict(NODE, colour='red')]}, "unknown key(s) ['colour']"),
+    ({'nodes': [dict(NODE, role='driver')]}, 'nodes[0] (pub).role: expected one of node, bridge, recorder'),
+    ({'nodes': [dict(NODE, name='rec', executable='recorder', respawn=True)]}, 'a recorder cannot respawn'),
 ])
 def test_bad_graphs_are_rejected_with_file_and_key(tmp_path, data, expected):
     path = write(tmp_path, data)
@@ -129,3 +131,12 @@ def test_nice(tmp_path):
     assert g.nodes[0].nice == 10
     with pytest.raises(GraphError, match='niceness 0-19'):
         load_graph(write(tmp_path, {'nodes': [dict(NODE, nice=-5)]}))
+
+
+def test_roles_default_by_executable_and_a_graph_can_set_them(tmp_path):
+    g = load_graph(write(tmp_path, {'nodes': [
+        NODE, dict(NODE, name='rec', executable='recorder'),
+        {'name': 'sim', 'package': 'anyteleop_sim_bridge', 'executable': 'sim_bridge'},
+        {'name': 'real', 'package': 'anyteleop_sim_bridge', 'executable': 'real_bridge'},
+        dict(NODE, name='driver', role='bridge')]}), executable_check=executables.resolve)
+    assert [n.role for n in g.nodes] == ['node', 'recorder', 'bridge', 'bridge', 'bridge']

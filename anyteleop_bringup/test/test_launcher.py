@@ -25,12 +25,14 @@ class LauncherProcess:
         self.proc = process.spawn([sys.executable, '-m', 'anyteleop_bringup.cli', 'launch', str(graph), *extra],
                                   env=dict(os.environ, PYTHONUNBUFFERED='1'))
         self.lines: list[str] = []
+        self.times: list[float] = []      # arrival time of each line (monotonic)
         import threading
         self._t = threading.Thread(target=self._read, daemon=True)
         self._t.start()
 
     def _read(self):
         for line in self.proc.stdout:
+            self.times.append(time.monotonic())
             self.lines.append(line.rstrip('\n'))
 
     def text(self) -> str:
@@ -141,3 +143,61 @@ def test_check_prints_commands(tmp_path):
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     assert '/operator0/pub:' in r.stdout and '__ns:=/operator0' in r.stdout
+
+
+def test_a_recorder_that_stops_is_a_failure_that_stops_the_graph(tmp_path):
+    """SIGTERM of the recorder alone finalises its bag and exits 0; the launcher must not count that as a
+    node that finished: the demo would go on unrecorded."""
+    bag = tmp_path / 'bag'
+    g = graph_file(tmp_path, [
+        dict(PUB, parameters={'joint_states_count': 100000, 'detections_count': 100000, 'wait_for_subscribers': 0}),
+        {'name': 'recorder', 'package': 'anyteleop_bringup', 'executable': 'recorder',
+         'parameters': {'output': str(bag), 'topics': ['/joint_states']}},
+    ])
+    la = LauncherProcess(g, '--duration', '60')
+    wait_for(lambda: 'publishing' in la.text() and 'recording /joint_states' in la.text(), 30,
+             'recorder and publisher up')
+    time.sleep(0.5)
+    (rec,) = [p for p in node_pids(la) if 'recorder_node' in ' '.join(psutil.Process(p).cmdline())]
+    os.kill(rec, signal.SIGTERM)
+    assert la.wait(timeout=40) == 1, la.text()
+    out = la.text()
+    assert 'ERROR: recorder recorder stopped (exit code 0) while the graph runs' in out
+    assert 'finalised' in out and 'all nodes stopped' in out
+    assert len(read_bag(bag)['/joint_states']) > 0
+
+
+def test_shutdown_stops_upstream_nodes_then_bridges_after_a_grace_then_recorders(tmp_path):
+    bag = tmp_path / 'bag'
+    long = {'joint_states_count': 100000, 'detections_count': 100000, 'wait_for_subscribers': 0}
+    g = graph_file(tmp_path, [
+        dict(PUB, name='bridge', role='bridge', namespace='/robot0', parameters=long),
+        {'name': 'recorder', 'package': 'anyteleop_bringup', 'executable': 'recorder',
+         'parameters': {'output': str(bag), 'topics': ['/joint_states']}},
+        dict(PUB, name='upstream', parameters=long),
+    ])
+    la = LauncherProcess(g, '--bridge-grace', '1.5')
+
+    def seen(text):
+        return next((i for i, line in enumerate(la.lines) if text in line), None)
+    wait_for(lambda: la.text().count('publishing') >= 2 and 'recording /joint_states' in la.text(), 30, 'all up')
+    la.proc.send_signal(signal.SIGINT)
+    assert la.wait() == 0, la.text()
+    order = [seen('[anyteleop] stopping upstream'),
+             seen('upstream nodes stopped: giving robot0/bridge 1.5 s to bring the robot to a stop'),
+             seen('[anyteleop] stopping robot0/bridge'), seen('[anyteleop] stopping recorder'),
+             seen('[anyteleop] all nodes stopped')]
+    assert None not in order and order == sorted(order), la.text()
+    assert la.times[order[2]] - la.times[order[1]] >= 1.5     # the bridge kept running through the grace
+    assert (bag / 'metadata.yaml').exists()
+
+
+def test_a_misspelt_parameter_in_a_params_file_fails_the_graph_naming_node_and_parameter(tmp_path):
+    params = tmp_path / 'pub.yaml'
+    params.write_text(yaml.safe_dump({'/**': {'ros__parameters': {'joint_states_rat': 50.0}}}))
+    g = graph_file(tmp_path, [dict(PUB, namespace='/robot0', params_files=[str(params)])])
+    la = LauncherProcess(g, '--duration', '60')
+    assert la.wait() == 1, la.text()
+    out = la.text()
+    assert 'ERROR: node robot0/pub died (exit code 2)' in out
+    assert "/robot0/pub: unknown parameter 'joint_states_rat' (did you mean 'joint_states_rate'?)" in out, out
