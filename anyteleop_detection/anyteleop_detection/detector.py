@@ -29,9 +29,11 @@ from anyteleop_core.interfaces import POSE_SOURCE_NONE, POSE_SOURCE_RGB, POSE_SO
 from anyteleop_detection.camera_model import CameraIntrinsics
 from anyteleop_detection.depth import DepthLookup
 from anyteleop_detection.mediapipe_hands import MODELS, MediaPipeHands, RawHand
+from anyteleop_detection.pose_filter import PoseFilter
 from anyteleop_detection.tracking import (STATE_LOST, STATE_REACQUIRED, STATE_TRACKING, HandTracker,
                                           TrackerConfig)
-from anyteleop_detection.wrist_pose import RgbdWristPose, RgbWristPose, WristPose
+from anyteleop_detection.wrist_pose import (HandSizeEstimator, RgbdWristPose, RgbWristPose, WristPose,
+                                           scale_to_palm_length)
 
 HAND_SELECTIONS = ('right', 'left', 'both', 'any')
 
@@ -89,6 +91,14 @@ class DetectorConfig:
     depth_min_inliers: int = 6
     # RGB
     pnp_refine: bool = True
+    # the operator's hand size: palm length |wrist - middle MCP| in metres (0 = not known)
+    palm_length_m: float = 0.0
+    #: the operator's palm shape: (6, 3) wrist-frame palm landmarks (wrist_pose.PALM_INDICES), () = not known
+    palm_template: tuple = ()
+    #: estimate what is not known (palm length, palm shape) from the RGB-D frames (wrist_pose.HandSizeEstimator)
+    estimate_hand_size: bool = True
+    # temporal filter of wrist pose and keypoints (pose_filter.PoseFilter)
+    filter_pose: bool = True
     # confidence
     shape_sigma: float = 0.15              # RMS relative descriptor deviation at which the shape term is 0.61
     # tracking
@@ -105,6 +115,10 @@ class DetectorConfig:
             raise ValueError("hands 'both' needs max_num_hands >= 2 (or 0 = auto)")
         if self.shape_sigma <= 0:
             raise ValueError(f'shape_sigma must be positive, got {self.shape_sigma}')
+        if not (self.palm_length_m == 0 or 0.03 <= self.palm_length_m <= 0.15):
+            raise ValueError(f'palm_length_m must be 0 (not known) or 0.03 .. 0.15 m, got {self.palm_length_m}')
+        if len(self.palm_template) not in (0, 18) or not np.all(np.isfinite(np.asarray(self.palm_template, float))):
+            raise ValueError(f'palm_template must be empty or 18 finite numbers, got {len(self.palm_template)}')
 
     @property
     def wanted(self) -> tuple[str, ...]:
@@ -168,11 +182,27 @@ class HandDetector:
         self.rgb = RgbWristPose(refine=c.pnp_refine)
         self.trackers = {h: HandTracker(c.tracker) for h in c.wanted}
         self.shapes = {h: ShapeReference(c.shape_sigma) for h in ('right', 'left')}
+        self.hand_size = HandSizeEstimator()
+        self.filters = {h: PoseFilter() for h in c.wanted}
         self.counts: collections.Counter[str] = collections.Counter()
         self.last_mediapipe_ms = math.nan
 
     def close(self) -> None:
         self.mediapipe.close()
+
+    @property
+    def palm_length_m(self) -> float:
+        """The operator's palm length in use: the configured one, else the RGB-D estimate, else NaN."""
+        if self.config.palm_length_m > 0:
+            return self.config.palm_length_m
+        return self.hand_size.palm_length_m() if self.config.estimate_hand_size else math.nan
+
+    @property
+    def palm_template(self) -> np.ndarray | None:
+        """The operator's palm shape in use (6, 3): the configured one, else the RGB-D estimate, else None."""
+        if len(self.config.palm_template):
+            return np.asarray(self.config.palm_template, dtype=float).reshape(6, 3)
+        return self.hand_size.palm_template() if self.config.estimate_hand_size else None
 
     # ------------------------------------------------------------------ per frame
     def process(self, rgb: np.ndarray, stamp_s: float, intrinsics: CameraIntrinsics | None = None,
@@ -225,6 +255,7 @@ class HandDetector:
         try:
             kw, T_world = to_wrist_frame(raw.world_points, raw.handedness)
             desc = shape_descriptor(kw)
+            kw = scale_to_palm_length(kw, self.palm_length_m)
         except ValueError:
             self.counts['degenerate'] += 1
             return None
@@ -235,14 +266,16 @@ class HandDetector:
         if intrinsics is not None:
             pose: WristPose | None = None
             if depth_m is not None:
-                pose = self.rgbd.estimate(kw, r.keypoints_image, depth_m, intrinsics)
+                pose = self.rgbd.estimate(kw, r.keypoints_image, depth_m, intrinsics, self.palm_template)
                 if pose is None:
                     self.counts['depth_fit_failed'] += 1
                 else:
                     r.pose_source = POSE_SOURCE_RGBD
                     r.keypoints_camera = pose.points_camera
+                    if self.config.estimate_hand_size and self.config.palm_length_m == 0:
+                        self.hand_size.add(kw, pose.points_camera, pose.inliers, raw.handedness)
             if pose is None:
-                pose = self.rgb.estimate(kw, T_world[:3, :3], r.keypoints_image, intrinsics)
+                pose = self.rgb.estimate(kw, T_world[:3, :3], r.keypoints_image, intrinsics, self.palm_template)
                 if pose is not None:
                     r.pose_source = POSE_SOURCE_RGB
                 else:
@@ -260,14 +293,21 @@ class HandDetector:
         tracker = self.trackers[side]
         if result is None:
             upd = tracker.update(False, stamp_s)
+            self.filters[side].reset()
             return HandResult(handedness=side if side != 'any' else '', state=upd.state, state_reason=reason)
         uv = result.keypoints_image
         palm_px = float(np.linalg.norm(uv[MIDDLE_MCP] - uv[WRIST]))
         pos = result.wrist_pose[:3, 3] if result.pose_source == POSE_SOURCE_RGBD else None
         upd = tracker.update(True, stamp_s, uv[WRIST], palm_px, pos)
         if upd.state == STATE_LOST:      # still confirming a new hand
+            self.filters[side].reset()
             return HandResult(handedness=result.handedness, state=STATE_LOST, state_reason=upd.reason)
         result.state, result.state_reason = upd.state, upd.reason
+        if self.config.filter_pose:
+            if upd.state == STATE_REACQUIRED:
+                self.filters[side].reset()
+            result.wrist_pose, result.keypoints_wrist = self.filters[side].update(
+                stamp_s, result.wrist_pose, result.keypoints_wrist)
         if upd.state == STATE_TRACKING:
             self.shapes[result.handedness].add(result.shape_descriptor)
         return result

@@ -59,6 +59,12 @@ PARAMETERS = ParameterTable('hand_detector', [
     Param('depth_tolerance_m', 0.02, 'in-window depth tolerance (m)', minimum=0.0),
     Param('depth_outlier_m', 0.015, '3D outlier threshold of the wrist fit (m)', positive=True),
     Param('pnp_refine', True, 'RGB only: refine the pose on the reprojection error'),
+    Param('palm_length_m', 0.0, 'the operator\'s palm length, wrist to middle MCP (m); scales MediaPipe\'s '
+          'keypoints (RGB-only distance, retargeting proportions); 0 = not known', minimum=0.0, maximum=0.15),
+    Param('palm_template', [0.0], 'the operator\'s palm shape: 18 numbers, wrist, thumb CMC and the four MCPs '
+          '(x, y, z in the wrist frame, m) for the palm fit of the rotation; [0.0] = not known'),
+    Param('estimate_hand_size', True, 'estimate what is not known (palm length, palm shape) from the RGB-D frames'),
+    Param('filter_pose', True, 'One Euro filter with velocity lead on wrist pose and keypoints (docs/detection.md)'),
     Param('max_image_speed', 40.0, 'tracking: faster image motion (palm lengths / s) is an implausible jump '
           '(re-acquired)', positive=True),
     Param('max_speed_mps', 5.0, 'tracking with depth: a faster wrist (m/s) is an implausible jump (re-acquired)',
@@ -99,7 +105,10 @@ class HandDetectorNode(AnyteleopNode):
             min_tracking_confidence=float(p['min_tracking_confidence']), image_mirrored=bool(p['image_mirrored']),
             depth_window_radius=int(p['depth_window_radius']), depth_min_m=float(p['depth_min_m']),
             depth_max_m=float(p['depth_max_m']), depth_tolerance_m=float(p['depth_tolerance_m']),
-            depth_outlier_m=float(p['depth_outlier_m']), pnp_refine=bool(p['pnp_refine']), tracker=tracker)
+            depth_outlier_m=float(p['depth_outlier_m']), pnp_refine=bool(p['pnp_refine']), tracker=tracker,
+            palm_length_m=float(p['palm_length_m']),
+            palm_template=() if list(p['palm_template']) == [0.0] else tuple(float(v) for v in p['palm_template']),
+            estimate_hand_size=bool(p['estimate_hand_size']), filter_pose=bool(p['filter_pose']))
         self.detector = HandDetector(self.config)
         self.diag = DiagnosticsReporter(self, 'detection')
         self.diag.set('model', self.config.model)
@@ -315,6 +324,8 @@ class HandDetectorNode(AnyteleopNode):
         for k, v in self.detector.counts.items():
             d.set(f'detector.{k}', v)
         d.set('frames_skipped', self.gaps.skipped)
+        palm = self.detector.palm_length_m
+        d.set('palm_length_mm', round(palm * 1e3, 1) if np.isfinite(palm) else 'unknown')
         if getattr(self, 'sync', None) is not None:
             for k, v in self.sync.counts.items():
                 d.set(f'depth.{k}', v)

@@ -7,6 +7,7 @@ Every check that fails raises :class:`FrameRejected` with a short ``reason``
 reason                      input
 ==========================  ===============================================
 ``empty_frame``             width or height 0, or no data
+``image_too_large``         more pixels than ``max_pixels`` (checked before anything reads the data)
 ``encoding``                a colour encoding other than rgb8, bgr8, rgba8, bgra8, mono8
 ``corrupt_frame``           step too small, data shorter than step * height
 ``depth_encoding``          a depth encoding other than 16UC1, mono16, 32FC1
@@ -23,6 +24,8 @@ import numpy as np
 
 from anyteleop_detection.camera_model import CameraIntrinsics
 
+#: the detector's default ``max_image_pixels``: 4096 x 4096 (a 4K frame is 8.3 Mpx)
+MAX_IMAGE_PIXELS = 4096 * 4096
 COLOR_ENCODINGS = {'rgb8': 3, 'bgr8': 3, 'rgba8': 4, 'bgra8': 4, 'mono8': 1}
 DEPTH_DTYPES = {'16UC1': np.dtype(np.uint16), 'mono16': np.dtype(np.uint16), '32FC1': np.dtype(np.float32)}
 
@@ -34,8 +37,10 @@ class FrameRejected(ValueError):
         self.detail = detail
 
 
-def _check_layout(msg, bytes_per_pixel: int) -> np.ndarray:
+def _check_layout(msg, bytes_per_pixel: int, max_pixels: int | None) -> np.ndarray:
     h, w, step = int(msg.height), int(msg.width), int(msg.step)
+    if max_pixels is not None and h * w > max_pixels:
+        raise FrameRejected('image_too_large', f'{w}x{h} image ({h * w} px) is larger than {max_pixels} px')
     if h <= 0 or w <= 0 or len(msg.data) == 0:
         raise FrameRejected('empty_frame', f'{w}x{h} image with {len(msg.data)} bytes')
     if step < w * bytes_per_pixel:
@@ -46,14 +51,15 @@ def _check_layout(msg, bytes_per_pixel: int) -> np.ndarray:
     return buf.reshape(h, step)[:, :w * bytes_per_pixel]
 
 
-def image_to_rgb(msg) -> np.ndarray:
-    """sensor_msgs/Image (rgb8, bgr8, rgba8, bgra8, mono8) -> (H, W, 3) uint8 RGB (a view for rgb8)."""
+def image_to_rgb(msg, max_pixels: int | None = None) -> np.ndarray:
+    """sensor_msgs/Image (rgb8, bgr8, rgba8, bgra8, mono8) -> (H, W, 3) uint8 RGB (a view for rgb8); an image
+    of more than ``max_pixels`` is rejected before its data is read."""
     enc = msg.encoding.lower()
     if enc not in COLOR_ENCODINGS:
         raise FrameRejected('encoding', f'colour encoding {msg.encoding!r} not supported '
                                         f'({", ".join(COLOR_ENCODINGS)})')
     c = COLOR_ENCODINGS[enc]
-    rows = _check_layout(msg, c)
+    rows = _check_layout(msg, c, max_pixels)
     img = rows.reshape(int(msg.height), int(msg.width), c)
     if enc == 'rgb8':
         return img
@@ -63,13 +69,13 @@ def image_to_rgb(msg) -> np.ndarray:
     return cv2.cvtColor(np.ascontiguousarray(img if c > 1 else img[:, :, 0]), code)
 
 
-def image_to_depth(msg) -> tuple[np.ndarray, str]:
+def image_to_depth(msg, max_pixels: int | None = None) -> tuple[np.ndarray, str]:
     """sensor_msgs/Image 16UC1/mono16 (mm) or 32FC1 (m) -> (array, encoding) in host byte order."""
     enc = msg.encoding
     if enc not in DEPTH_DTYPES:
         raise FrameRejected('depth_encoding', f'depth encoding {enc!r} not supported (16UC1 mm, 32FC1 m)')
     dt = DEPTH_DTYPES[enc]
-    rows = _check_layout(msg, dt.itemsize)
+    rows = _check_layout(msg, dt.itemsize, max_pixels)
     src = dt.newbyteorder('>' if msg.is_bigendian else '<')
     arr = np.ascontiguousarray(rows).view(src).reshape(int(msg.height), int(msg.width))
     if not src.isnative:

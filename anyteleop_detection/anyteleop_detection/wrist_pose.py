@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from anyteleop_core.hand import NUM_KEYPOINTS, WRIST
+from anyteleop_core.hand import NUM_KEYPOINTS, WRIST, palm_length, to_wrist_frame
 from anyteleop_core.transforms import make_transform, rigid_fit, rotation_angle_deg
 from anyteleop_detection.camera_model import PIXEL_CENTER_OFFSET, CameraIntrinsics
 from anyteleop_detection.depth import DepthLookup
@@ -36,6 +36,119 @@ PALM_MASK = np.isin(np.arange(NUM_KEYPOINTS), (0, 1, 5, 9, 13, 17))
 DEFAULT_SURFACE_DEPTH = np.array([0.012] + [0.010] * 4 + [0.012, 0.008, 0.007, 0.006] * 4)[:NUM_KEYPOINTS]
 
 
+#: the palm landmarks: wrist, thumb CMC, index / middle / ring / little-finger MCPs
+PALM_INDICES = np.flatnonzero(PALM_MASK)
+
+
+def scale_to_palm_length(keypoints_wrist: np.ndarray, palm_length_m: float) -> np.ndarray:
+    """Wrist-frame keypoints scaled so that |wrist - middle MCP| is ``palm_length_m`` (the operator's hand size).
+
+    MediaPipe's metric landmarks describe one fixed hand size: with the
+    operator's palm length the RGB-only PnP puts the hand at the right
+    distance and retargeting sees the operator's proportions.
+    """
+    kw = np.asarray(keypoints_wrist, dtype=float)
+    pl = palm_length(kw)
+    if not palm_length_m > 0 or not pl > 1e-6:
+        return kw
+    return kw * (palm_length_m / pl)
+
+
+def similarity_scale(src: np.ndarray, dst: np.ndarray) -> float:
+    """The scale s of the least-squares similarity transform dst ~ s R src + t (Umeyama)."""
+    src = np.asarray(src, dtype=float)
+    dst = np.asarray(dst, dtype=float)
+    T = rigid_fit(src, dst)
+    a = src - src.mean(axis=0)
+    b = dst - dst.mean(axis=0)
+    den = float(np.sum(a * a))
+    return float(np.sum(b * (a @ T[:3, :3].T)) / den) if den > 1e-12 else math.nan
+
+
+@dataclasses.dataclass
+class HandSizeEstimator:
+    """The operator's palm length (m) from RGB-D frames.
+
+    Per frame, the similarity scale between MediaPipe's metric palm landmarks
+    (wrist, thumb CMC, four MCPs) and their depth-measured positions (the
+    RGB-D fit's inliers; at least ``min_palm_points``), times MediaPipe's palm
+    length; the estimate is the median over the last ``window`` frames, once
+    ``min_frames`` were seen.
+    """
+    min_frames: int = 15
+    window: int = 300
+    min_palm_points: int = 5
+    #: a frame whose palm length is outside this range (m) is ignored
+    plausible_m: tuple[float, float] = (0.04, 0.14)
+
+    def __post_init__(self) -> None:
+        self._samples: list[float] = []
+        self._palms: list[np.ndarray] = []
+
+    def add(self, keypoints_wrist: np.ndarray, points_camera: np.ndarray, inliers: np.ndarray,
+            handedness: str = 'right') -> bool:
+        idx = PALM_INDICES[np.asarray(inliers, dtype=bool)[PALM_INDICES]]
+        if len(idx) < self.min_palm_points:
+            return False
+        kw = np.asarray(keypoints_wrist, dtype=float)
+        s = similarity_scale(kw[idx], np.asarray(points_camera, dtype=float)[idx])
+        value = s * palm_length(kw)
+        if not (math.isfinite(value) and self.plausible_m[0] <= value <= self.plausible_m[1]):
+            return False
+        self._samples.append(value)
+        del self._samples[:-self.window]
+        if len(idx) == len(PALM_INDICES):
+            try:
+                measured, _ = to_wrist_frame(points_camera, handedness)
+            except ValueError:
+                return True
+            self._palms.append(measured[PALM_INDICES])
+            del self._palms[:-self.window]
+        return True
+
+    def __len__(self) -> int:
+        return len(self._samples)
+
+    def palm_length_m(self) -> float:
+        """The estimate, NaN until ``min_frames`` frames were added."""
+        if len(self._samples) < self.min_frames:
+            return math.nan
+        return float(np.median(self._samples))
+
+    def palm_template(self) -> np.ndarray | None:
+        """The operator's palm shape: (6, 3) wrist-frame positions of the palm landmarks (``PALM_INDICES``),
+        the per-coordinate median of the depth-measured palms with all six points inliers, each in its own
+        three-point wrist frame; None until ``min_frames`` such frames were added."""
+        if len(self._palms) < self.min_frames:
+            return None
+        return np.median(np.stack(self._palms), axis=0)
+
+
+def palm_refine(T0: np.ndarray, palm_template: np.ndarray, uv: np.ndarray, intrinsics: CameraIntrinsics,
+                R_reference: np.ndarray, gate_deg: float, sigma_px: float = 1.0, z: np.ndarray | None = None,
+                inliers: np.ndarray | None = None, sigma_depth_m: float = 0.006) -> tuple[np.ndarray, bool]:
+    """The palm fit: the pose of the operator's palm shape (``palm_template``, (6, 3) in the wrist frame) that
+    best explains the palm landmarks' image points (and, with ``z``, their depths), from ``T0``.
+
+    The palm is the rigid part of the hand: fingers, whose shape MediaPipe
+    gets least right, do not pull the rotation. Kept only when its rotation
+    is within ``gate_deg`` of ``R_reference`` (the all-keypoint estimate): a
+    palm fit that far off has corrupted palm landmarks (occluded, edge-on).
+    Returns ``(T, used)``.
+    """
+    idx = PALM_INDICES
+    zi = None if z is None else np.asarray(z, dtype=float)[idx]
+    inl = None
+    if zi is not None:
+        inl = np.isfinite(zi) & (np.ones(len(idx), bool) if inliers is None else np.asarray(inliers, bool)[idx])
+        zi = np.where(inl, zi, 0.0)
+    T, improved = refine_pose(T0, np.asarray(palm_template, dtype=float), np.asarray(uv, dtype=float)[idx],
+                              intrinsics, sigma_px, zi, inl, sigma_depth_m, iterations=10)
+    if not improved or rotation_angle_deg(T[:3, :3], R_reference) > gate_deg:
+        return T0, False
+    return T, True
+
+
 @dataclasses.dataclass
 class WristPose:
     T: np.ndarray                      # 4x4, wrist frame in the camera optical frame
@@ -45,6 +158,7 @@ class WristPose:
     residual_m: float = math.nan       # RGB-D: RMS 3D residual of the inliers
     reprojection_px: float = math.nan  # RMS reprojection error of the 21 keypoints
     quality: float = 1.0               # 0..1 (RGB-D: inlier fraction; RGB: from reprojection)
+    palm_fit: bool = False             # the rotation is the palm fit's (``palm_refine``)
 
 
 def reprojection_rms(T: np.ndarray, keypoints_wrist: np.ndarray, uv: np.ndarray,
@@ -83,10 +197,14 @@ class RgbdWristPose:
     #: wrist position = the measured wrist keypoint when its depth is valid and within this of the fit
     measured_wrist: bool = True
     measured_wrist_max_m: float = 0.03
+    #: palm fit (``palm_refine``) of the rotation; kept within this of the all-keypoint fit (deg)
+    palm_fit: bool = True
+    palm_gate_deg: float = 25.0
 
     def estimate(self, keypoints_wrist: np.ndarray, uv: np.ndarray, depth_m: np.ndarray,
-                 intrinsics: CameraIntrinsics) -> WristPose | None:
-        """None when too few keypoints have consistent depth."""
+                 intrinsics: CameraIntrinsics, palm_template: np.ndarray | None = None) -> WristPose | None:
+        """None when too few keypoints have consistent depth. ``palm_template``: the operator's palm shape
+        ((6, 3), ``HandSizeEstimator.palm_template``); None: no palm fit (MediaPipe's palm is not the operator's)."""
         kw = np.asarray(keypoints_wrist, dtype=float).reshape(NUM_KEYPOINTS, 3)
         z = self.lookup(depth_m, uv)
         valid = np.isfinite(z)
@@ -119,13 +237,20 @@ class RgbdWristPose:
         fitted = kw @ T[:3, :3].T + T[:3, 3]
         res = np.linalg.norm(fitted - P, axis=1)
         pts = np.where(inl[:, None], P, fitted)
+        palm_used = False
+        if self.palm_fit and palm_template is not None and inl[PALM_INDICES].sum() >= 3:
+            T0 = rigid_fit(palm_template[inl[PALM_INDICES]], P[PALM_INDICES][inl[PALM_INDICES]])
+            T_palm, palm_used = palm_refine(T0, palm_template, uv, intrinsics, T[:3, :3], self.palm_gate_deg,
+                                            self.sigma_px, z, inl, self.sigma_depth_m)
+            if palm_used:
+                T = make_transform(T_palm[:3, :3], T[:3, 3])
         if self.measured_wrist and valid[WRIST] and res[WRIST] < self.measured_wrist_max_m:
             # the wrist frame's origin IS the wrist keypoint: where depth sees it, take it; the fitted
             # position inherits MediaPipe's 3D shape error (docs/detection.md: 19 -> 11 mm median)
             T = T.copy()
             T[:3, 3] = P[WRIST]
         return WristPose(T, 'rgbd', inl, pts, float(np.sqrt(np.mean(res[inl] ** 2))),
-                         reprojection_rms(T, kw, uv, intrinsics), float(inl.mean()))
+                         reprojection_rms(T, kw, uv, intrinsics), float(inl.mean()), palm_used)
 
 
 def refine_pose(T0: np.ndarray, kw: np.ndarray, uv: np.ndarray, intrinsics: CameraIntrinsics,
@@ -251,9 +376,14 @@ class RgbWristPose:
     max_reprojection_px: float = 60.0
     #: reprojection error (px) at which the quality is 0.5
     quality_scale_px: float = 8.0
+    #: palm fit (``palm_refine``) on the palm landmarks; kept within this of the local orientation (deg)
+    palm_fit: bool = True
+    palm_gate_deg: float = 25.0
 
     def estimate(self, keypoints_wrist: np.ndarray, R_local: np.ndarray, uv: np.ndarray,
-                 intrinsics: CameraIntrinsics) -> WristPose | None:
+                 intrinsics: CameraIntrinsics, palm_template: np.ndarray | None = None) -> WristPose | None:
+        """``palm_template``: the operator's palm shape ((6, 3), metres; ``HandSizeEstimator.palm_template``);
+        None: no palm fit (MediaPipe's palm is not the operator's)."""
         kw = np.asarray(keypoints_wrist, dtype=float).reshape(NUM_KEYPOINTS, 3)
         uv = np.asarray(uv, dtype=float).reshape(NUM_KEYPOINTS, 2)
         xn = intrinsics.normalize(uv)
@@ -273,6 +403,11 @@ class RgbWristPose:
                 return None
             T = make_transform(R_local, t)
             result = WristPose(T, 'weak_perspective', reprojection_px=reprojection_rms(T, kw, uv, intrinsics))
+        if self.palm_fit and palm_template is not None:
+            T, used = palm_refine(result.T, palm_template, uv, intrinsics, R_local, self.palm_gate_deg)
+            if used and self.min_depth < T[2, 3] < self.max_depth:
+                result = WristPose(T, result.method, reprojection_px=reprojection_rms(T, kw, uv, intrinsics),
+                                   palm_fit=True)
         e = result.reprojection_px
         result.quality = float(1.0 / (1.0 + (e / self.quality_scale_px) ** 2)) if math.isfinite(e) else 0.0
         return result

@@ -2,9 +2,11 @@
 import glob
 import math
 import os
+import time
 
 import cv2
 import numpy as np
+import psutil
 import pytest
 from anyteleop_msgs.msg import HandDetection
 from diagnostic_msgs.msg import DiagnosticArray
@@ -161,6 +163,18 @@ def test_bad_inputs_are_rejected_counted_and_the_node_survives():
             ]
             for pub, msg, reason in bad:
                 _publish_and_settle(probe, pub, msg, det, _diag(probe, f'{NS}/hand_detector'), reason)
+            # an 8000 x 8000 image (192 MB): rejected by its size before it is converted; the memory it took
+            # on arrival is given back
+            node = psutil.Process(det.proc.pid)
+            rss0 = node.memory_info().rss
+            huge = image(np.zeros((8000, 8000, 3), np.uint8), 'rgb8')
+            _publish_and_settle(probe, img_pub, huge, det, _diag(probe, f'{NS}/hand_detector'), 'image_too_large',
+                                timeout=60)
+            del huge
+            time.sleep(2.0)
+            grown = node.memory_info().rss - rss0
+            print(f'detector RSS {rss0 / 1e6:.0f} MB before the 8000 x 8000 image, {grown / 1e6:+.0f} MB 2 s after')
+            assert grown < 100e6, f'detector RSS grew {grown / 1e6:.0f} MB and stayed'
             n_before = probe.count(DET)
             assert n_before == 0                            # no rejected frame produced a detection
             # a depth image of another size with its colour frame: the colour goes on without depth

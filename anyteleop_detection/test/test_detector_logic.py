@@ -165,3 +165,62 @@ def test_config_errors_are_clear():
         DetectorConfig(hands='three')
     with pytest.raises(ValueError, match='both'):
         DetectorConfig(hands='both', max_num_hands=1)
+    with pytest.raises(ValueError, match='palm_length_m'):
+        DetectorConfig(palm_length_m=0.5)
+    with pytest.raises(ValueError, match='palm_template'):
+        DetectorConfig(palm_template=(0.0,) * 5)
+    with pytest.raises(ValueError, match='palm_template'):
+        DetectorConfig(palm_template=(float('nan'),) * 18)
+
+
+def test_operator_hand_size_from_rgbd_sets_the_rgb_distance_and_the_keypoints(mp_hands):
+    """MediaPipe's local hand 20 % too small: RGB-only PnP puts the hand 20 % too far; the palm length the
+    RGB-D frames measured (or the configured one) scales the keypoints and puts it at the right distance."""
+    rng = np.random.default_rng(4)
+    kw_true = fx.make_hand(0.3)
+    det = _detector(mp_hands, filter_pose=False)
+    assert np.isnan(det.palm_length_m) and det.palm_template is None
+    for i in range(20):
+        T = fx.random_pose(rng, 0.5)
+        raw, P = _raw(T, kw=kw_true)
+        raw.world_points = raw.world_points * 0.8
+        det.assemble([raw], i / 30, SIZE, INTR, fx.render_depth(INTR, P))
+    assert det.palm_length_m == pytest.approx(np.linalg.norm(kw_true[9]), rel=0.05)
+    assert det.palm_template is not None
+    T = fx.random_pose(rng, 0.6)
+    raw, _ = _raw(T, kw=kw_true)
+    raw.world_points = raw.world_points * 0.8
+    fresh = _detector(mp_hands, filter_pose=False, estimate_hand_size=False)
+    wrong = fresh.assemble([raw], 0.0, SIZE, INTR)[0]
+    known = _detector(mp_hands, filter_pose=False, palm_length_m=float(np.linalg.norm(kw_true[9])))
+    right = known.assemble([raw], 0.0, SIZE, INTR)[0]
+    assert wrong.pose_source == right.pose_source == POSE_SOURCE_RGB
+    assert np.linalg.norm(wrong.wrist_pose[:3, 3] - T[:3, 3]) > 0.05
+    assert np.linalg.norm(right.wrist_pose[:3, 3] - T[:3, 3]) < 0.01
+    assert np.allclose(right.keypoints_wrist, kw_true, atol=1e-6)
+
+
+def test_filtered_pose_is_smooth_and_restarts_on_reacquisition(mp_hands):
+    """The filter is on by default: a still hand's jittery image keypoints give a steadier pose; a jump
+    (re-acquired) is taken at once, not smoothed over."""
+    rng = np.random.default_rng(8)
+    T = fx.random_pose(rng, 0.5)
+    outs = {}
+    for flt in (False, True):
+        det = _detector(mp_hands, filter_pose=flt)
+        noise = np.random.default_rng(1)
+        poses = []
+        for i in range(40):
+            raw, _ = _raw(T)
+            raw.image_points = raw.image_points + noise.normal(0, 1.0, (21, 2))
+            poses.append(det.assemble([raw], i / 30, SIZE, INTR)[0].wrist_pose[:3, 3])
+        outs[flt] = np.median(np.linalg.norm(np.diff(np.array(poses[10:]), axis=0), axis=1))
+        if flt:
+            T2 = T.copy()
+            T2[:3, 3] += [0.3, 0.0, 0.0]
+            raw, _ = _raw(T2)
+            r = det.assemble([raw], 40 / 30, SIZE, INTR)[0]
+            assert r.state == STATE_REACQUIRED
+            assert np.linalg.norm(r.wrist_pose[:3, 3] - T2[:3, 3]) < 1e-3
+    # RGB-only jitter (3.5 mm per frame here) reads as speed to the One Euro filter: it cuts it about 2.4x
+    assert outs[True] < outs[False] / 2

@@ -71,3 +71,16 @@ def test_camera_info_conversion_and_rejections():
     with pytest.raises(FrameRejected) as e:
         check_sizes(np.zeros((480, 640, 3), np.uint8), intr, np.zeros((240, 320)))
     assert e.value.reason == 'depth_size_mismatch'
+
+
+def test_an_image_larger_than_max_pixels_is_rejected_before_its_data_is_read():
+    # 8000 x 8000 declared with 1 byte of data: rejected for its size, not read (that would be corrupt_frame)
+    for convert, enc in ((image_to_rgb, 'rgb8'), (image_to_depth, '16UC1')):
+        msg = Image(height=8000, width=8000, encoding=enc, step=8000 * 3, data=b'\x00')
+        with pytest.raises(FrameRejected) as e:
+            convert(msg, 4096 * 4096)
+        assert e.value.reason == 'image_too_large' and '8000x8000' in e.value.detail
+    ok = np.zeros((4, 5, 3), np.uint8)
+    assert image_to_rgb(_img(ok, 'rgb8'), 20).shape == (4, 5, 3)          # exactly at the limit: accepted
+    with pytest.raises(FrameRejected):
+        image_to_rgb(_img(ok, 'rgb8'), 19)

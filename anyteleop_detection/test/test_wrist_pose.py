@@ -7,15 +7,16 @@ orientation error; depth with 2 mm noise and self-occlusion from the
 rendered capsule hand.
 """
 import importlib.util
+import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from anyteleop_core.hand import to_wrist_frame
+from anyteleop_core.hand import palm_length, to_wrist_frame
 from anyteleop_core.transforms import make_transform, rigid_fit, rotation_angle_deg, so3_exp
-from anyteleop_detection.wrist_pose import (RgbdWristPose, RgbWristPose, translation_given_rotation,
-                                            weak_perspective)
+from anyteleop_detection.wrist_pose import (PALM_INDICES, HandSizeEstimator, RgbdWristPose, RgbWristPose,
+                                            scale_to_palm_length, translation_given_rotation, weak_perspective)
 
 _spec = importlib.util.spec_from_file_location('hand_fixtures', Path(__file__).with_name('hand_fixtures.py'))
 fx = importlib.util.module_from_spec(_spec)
@@ -154,3 +155,93 @@ def test_rgb_refinement_improves_orientation_over_the_local_frame():
         refined.append(_errors(RgbWristPose(refine=True).estimate(kw, R_local, uv, INTR).T, ref)[1])
         local.append(_errors(RgbWristPose(refine=False).estimate(kw, R_local, uv, INTR).T, ref)[1])
     assert np.median(refined) < np.median(local)
+
+
+# ---------------------------------------------------------------- operator hand size and palm fit
+def _wrong_fingers(rng, kw_true, scale=1.0, finger_noise=0.012):
+    """MediaPipe-like local hand: the palm right up to ``scale``, the finger joints off by ``finger_noise``."""
+    kw = kw_true * scale
+    fingers = ~np.isin(np.arange(21), PALM_INDICES)
+    kw[fingers] += rng.normal(0, finger_noise, (fingers.sum(), 3))
+    return kw
+
+
+def test_scale_to_palm_length_sets_the_palm_and_keeps_proportions():
+    kw = fx.make_hand(0.3)
+    out = scale_to_palm_length(kw, 0.09)
+    assert palm_length(out) == pytest.approx(0.09)
+    assert np.allclose(out / palm_length(out), kw / palm_length(kw))
+    assert scale_to_palm_length(kw, 0.0) is kw or np.array_equal(scale_to_palm_length(kw, 0.0), kw)
+
+
+def test_hand_size_estimator_recovers_palm_length_and_shape_from_rgbd():
+    """The local hand is 20 % too small (MediaPipe's one hand size): depth gives the true palm."""
+    rng = np.random.default_rng(11)
+    est = HandSizeEstimator(min_frames=10)
+    kw_true = None
+    for i in range(25):
+        T, P, uv, _, _, depth = _case(rng, 0.45)
+        kw_true = to_wrist_frame(P)[0]
+        kw = kw_true * 0.8
+        pose = RgbdWristPose().estimate(kw, uv, depth, INTR)
+        if i < 5:
+            assert math.isnan(est.palm_length_m()) or len(est) >= est.min_frames
+        est.add(kw, pose.points_camera, pose.inliers)
+    assert est.palm_length_m() == pytest.approx(palm_length(kw_true), rel=0.05)
+    template = est.palm_template()
+    assert template.shape == (6, 3)
+    # the fixture hands vary their thumb only: the finger MCPs and the wrist are the same in every case
+    mcp = [0, 2, 3, 4, 5]
+    assert np.max(np.linalg.norm(template[mcp] - kw_true[PALM_INDICES][mcp], axis=1)) < 0.006
+
+
+def test_hand_size_estimator_ignores_too_few_palm_points_and_implausible_sizes():
+    est = HandSizeEstimator(min_frames=1)
+    kw = fx.make_hand(0.3)
+    P = kw + [0.0, 0.0, 0.5]
+    few = np.zeros(21, bool)
+    few[PALM_INDICES[:3]] = True
+    assert not est.add(kw, P, few)
+    assert not est.add(kw, (kw * 5.0) + [0.0, 0.0, 0.5], np.ones(21, bool))   # a 40 cm palm
+    assert math.isnan(est.palm_length_m()) and est.palm_template() is None
+    assert est.add(kw, P, np.ones(21, bool))
+    assert est.palm_length_m() == pytest.approx(palm_length(kw))
+
+
+@pytest.mark.parametrize('depth', [True, False])
+def test_palm_fit_against_the_operator_palm_beats_the_all_keypoint_fit(depth):
+    """Fingers 12 mm off (what MediaPipe's metric landmarks do): the palm fit's rotation is better."""
+    rng = np.random.default_rng(21 + depth)
+    before, after, used = [], [], []
+    for _ in range(30):
+        T, P, uv, _, R_local, d = _case(rng, 0.45, px_noise=2.0, depth=depth)
+        kw_true = to_wrist_frame(P)[0]
+        kw = _wrong_fingers(rng, kw_true)
+        palm = kw_true[PALM_INDICES]
+        if depth:
+            a = RgbdWristPose().estimate(kw, uv, d, INTR)
+            b = RgbdWristPose().estimate(kw, uv, d, INTR, palm_template=palm)
+        else:
+            a = RgbWristPose().estimate(kw, R_local, uv, INTR)
+            b = RgbWristPose().estimate(kw, R_local, uv, INTR, palm_template=palm)
+        before.append(_errors(a.T, T)[1])
+        after.append(_errors(b.T, T)[1])
+        used.append(b.palm_fit)
+        assert not a.palm_fit
+    print(f'\npalm fit ({"RGB-D" if depth else "RGB"}): rotation {np.median(before):.1f} -> '
+          f'{np.median(after):.1f} deg median, used {np.mean(used):.2f}')
+    assert np.mean(used) > 0.8
+    # RGB: the image keypoints of the fingers still constrain the all-keypoint refinement, the gain is smaller
+    assert np.median(after) < (0.75 if depth else 0.95) * np.median(before)
+
+
+def test_palm_fit_is_rejected_beyond_its_gate():
+    """A palm template that does not fit (a mirrored, rotated palm) never takes over the rotation."""
+    rng = np.random.default_rng(5)
+    T, P, uv, _, _, d = _case(rng, 0.45)
+    kw = to_wrist_frame(P)[0]
+    wrong = kw[PALM_INDICES] @ so3_exp(np.array([0.0, 0.0, np.radians(90.0)])).T
+    ref = RgbdWristPose().estimate(kw, uv, d, INTR)
+    est = RgbdWristPose(palm_gate_deg=10.0).estimate(kw, uv, d, INTR, palm_template=wrong)
+    assert not est.palm_fit
+    assert np.allclose(est.T, ref.T)

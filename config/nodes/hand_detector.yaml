@@ -18,6 +18,10 @@
     depth_tolerance_m: 0.02
     depth_outlier_m: 0.015
     pnp_refine: true
+    palm_length_m: 0.0            # the operator's palm length (m); 0 = not known (estimated with depth)
+    palm_template: [0.0]          # the operator's palm shape (18 numbers); [0.0] = not known
+    estimate_hand_size: true
+    filter_pose: true             # One Euro + velocity lead on wrist pose and keypoints
     max_image_speed: 40.0         # palm lengths per second; faster = implausible jump -> re-acquired
     max_speed_mps: 5.0            # RGB-D wrist speed; faster = implausible jump -> re-acquired
     max_gap_s: 0.5                # frame gap that re-acquires

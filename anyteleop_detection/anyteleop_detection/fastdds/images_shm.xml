@@ -9,6 +9,12 @@
   Loaded by anyteleop_detection.image_transport.configure_fastdds() unless
   FASTRTPS_DEFAULT_PROFILES_FILE / FASTDDS_DEFAULT_PROFILES_FILE is already set
   or ANYTELEOP_FASTDDS_PROFILE=off.
+  The data_writer / data_reader profiles are what rmw_fastrtps_cpp sets itself
+  (asynchronous publishing, payloads preallocated with realloc, no data
+  sharing), except that readers free a sample's payload when it is taken
+  (DYNAMIC): a reader that once received a huge image does not keep its
+  payload. They take effect only with RMW_FASTRTPS_USE_QOS_FROM_XML=1, which
+  configure_fastdds(free_large_samples=True) sets (the hand detector).
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
@@ -32,4 +38,17 @@
       <useBuiltinTransports>false</useBuiltinTransports>
     </rtps>
   </participant>
+  <data_writer profile_name="anyteleop_writer" is_default_profile="true">
+    <qos>
+      <publishMode><kind>ASYNCHRONOUS</kind></publishMode>
+      <data_sharing><kind>OFF</kind></data_sharing>
+    </qos>
+    <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+  </data_writer>
+  <data_reader profile_name="anyteleop_reader" is_default_profile="true">
+    <qos>
+      <data_sharing><kind>OFF</kind></data_sharing>
+    </qos>
+    <historyMemoryPolicy>DYNAMIC</historyMemoryPolicy>
+  </data_reader>
 </profiles>

@@ -1,0 +1,338 @@
+"""Wrist pose and keypoints you can steer a robot with, on rendered hands with exact ground truth.
+
+    .venv/bin/python test/bench/bench_hand_pose.py [--json PATH] [--quick]
+
+Two sets of renders of the synthetic operator (``anyteleop_detection.synthetic``):
+
+* ``tuned``: right hand, hand scale 1.0, light skin, office background,
+  640x480 f = 600 px, the renderer's default lights, camera in front;
+* ``held_out``: left hand, hand scale 1.15, dark skin, checker background,
+  848x480 f = 430 px, another light rig (key light from the right, dimmer,
+  more ambient), camera from the front left and higher, other sample times.
+  No parameter of the estimators is fitted to this set.
+
+Each set: the ``teleop_demo`` motion (every gesture, all orientations) seen
+from 0.30 / 0.45 / 0.60 / 0.80 m (camera to the hand's mean position), a still
+open hand at 30 fps (jitter at rest) and the reach, wrist-rotation and lift
+segments at 30 fps (lag in motion). MediaPipe (model ``full``, tracking mode)
+runs once per frame; its output, the depth image and the truth are cached in
+``~/.cache/anyteleop/bench_hand_pose`` ($ANYTELEOP_CACHE), so a second run
+only replays the estimators (the project's ``detector.HandDetector.assemble``).
+
+Keys (each under ``tuned`` and ``held_out``): ``wrist_position_mm`` and
+``wrist_rotation_deg`` {``rgbd``, ``rgb``, ``rgb_calibrated``} -> {``all``,
+``0.3``, ``0.45``, ``0.6``, ``0.8``} -> {median, p90, n}. ``rgb``: the
+hand size MediaPipe assumes; ``rgb_calibrated``: the operator's palm length
+estimated from that set's RGB-D frames (``wrist_pose.HandSizeEstimator``).
+``jitter_mm``/``jitter_deg``: median frame-to-frame change of the wrist pose of
+the still hand (RGB-D, filtered; ``_raw``: unfiltered); ``lag_frames``: the
+time shift that best aligns the filtered wrist position with the truth minus
+that of the unfiltered one (in motion, RGB-D). ``palm_length_mm``: estimated
+vs true. Not measured here (multi-camera): ``calibration_error_deg``,
+``fused_vs_best_single_mm``, ``reacquisitions_per_min``.
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+import benchlib  # noqa: E402
+
+from anyteleop_core import hand as H  # noqa: E402
+from anyteleop_core.transforms import rotation_angle_deg, so3_log  # noqa: E402
+from anyteleop_detection.detector import POSE_SOURCE_RGBD, DetectorConfig, HandDetector  # noqa: E402
+from anyteleop_detection.mediapipe_hands import MediaPipeHands, RawHand  # noqa: E402
+from anyteleop_detection.synthetic import cache as synth_cache  # noqa: E402
+from anyteleop_detection.synthetic.camera import Intrinsics, VirtualCamera, look_at  # noqa: E402
+from anyteleop_detection.synthetic.evaluate import detector_intrinsics  # noqa: E402
+from anyteleop_detection.synthetic.motion import motion as load_motion  # noqa: E402
+from anyteleop_detection.synthetic.scene import SyntheticOperator  # noqa: E402
+
+DISTANCES = (0.3, 0.45, 0.6, 0.8)
+SETS = {
+    'tuned': dict(handedness='right', hand_scale=1.0, skin='light', background='office', seed=0,
+                  intrinsics=Intrinsics(640, 480, 600.0, 600.0, 320.0, 240.0), lights=None,
+                  direction=(0.0, -1.0, 0.24), time_offset=0.0),
+    'held_out': dict(handedness='left', hand_scale=1.15, skin='dark', background='checker', seed=7,
+                     intrinsics=Intrinsics(848, 480, 430.0, 430.0, 420.0, 236.0),
+                     lights={'key_dir': [0.55, -0.45, -0.70], 'fill_dir': [-0.7, 0.0, -0.7],
+                             'rim_dir': [-0.2, -0.6, 0.75], 'levels': [0.62, 0.32, 0.25], 'ambient': 0.34},
+                     direction=(-0.35, -1.0, 0.45), time_offset=0.17),
+}
+MOTION_SEGMENTS = ('reach', 'wrist_rotation', 'lift')
+MP_MODEL = 'full'
+
+
+def cache_root() -> Path:
+    root = Path(os.environ.get('ANYTELEOP_CACHE', Path.home() / '.cache' / 'anyteleop')) / 'bench_hand_pose'
+    root.mkdir(parents=True, exist_ok=True)
+    return root
+
+
+def make_operator(spec: dict, motion: str, distance: float) -> SyntheticOperator:
+    """The operator with one camera ``distance`` from the hand's mean position along the set's direction."""
+    probe = SyntheticOperator(motion, spec['handedness'], spec['hand_scale'])
+    world = probe.keypoint_stream(fps=5)['keypoints_world'][:, H.MIDDLE_MCP]
+    centre = world.mean(axis=0)
+    d = np.asarray(spec['direction'], dtype=float)
+    d /= np.linalg.norm(d)
+    cam = VirtualCamera('cam0', spec['intrinsics'], look_at(centre + distance * d, centre))
+    op = SyntheticOperator(motion, spec['handedness'], spec['hand_scale'], rig={'cam0': cam},
+                           background=spec['background'], background_seed=spec['seed'], skin=spec['skin'])
+    if spec['lights']:
+        op.renderer.lights.update({k: (np.asarray(v, dtype=float) if isinstance(v, list) else v)
+                                   for k, v in spec['lights'].items()})
+    return op
+
+
+def run_times(op: SyntheticOperator, kind: str, spec: dict, fps: float) -> np.ndarray:
+    if kind == 'poses':
+        return op.motion.times(fps) + spec['time_offset'] / fps * 3.0
+    if kind == 'still':
+        return np.arange(0.0, min(op.duration, 1.5), 1.0 / 30.0)
+    if kind == 'calib':
+        return np.arange(0.0, op.duration, 1.0 / 30.0)
+    seg = [s for s in op.motion.segments if s.label in MOTION_SEGMENTS]
+    return np.concatenate([np.arange(s.start, s.start + s.duration, 1.0 / 30.0) for s in seg])
+
+
+def collect(set_name: str, kind: str, distance: float, fps: float, progress: bool = True) -> dict:
+    """Render, run MediaPipe once per frame (tracking mode), cache; returns the arrays."""
+    spec = SETS[set_name]
+    motion = {'still': 'static_open', 'calib': 'calibration'}.get(kind, 'teleop_demo')
+    desc = json.dumps({'set': {k: (v.__dict__ if isinstance(v, Intrinsics) else v) for k, v in spec.items()},
+                       'kind': kind, 'd': distance, 'fps': fps, 'code': synth_cache._code_hash(),
+                       'model': MP_MODEL, 'v': 2}, sort_keys=True, default=str)
+    path = cache_root() / f'{set_name}_{kind}_{distance:.2f}_{hashlib.sha256(desc.encode()).hexdigest()[:12]}.npz'
+    if path.exists():
+        with np.load(path) as z:
+            return {k: z[k] for k in z.files}
+    op = make_operator(spec, motion, distance)
+    times = run_times(op, kind, spec, fps)
+    times = times[times < op.duration]
+    mp = MediaPipeHands(model=MP_MODEL, max_num_hands=1)
+    n = len(times)
+    out = {'t': times, 'found': np.zeros(n, bool), 'image_points': np.zeros((n, 21, 2)),
+           'image_depth': np.zeros((n, 21)), 'world_points': np.zeros((n, 21, 3)), 'score': np.zeros(n),
+           'left': np.zeros(n, bool), 'T_camera_wrist': np.zeros((n, 4, 4)), 'keypoints_wrist': np.zeros((n, 21, 3)),
+           'keypoints_camera': np.zeros((n, 21, 3)), 'stress': np.zeros(n, bool),
+           'depth_mm': np.zeros((n, spec['intrinsics'].height, spec['intrinsics'].width), np.uint16)}
+    t0 = time.perf_counter()
+    try:
+        for i, t in enumerate(times):
+            truth = op.ground_truth(float(t))
+            v = op.view(truth, 'cam0', render=True)
+            raw = mp.process(v.rgb)
+            out['T_camera_wrist'][i], out['keypoints_wrist'][i] = v.T_camera_wrist, truth.keypoints_wrist
+            out['keypoints_camera'][i], out['stress'][i] = v.keypoints_camera, truth.stress
+            out['depth_mm'][i] = v.depth_mm()
+            if raw:
+                r = raw[0]
+                out['found'][i] = True
+                out['image_points'][i], out['image_depth'][i] = r.image_points, r.image_depth
+                out['world_points'][i], out['score'][i] = r.world_points, r.handedness_score
+                out['left'][i] = r.handedness == 'left'
+    finally:
+        mp.close()
+        op.close()
+    if progress:
+        print(f'  rendered {set_name}/{kind}/{distance} m: {n} frames in {time.perf_counter() - t0:.0f} s',
+              file=sys.stderr)
+    np.savez_compressed(path, **out)
+    return out
+
+
+def replay(data: dict, spec: dict, use_depth: bool, palm_length_m: float = 0.0, filtered: bool = False,
+           estimate_hand_size: bool = True, palm_template=(), palm_fit: bool = True) -> dict:
+    """The project's detector (``HandDetector.assemble``) on the cached MediaPipe output."""
+    cfg = DetectorConfig(model=MP_MODEL, hands=spec['handedness'], palm_length_m=palm_length_m,
+                         filter_pose=filtered, estimate_hand_size=estimate_hand_size,
+                         palm_template=tuple(np.asarray(palm_template, dtype=float).ravel()))
+    det = HandDetector(cfg, mediapipe=_NoMediaPipe())
+    det.rgbd.palm_fit = det.rgb.palm_fit = palm_fit
+    cam = VirtualCamera('cam0', spec['intrinsics'], np.eye(4))
+    intr = detector_intrinsics(cam)
+    size = (spec['intrinsics'].width, spec['intrinsics'].height)
+    n = len(data['t'])
+    res = {'T': np.full((n, 4, 4), np.nan), 'rgbd': np.zeros(n, bool), 'kw': np.full((n, 21, 3), np.nan),
+           'points_camera': [None] * n}
+    for i in range(n):
+        raw = []
+        if data['found'][i]:
+            raw = [RawHand(data['image_points'][i], data['image_depth'][i], data['world_points'][i],
+                           'left' if data['left'][i] else 'right', float(data['score'][i]), '')]
+        depth = None
+        if use_depth:
+            dm = data['depth_mm'][i]
+            depth = np.where(dm > 0, dm.astype(np.float32) / 1000.0, np.nan).astype(np.float32)
+        r = det.assemble(raw, float(data['t'][i]), size, intr, depth)[0]
+        if r.detected and r.wrist_pose is not None:
+            res['T'][i] = r.wrist_pose
+            res['rgbd'][i] = r.pose_source == POSE_SOURCE_RGBD
+            res['kw'][i] = r.keypoints_wrist
+            res['points_camera'][i] = r.keypoints_camera
+    res['palm_length_m'] = det.palm_length_m
+    res['palm_template'] = det.palm_template
+    return res
+
+
+class _NoMediaPipe:
+    """The detector is given MediaPipe's cached output (``assemble``): it never runs MediaPipe here."""
+
+    def close(self) -> None:
+        pass
+
+
+def errors(res: dict, data: dict) -> tuple[np.ndarray, np.ndarray]:
+    ok = np.isfinite(res['T'][:, 0, 0])
+    pos = np.full(len(ok), np.nan)
+    rot = np.full(len(ok), np.nan)
+    for i in np.flatnonzero(ok):
+        pos[i] = np.linalg.norm(res['T'][i, :3, 3] - data['T_camera_wrist'][i, :3, 3]) * 1e3
+        rot[i] = rotation_angle_deg(res['T'][i, :3, :3], data['T_camera_wrist'][i, :3, :3])
+    return pos, rot
+
+
+def dist(values) -> dict:
+    a = np.asarray([v for v in values if np.isfinite(v)], dtype=float)
+    if a.size == 0:
+        return {'median': None, 'p90': None, 'n': 0}
+    return {'median': round(float(np.median(a)), 2), 'p90': round(float(np.percentile(a, 90)), 2), 'n': int(a.size)}
+
+
+def calibrate_hand(datas: list[dict], spec: dict) -> tuple[float, np.ndarray | None]:
+    """The operator's palm length and palm shape as the RGB-D detector estimates them (median over the runs)."""
+    runs = [replay(data, spec, use_depth=True) for data in datas]
+    values = [r['palm_length_m'] for r in runs if np.isfinite(r['palm_length_m'])]
+    palms = [r['palm_template'] for r in runs if r['palm_template'] is not None]
+    return (float(np.median(values)) if values else math.nan,
+            np.median(np.stack(palms), axis=0) if palms else None)
+
+
+def shift_frames(est: np.ndarray, truth: np.ndarray, max_shift: float = 6.0) -> float:
+    """The delay d (frames, 0.05 steps) minimising |est(t) - truth(t - d)| over the valid frames."""
+    ok = np.all(np.isfinite(est), axis=1)
+    idx = np.arange(len(truth), dtype=float)
+    best, best_d = np.inf, 0.0
+    for d in np.arange(-max_shift, max_shift + 1e-9, 0.05):
+        q = idx - d
+        inside = ok & (q >= 0) & (q <= len(truth) - 1)
+        shifted = np.column_stack([np.interp(q[inside], idx, truth[:, k]) for k in range(3)])
+        c = float(np.mean(np.sum((est[inside] - shifted) ** 2, axis=1)))
+        if c < best:
+            best, best_d = c, d
+    return round(float(best_d), 2)
+
+
+def frame_to_frame(res: dict) -> tuple[float, float]:
+    T = res['T']
+    ok = np.isfinite(T[:, 0, 0])
+    dp, dr = [], []
+    for i in range(1, len(T)):
+        if ok[i] and ok[i - 1]:
+            dp.append(np.linalg.norm(T[i, :3, 3] - T[i - 1, :3, 3]) * 1e3)
+            dr.append(np.degrees(np.linalg.norm(so3_log(T[i - 1, :3, :3].T @ T[i, :3, :3]))))
+    return (round(float(np.median(dp)), 3), round(float(np.median(dr)), 3)) if dp else (None, None)
+
+
+def measure_set(name: str, fps: float, distances=DISTANCES) -> dict:
+    spec = SETS[name]
+    poses = {d: collect(name, 'poses', d, fps) for d in distances}
+    still = collect(name, 'still', 0.45, fps)
+    moving = collect(name, 'moving', 0.45, fps)
+    true_palm = float(H.palm_length(poses[distances[0]]['keypoints_wrist'][0]))
+    calib = collect(name, 'calib', 0.45, fps)
+    palm, template = calibrate_hand([calib], spec)
+    out = {'frames': int(sum(len(p['t']) for p in poses.values())), 'palm_length_mm': {
+        'true': round(true_palm * 1e3, 1), 'estimated_rgbd': round(palm * 1e3, 1) if np.isfinite(palm) else None}}
+    known = dict(palm_length_m=palm if np.isfinite(palm) else 0.0,
+                 palm_template=template if template is not None else ())
+    variants = {'rgbd': dict(use_depth=True, **known), 'rgbd_online': dict(use_depth=True),
+                'rgbd_before': dict(use_depth=True, estimate_hand_size=False, palm_fit=False),
+                'rgb': dict(use_depth=False), 'rgb_before': dict(use_depth=False, palm_fit=False),
+                'rgb_calibrated': dict(use_depth=False, **known),
+                'rgb_true_size': dict(use_depth=False, palm_length_m=true_palm)}
+    pos_all: dict = {k: {} for k in variants}
+    rot_all: dict = {k: {} for k in variants}
+    detected = {}
+    for key, kw in variants.items():
+        for d in distances:
+            res = replay(poses[d], spec, **kw)
+            p, r = errors(res, poses[d])
+            core = ~poses[d]['stress']
+            pos_all[key][d], rot_all[key][d] = p[core], r[core]
+            if key == 'rgbd':
+                detected[str(d)] = round(float(np.isfinite(p[core]).mean()), 3)
+    out['detected'] = detected
+    for name_, src in (('wrist_position_mm', pos_all), ('wrist_rotation_deg', rot_all)):
+        out[name_] = {k: {'all': dist(np.concatenate(list(v.values()))), **{str(d): dist(v[d]) for d in distances}}
+                      for k, v in src.items()}
+    raw_still = replay(still, spec, use_depth=True, **known)
+    filt_still = replay(still, spec, use_depth=True, filtered=True, **known)
+    out['jitter_mm_raw'], out['jitter_deg_raw'] = frame_to_frame(raw_still)
+    out['jitter_mm'], out['jitter_deg'] = frame_to_frame(filt_still)
+    raw_move = replay(moving, spec, use_depth=True, **known)
+    filt_move = replay(moving, spec, use_depth=True, filtered=True, **known)
+    truth = moving['T_camera_wrist'][:, :3, 3]
+    # the motion is three separate segments: measure the shift on each and take the mean
+    seg_starts = np.flatnonzero(np.diff(moving['t'], prepend=-1.0) > 0.05)
+    seg_bounds = list(zip(seg_starts, list(seg_starts[1:]) + [len(truth)]))
+    lag_raw = [shift_frames(raw_move['T'][a:b, :3, 3], truth[a:b]) for a, b in seg_bounds]
+    lag_f = [shift_frames(filt_move['T'][a:b, :3, 3], truth[a:b]) for a, b in seg_bounds]
+    out['lag_frames_raw'] = round(float(np.mean(lag_raw)), 2)
+    out['lag_frames'] = round(float(np.mean(lag_f)) - out['lag_frames_raw'], 2)
+    pm, _ = errors(filt_move, moving)
+    pr, _ = errors(raw_move, moving)
+    out['moving_position_mm'] = {'raw': dist(pr), 'filtered': dist(pm)}
+    return out
+
+
+def print_table(name: str, r: dict) -> None:
+    print(f'\n== {name}: {r["frames"]} pose frames; palm length true {r["palm_length_mm"]["true"]} mm, '
+          f'estimated from RGB-D {r["palm_length_mm"]["estimated_rgbd"]} mm')
+    print(f'{"":16s}' + ''.join(f'{k:>16s}' for k in ['all'] + [str(d) for d in DISTANCES]))
+    for key in ('wrist_position_mm', 'wrist_rotation_deg'):
+        for v, per in r[key].items():
+            cells = [per.get(k) for k in ['all'] + [str(d) for d in DISTANCES]]
+            print(f'{key[6:9]} {v:12s}' + ''.join(
+                f'{c["median"]:>8.1f}/{c["p90"]:<7.1f}' if c and c['median'] is not None else f'{"-":>16s}'
+                for c in cells))
+    print(f'jitter at rest: {r["jitter_mm"]} mm / {r["jitter_deg"]} deg (unfiltered {r["jitter_mm_raw"]} mm / '
+          f'{r["jitter_deg_raw"]} deg); lag in motion {r["lag_frames"]} frames (unfiltered vs truth '
+          f'{r["lag_frames_raw"]}); detected {r["detected"]}')
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap.add_argument('--json', help='write the results to this file')
+    ap.add_argument('--fps', type=float, default=3.0, help='sampling of the pose runs (teleop_demo, 27.5 s)')
+    ap.add_argument('--quick', action='store_true', help='1.5 fps pose runs')
+    ap.add_argument('--sets', nargs='*', default=list(SETS), choices=list(SETS))
+    a = ap.parse_args(argv)
+    fps = 1.5 if a.quick else a.fps
+    t0 = time.perf_counter()
+    result = {'machine': benchlib.machine(dirty_paths=('anyteleop_detection', 'anyteleop_core')),
+              'fps': fps, 'mediapipe_model': MP_MODEL, 'sets': {k: {kk: (vv.__dict__ if isinstance(vv, Intrinsics)
+                                                                         else vv) for kk, vv in SETS[k].items()}
+                                                                  for k in a.sets},
+              'not_measured': ['calibration_error_deg', 'fused_vs_best_single_mm', 'reacquisitions_per_min']}
+    for name in a.sets:
+        result[name] = measure_set(name, fps)
+        print_table(name, result[name])
+    result['wall_s'] = round(time.perf_counter() - t0, 1)
+    benchlib.write_json(a.json, result)
+    return 0
+
+
+if __name__ == '__main__':
+    load_motion('teleop_demo')
+    sys.exit(main())
