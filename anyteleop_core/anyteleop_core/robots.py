@@ -240,6 +240,19 @@ def robot_workspace(cfg: 'RobotConfig') -> Workspace:
     return read_workspace(motion.sub('workspace'))
 
 
+def robot_frame(namespace: str, link: str) -> str:
+    """The frame name of a robot's ``link``: ``<namespace>/<link>`` (namespace without slashes), ``link`` in
+    the root namespace."""
+    ns = namespace.strip('/')
+    return f'{ns}/{link}' if ns else link
+
+
+def is_robot_frame(frame: str, namespace: str, link: str) -> bool:
+    """A stamped input for this robot's ``link``: the frame is empty (not given), ``link`` or exactly
+    ``<namespace>/<link>`` (docs/interfaces.md); another robot's ``robot1/base_link`` is not ``robot0``'s."""
+    return frame in ('', link, robot_frame(namespace, link))
+
+
 @dataclass
 class RobotConfig:
     """A composed arm-hand robot. ``sections`` holds the module sections verbatim."""

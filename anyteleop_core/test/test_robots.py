@@ -120,3 +120,13 @@ def test_registry_errors_name_file_and_key(tmp_path, data, key, message):
     with pytest.raises(robots.RobotConfigError) as e:
         robots.load_registry(path)
     assert str(e.value).startswith(f'{path}: {key}: ' if key else f'{path}: ') and message in str(e.value)
+
+
+@pytest.mark.parametrize('frame, ok', [
+    ('', True), ('base_link', True), ('robot0/base_link', True),
+    ('robot1/base_link', False), ('xrobot0/base_link', False), ('/robot0/base_link', False),
+    ('world', False), ('robot0/base_link_inertia', False)])
+def test_a_frame_is_this_robots_only_when_it_matches_exactly(frame, ok):
+    assert robots.is_robot_frame(frame, '/robot0', 'base_link') is ok
+    assert robots.robot_frame('/robot0', 'base_link') == 'robot0/base_link'
+    assert robots.robot_frame('/', 'base_link') == 'base_link'

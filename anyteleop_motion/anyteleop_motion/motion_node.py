@@ -35,6 +35,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from anyteleop_ros.node_common import (AnyteleopNode, QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, make_executor,
                                            run_node, stamp_to_sec)
 from anyteleop_core.parameters import Param, ParameterTable
+from anyteleop_core.robots import is_robot_frame
 from anyteleop_core.stats import RollingStats
 
 from anyteleop_motion.generator import DEVIATION, MotionGenerator
@@ -140,7 +141,7 @@ class MotionNode(AnyteleopNode):
     # ------------------------------------------------------------------ inputs
     def on_wrist_target(self, msg: PoseStamped) -> None:
         frame = msg.header.frame_id
-        if frame and frame != self.base_link and not frame.endswith('/' + self.base_link):
+        if not is_robot_frame(frame, self.get_namespace(), self.base_link):
             self.diag.reject('wrong_frame', f'frame {frame!r}, expected {self.base_link!r}')
             return
         p, q = msg.pose.position, msg.pose.orientation

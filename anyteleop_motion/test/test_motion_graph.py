@@ -81,6 +81,7 @@ def test_trajectory_output_rate_format_and_safety(model):
         bad.pose.position.x = float('nan')
         target_pub.publish(bad)
         target_pub.publish(_pose_msg(T0, time.time(), frame='world'))
+        target_pub.publish(_pose_msg(T0, time.time(), frame='robot1/base_link'))     # another robot's base
         elapsed = time.time() - t_start
         msgs = probe.get(f'{NS}/joint_command')[n0:]
         rate = len(msgs) / elapsed
@@ -105,7 +106,7 @@ def test_trajectory_output_rate_format_and_safety(model):
         last = probe.last(f'{NS}/joint_command')
         assert np.allclose(last.points[0].velocities, 0.0, atol=1e-9)
         # diagnostics: rate, cycle time, target age, rejections by reason
-        wait_for(lambda: (_diag(probe) or {}).get('rejected.wrong_frame', 0) >= 1 and
+        wait_for(lambda: (_diag(probe) or {}).get('rejected.wrong_frame', 0) >= 2 and
                  _diag(probe).get('mode') == 'holding', 10, 'diagnostics with the rejections, holding', motion)
         d = _diag(probe)
         assert d['rejected.non_finite'] >= 1
