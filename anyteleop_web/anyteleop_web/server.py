@@ -21,8 +21,16 @@ Routes (all served from this process, no CDN, nothing fetched from outside):
 Security: the server binds exactly the configured ``host`` (127.0.0.1 by
 default; it never opens other interfaces), checks the ``Host`` header on a
 loopback bind (no DNS rebinding from a web page), accepts state-changing
-requests only with a custom header (no cross-site form posts), and with an
-``access_token`` requires it once as ``?token=`` (then a cookie).
+requests only with a custom header (no cross-site form posts) and, when
+they carry an ``Origin`` (every browser sends one with a POST), only from the
+origin it serves (``http://<Host>``; a request without ``Origin`` is a
+non-browser client such as curl and passes), and with an ``access_token``
+requires it once as ``?token=`` (then a cookie). What a WebSocket client
+reports (``client_stats`` latencies) is checked: a value that is not a
+finite number of milliseconds in [0, ``MAX_CLIENT_LATENCY_MS``] is rejected
+and counted (``client_values_rejected``), a message that is not plain JSON
+(``NaN``, ``Infinity``) or not of the expected shape too
+(``client_messages_rejected``).
 """
 from __future__ import annotations
 
@@ -58,6 +66,20 @@ WRITE_TIMEOUT_S = 20.0
 #: scene updates sent to a browser (that acknowledges them) before its first unacknowledged one is
 #: drawn: a browser that draws slower than the updates come gets fewer, fresher updates instead of a queue
 MAX_UNACKED = 2
+#: the largest update latency (ms) a browser can report; larger, negative or non-finite values are rejected
+MAX_CLIENT_LATENCY_MS = 60_000.0
+
+
+def _no_constants(name: str) -> None:
+    raise ValueError(f'{name} is not JSON')
+
+
+def client_latency(value: Any) -> float | None:
+    """A latency a client reported, or None if it is not a finite number in [0, MAX_CLIENT_LATENCY_MS]."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    v = float(value)
+    return v if 0.0 <= v <= MAX_CLIENT_LATENCY_MS else None
 
 
 def meshcat_static_dir() -> Path:
@@ -163,6 +185,10 @@ class _Episode(_Base):
     async def post(self, action: str) -> None:
         if self.request.headers.get(ACTION_HEADER) != '1':
             self.write_json({'ok': False, 'message': f'missing header {ACTION_HEADER}: 1'}, 403)
+            return
+        origin = self.request.headers.get('Origin')
+        if origin is not None and origin != f'{self.request.protocol}://{self.request.host}':
+            self.write_json({'ok': False, 'message': f'Origin {origin!r} is not this viewer'}, 403)
             return
         if action not in EPISODE_ACTIONS or self.server.actions is None:
             self.write_json({'ok': False, 'message': f'unknown action {action!r}'}, 404)
@@ -280,6 +306,8 @@ class WebServer:
         self.bound: list[tuple[str, int]] = []
         self.allowed_hosts: set[str] = set()
         self.browser_latency = RollingStats(600)
+        self.client_values_rejected = 0
+        self.client_messages_rejected = 0
         self.batch_rate = RateMeter()
         self.batches_sent = 0
         self.clients_total = 0
@@ -490,7 +518,7 @@ class WebServer:
 
     def _client_message(self, c: _Client, message: str | bytes) -> None:
         try:
-            msg = json.loads(message)
+            msg = json.loads(message, parse_constant=_no_constants)
             kind = msg.get('type')
             if kind == 'ack':
                 c.flow = True
@@ -499,10 +527,17 @@ class WebServer:
             elif kind == 'flow':
                 c.flow = True
             elif kind == 'client_stats':
-                for v in msg.get('latency_ms', [])[:1000]:
-                    if isinstance(v, (int, float)):
-                        self.browser_latency.add(float(v))
+                values = msg.get('latency_ms', [])
+                if not isinstance(values, list):
+                    raise TypeError('latency_ms is not a list')
+                for v in values[:1000]:
+                    ms = client_latency(v)
+                    if ms is None:
+                        self.client_values_rejected += 1
+                    else:
+                        self.browser_latency.add(ms)
         except (ValueError, TypeError, AttributeError):
+            self.client_messages_rejected += 1
             self._log('warn', f'browser {c.id}: unreadable message ignored')
 
     def client_count(self) -> int:
@@ -519,6 +554,8 @@ class WebServer:
         st['viewer'] = {'url': self.url, 'clients': self.client_count(), 'preview_streams': self._mjpeg_clients,
                         'batches_sent': self.batches_sent, 'batch_rate_hz': round(self.batch_rate.rate(), 2),
                         'browser_latency_ms_median': lat['median'], 'browser_latency_ms_p99': lat['p99'],
+                        'client_values_rejected': self.client_values_rejected,
+                        'client_messages_rejected': self.client_messages_rejected,
                         'scene_seq': self.scene.seq}
         return st
 

@@ -299,3 +299,59 @@ def test_a_page_that_acknowledges_gets_at_most_two_unacknowledged_updates(served
         assert transforms_of(msg)['/meshcat/box'][12] == 49.0
     finally:
         ws.close()
+
+
+def test_a_client_cannot_put_non_numbers_into_the_viewer_diagnostics(served):
+    """Latencies a WebSocket client reports are validated: inf, NaN, 1e308, negatives and non-numbers are
+    rejected and counted; the status stays valid JSON with the real values only."""
+    srv = served[0]
+    ws = ws_connect(srv)
+    try:
+        ws.send(json.dumps({'type': 'client_stats', 'latency_ms': [5.0, 1e308, -1.0, 'x', True, 7.0]}))
+        ws.send('{"type": "client_stats", "latency_ms": [Infinity, NaN, -Infinity]}')
+        ws.send('{"type": "client_stats", "latency_ms": 3}')
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline:
+            viewer = json.loads(get(srv, '/api/status').read())['viewer']
+            if viewer['client_values_rejected'] >= 4 and viewer['client_messages_rejected'] >= 2:
+                break
+            time.sleep(0.05)
+    finally:
+        ws.close()
+    assert viewer['client_values_rejected'] == 4 and viewer['client_messages_rejected'] == 2, viewer
+    assert viewer['browser_latency_ms_median'] == pytest.approx(6.0)
+    assert viewer['browser_latency_ms_p99'] <= 7.0
+
+
+def test_an_episode_post_from_another_origin_is_refused():
+    """A browser page of another site can send the custom header (CORS preflight aside, a simple fetch from
+    a page it controls); its Origin gives it away. No Origin (curl, scripts) and the served origin pass."""
+    calls = []
+
+    def actions(name):
+        calls.append(name)
+        f = concurrent.futures.Future()
+        f.set_result((True, f'{name} done'))
+        return f
+    srv = WebServer(SceneModel(), PreviewStore(), port=0, actions=actions, log=lambda *a: None)
+    srv.start()
+    try:
+        def post(origin):
+            headers = {'X-Anyteleop-Action': '1'}
+            if origin is not None:
+                headers['Origin'] = origin
+            req = urllib.request.Request(f'http://127.0.0.1:{srv.port}/api/episode/start', method='POST', data=b'',
+                                         headers=headers)
+            try:
+                return urllib.request.urlopen(req, timeout=5).status
+            except urllib.error.HTTPError as e:
+                return e.code
+        assert post('http://evil.example') == 403
+        assert post(f'http://evil.example:{srv.port}') == 403
+        assert post('null') == 403
+        assert calls == []                                    # nothing started
+        assert post(f'http://127.0.0.1:{srv.port}') == 200
+        assert post(None) == 200
+        assert calls == ['start', 'start']
+    finally:
+        srv.stop()
