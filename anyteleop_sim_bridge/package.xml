@@ -17,6 +17,7 @@
   <exec_depend>anyteleop_msgs</exec_depend>
   <exec_depend>anyteleop_core</exec_depend>
   <exec_depend>anyteleop_ros</exec_depend>
+  <exec_depend>anyteleop_motion</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 

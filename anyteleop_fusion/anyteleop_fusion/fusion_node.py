@@ -33,6 +33,7 @@ from std_srvs.srv import Trigger
 
 from anyteleop_core.interfaces import CALIBRATION_NAMES
 from anyteleop_core.parameters import Param, ParameterTable
+from anyteleop_core.timing import FUTURE_TOLERANCE_S
 from anyteleop_ros.node_common import (AnyteleopNode, QOS_STREAM, DiagnosticsReporter, make_executor,
                                            matrix_to_pose, run_node, stamp_to_ns)
 from anyteleop_fusion.calibration import load_calibration, save_calibration
@@ -57,8 +58,8 @@ PARAMETERS = ParameterTable('fusion_node', [
           positive=True),
     Param('max_stamp_age_s', 1.0, 'detections captured longer ago than this are rejected (`stamp_in_past`)',
           positive=True),
-    Param('max_stamp_future_s', 0.2, 'detections stamped further ahead than this are rejected '
-          '(`stamp_in_future`)', minimum=0.0),
+    Param('max_stamp_future_s', FUTURE_TOLERANCE_S, 'detections stamped further ahead than this are rejected '
+          '(`stamp_in_future`; the shared tolerance of anyteleop_core.timing)', minimum=0.0),
     Param('calibration_file', '', 'YAML file of the self-calibration ("" = none); written when a calibration '
           'finishes if `save_calibration`'),
     Param('load_calibration', False, 'start from `calibration_file` if it exists instead of calibrating'),

@@ -27,6 +27,8 @@ from typing import Iterable
 
 import numpy as np
 
+from anyteleop_core.timing import FUTURE_TOLERANCE_S
+
 from anyteleop_fusion.observation import NUM_DESCRIPTOR, POSE_SOURCE_NONE, POSE_SOURCES, STATES, Observation
 
 REASONS = ('unknown_camera', 'out_of_order', 'stamp_in_past', 'stamp_in_future', 'bad_state',
@@ -36,7 +38,8 @@ REASONS = ('unknown_camera', 'out_of_order', 'stamp_in_past', 'stamp_in_future',
 class InputGate:
     """Accepts or rejects detections, one camera's stamps strictly increasing."""
 
-    def __init__(self, cameras: Iterable[str], max_age_s: float = 1.0, max_future_s: float = 0.2) -> None:
+    def __init__(self, cameras: Iterable[str], max_age_s: float = 1.0,
+                 max_future_s: float = FUTURE_TOLERANCE_S) -> None:
         self.cameras = tuple(cameras)
         self.max_age_ns = int(max_age_s * 1e9)
         self.max_future_ns = int(max_future_s * 1e9)

@@ -129,7 +129,7 @@ def test_two_cameras_calibrate_select_reject_timeout_recalibrate_reload(probe, h
             good = next(m for c, _, m in reversed(list(streams.sent)) if c == 'cam1')
             # stamped ahead of the stream (within max_stamp_future_s) so that it is not rejected as
             # out of order first: the stream thread keeps publishing meanwhile
-            nan = to_msg(rig.frame(5).observations['cam1'], now + 100_000_000)
+            nan = to_msg(rig.frame(5).observations['cam1'], now + 40_000_000)
             nan.keypoints_wrist[7] = float('nan')
             bad_pub.publish(nan)
             wrong = to_msg(rig.frame(5).observations['cam1'], now + 1000)

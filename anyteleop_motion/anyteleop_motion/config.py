@@ -45,6 +45,7 @@ schema, with the defaults:
       safety:
         target_timeout_s: 0.2      # no fresh wrist target for this long -> brake to a stop, hold
         max_target_age_s: 1.0      # targets whose stamp is older are rejected
+        state_timeout_s: 0.1       # no joint state for this long -> brake to a hold on the last command
         deviation_threshold: 0.25  # |measured - commanded| of an arm joint beyond -> hold and report
         hand_deviation_threshold: null   # same for hand joints (null: not checked; grasps block fingers)
 """
@@ -134,6 +135,7 @@ class CollisionConfig:
 class SafetyConfig:
     target_timeout_s: float = 0.2
     max_target_age_s: float = 1.0
+    state_timeout_s: float = 0.1
     deviation_threshold: float | None = 0.25
     hand_deviation_threshold: float | None = None
 
@@ -229,6 +231,7 @@ def parse_motion_config(section: dict | None, path: str | Path) -> MotionConfig:
     sf = SafetyConfig()
     sf.target_timeout_s = sr.number('target_timeout_s', sf.target_timeout_s, positive=True)
     sf.max_target_age_s = sr.number('max_target_age_s', sf.max_target_age_s, positive=True)
+    sf.state_timeout_s = sr.number('state_timeout_s', sf.state_timeout_s, positive=True)
     sf.deviation_threshold = sr.number('deviation_threshold', sf.deviation_threshold, positive=True,
                                        allow_none=True)
     sf.hand_deviation_threshold = sr.number('hand_deviation_threshold', sf.hand_deviation_threshold,

@@ -14,7 +14,11 @@ Modes: ``waiting`` (no joint state yet: nothing is commanded), ``holding`` (no
 fresh wrist target; the arm rests, the hand may follow its target),
 ``tracking``, ``stopping`` (the wrist target went stale: brake to rest along the
 verified fallback), ``deviation`` (the measured state is far from the command:
-brake, hold, report; resumes when it comes back within half the threshold).
+brake, hold, report; resumes when it comes back within half the threshold),
+``stale_state`` (joint states given with a time stopped arriving for longer than
+``motion.safety.state_timeout_s``: brake to a hold on the last command, no new
+motion; when they return and the brake has come to rest, restart at rest from
+the measured state).
 """
 from __future__ import annotations
 
@@ -38,6 +42,7 @@ from anyteleop_motion.targets import (DeviationMonitor, HandTargetGate, TargetRe
                                       WristTargetGate)
 
 WAITING, HOLDING, TRACKING, STOPPING, DEVIATION = 'waiting', 'holding', 'tracking', 'stopping', 'deviation'
+STALE_STATE = 'stale_state'
 
 
 @dataclass
@@ -101,6 +106,9 @@ class MotionGenerator:
         self.qp_relaxed = 0
         self.cycles = 0
         self.last_min_distance = float('inf')
+        self.measured: np.ndarray | None = None       # the last measured joint state given with its time
+        self.measured_at: float | None = None
+        self.stale_stops = 0                          # times the joint states went stale
 
     # ------------------------------------------------------------------ inputs
     @property
@@ -133,15 +141,23 @@ class MotionGenerator:
         """Accept a wrist (hand root) target in the base frame; raises TargetRejected."""
         return self.wrist_gate.accept(position, quat_xyzw, stamp, now)
 
-    def set_hand_target(self, names, positions, now: float) -> np.ndarray:
-        """Accept hand joint targets by name; raises TargetRejected."""
-        return self.hand_gate.accept(names, positions, now)
+    def set_hand_target(self, names, positions, now: float, stamp: float = 0.0) -> np.ndarray:
+        """Accept hand joint targets by name (``stamp``: the header's, 0 = unstamped); raises TargetRejected."""
+        return self.hand_gate.accept(names, positions, now, stamp)
 
-    def set_measured(self, q_measured: np.ndarray) -> bool:
-        """Compare a measured joint state with the command; True while deviating."""
+    def set_measured(self, q_measured: np.ndarray, now: float | None = None) -> bool:
+        """Compare a measured joint state with the command; True while deviating. With ``now`` (the
+        clock of :meth:`step`) the joint states are also aged: none for ``state_timeout_s`` -> stale_state."""
         if self.state is None:
             return False
+        if now is not None:
+            self.measured = np.array(q_measured, dtype=float)
+            self.measured_at = now
         return self.deviation.update(q_measured, self.state.q)
+
+    def state_stale(self, now: float) -> bool:
+        """Joint states were given with their time and the last is older than ``state_timeout_s``."""
+        return self.measured_at is not None and now - self.measured_at > self.motion.safety.state_timeout_s
 
     # ------------------------------------------------------------------ cycle
     def step(self, now: float) -> Command:
@@ -157,7 +173,18 @@ class MotionGenerator:
         self.last_min_distance = min_d
 
         proposal, ik, followed = None, None, None
-        if self.deviation.deviating:
+        if self.state_stale(now):
+            if self.mode != STALE_STATE:
+                self.stale_stops += 1
+            self.mode = STALE_STATE
+        elif self.mode == STALE_STATE and (self.filter.braking or np.any(s0.v) or np.any(s0.a)):
+            pass                                      # states are back: finish the brake first
+        elif self.mode == STALE_STATE:
+            # resume from the measured state, at rest (where the robot stands after the brake)
+            self.start(self.measured)
+            self.cycles -= 1
+            return self.step(now)
+        elif self.deviation.deviating:
             self.mode = DEVIATION
         elif self.wrist_gate.fresh(now):
             self.mode = TRACKING

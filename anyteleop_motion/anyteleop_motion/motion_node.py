@@ -6,7 +6,10 @@ In the robot's namespace (``/<robot>``):
   base link, optionally prefixed ``<ns>/``; the pose of the hand root link),
   ``hand_target`` (sensor_msgs/JointState, hand joints by name),
   ``joint_states`` (sensor_msgs/JointState; the first complete one starts the
-  node, later ones are compared with the command);
+  node, later ones are compared with the command; none for
+  ``motion.safety.state_timeout_s`` of the robot config -> mode ``stale_state``:
+  brake to a hold on the last command, resume from the measured state when
+  they return);
 * publishes ``joint_command`` (trajectory_msgs/JointTrajectory, all joints,
   one point one cycle ahead with positions, velocities, accelerations) or, with
   ``output_format: forward_position``, ``forward_position_controller/commands``
@@ -15,6 +18,12 @@ In the robot's namespace (``/<robot>``):
 The control loop runs in its own thread on absolute deadlines (a late cycle
 runs at once, so the average rate holds); the ROS executor only stores inputs.
 All the logic is in :class:`anyteleop_motion.generator.MotionGenerator`.
+
+Every input stamped more than :data:`anyteleop_core.timing.FUTURE_TOLERANCE_S`
+ahead of the node's clock is rejected and never remembered
+(``rejected.stamp_in_future``, ``rejected.hand_stamp_in_future``,
+``rejected.joint_states_stamp_in_future``); wrist and hand targets are ordered
+against the last accepted stamp (``out_of_order``).
 """
 from __future__ import annotations
 
@@ -37,8 +46,9 @@ from anyteleop_ros.node_common import (AnyteleopNode, QOS_LATCHED, QOS_STREAM, D
 from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_core.robots import is_robot_frame
 from anyteleop_core.stats import RollingStats
+from anyteleop_core.timing import stamp_in_future
 
-from anyteleop_motion.generator import DEVIATION, MotionGenerator
+from anyteleop_motion.generator import DEVIATION, STALE_STATE, MotionGenerator
 from anyteleop_motion.targets import TargetRejected
 
 OUTPUT_FORMATS = ('trajectory', 'forward_position')
@@ -155,7 +165,7 @@ class MotionNode(AnyteleopNode):
     def on_hand_target(self, msg: JointState) -> None:
         try:
             with self.lock:
-                self.gen.set_hand_target(msg.name, msg.position, time.time())
+                self.gen.set_hand_target(msg.name, msg.position, time.time(), stamp_to_sec(msg.header.stamp))
         except TargetRejected as e:
             self.diag.reject(f'hand_{e.reason}', e.detail)
 
@@ -173,6 +183,11 @@ class MotionNode(AnyteleopNode):
         if not np.all(np.isfinite(pos)):
             self.diag.reject('joint_states_non_finite', 'NaN/inf position')
             return
+        now = time.time()
+        ahead = stamp_in_future(stamp_to_sec(msg.header.stamp), now)
+        if ahead is not None:
+            self.diag.reject('joint_states_stamp_in_future', f'stamp {ahead:.3f} s ahead of the clock')
+            return
         for n, x in zip(msg.name, pos):
             i = self.index.get(n)
             if i is not None:
@@ -185,7 +200,7 @@ class MotionNode(AnyteleopNode):
                 self.get_logger().info('first complete joint state received: commanding from it')
             else:
                 was = self.gen.deviation.deviating
-                now_dev = self.gen.set_measured(self.measured)
+                now_dev = self.gen.set_measured(self.measured, now)
                 if now_dev and not was:
                     self.get_logger().error(
                         f'joint state far from the command ({self.gen.deviation.worst_joint}: '
@@ -227,8 +242,13 @@ class MotionNode(AnyteleopNode):
                 cmd = None
                 s = self.gen.state
             else:
+                was = self.gen.mode
                 cmd = self.gen.step(now)
                 s = cmd.state
+                if (cmd.mode == STALE_STATE) != (was == STALE_STATE):
+                    self.get_logger().warning(
+                        f'joint states stale (none for {self.gen.motion.safety.state_timeout_s} s): braking to a '
+                        f'hold' if cmd.mode == STALE_STATE else 'joint states back: resuming from the measured state')
         if not (np.all(np.isfinite(s.q)) and np.all(np.isfinite(s.v)) and np.all(np.isfinite(s.a))):
             self.diag.reject('non_finite_command', 'generator produced a non-finite state: not published')
             return
@@ -265,6 +285,9 @@ class MotionNode(AnyteleopNode):
         d = self.diag
         if not g.started:
             d.set_level(DiagnosticStatus.WARN, 'waiting for a complete joint_states message')
+        elif g.mode == STALE_STATE:
+            d.set_level(DiagnosticStatus.ERROR, f'holding: no joint states for '
+                                                f'{g.motion.safety.state_timeout_s} s')
         elif g.mode == DEVIATION:
             d.set_level(DiagnosticStatus.ERROR, f'holding: joint state far from the command '
                                                 f'({g.deviation.worst_joint}: {g.deviation.worst:.3f})')
@@ -284,6 +307,7 @@ class MotionNode(AnyteleopNode):
         d.set('qp_failures', g.qp_failures)
         d.set('qp_relaxed', g.qp_relaxed)
         d.set('targets_clamped', g.wrist_gate.clamped_count)
+        d.set('stale_state_stops', g.stale_stops)
         d.set('cycle_overruns', self.overruns)
         d.set('cycles_skipped', self.skipped)
         if g.started and math.isfinite(g.last_min_distance):

@@ -1,7 +1,9 @@
 """Validation of incoming targets and the operating state machine inputs (pure Python, no rclpy).
 
 * ``WristTargetGate``: rejects non-finite or malformed poses, zero quaternions,
-  stale or out-of-order stamps; clamps the position into the workspace box.
+  stale stamps, stamps ahead of the clock (``stamp_in_future``,
+  :mod:`anyteleop_core.timing`) and stamps before the last accepted one
+  (``out_of_order``); clamps the position into the workspace box.
 * ``HandTargetGate``: maps a JointState-like (names, positions) onto the hand
   joints (unknown names ignored, mimic joints filled), rejects non-finite
   values and length mismatches, clips into the command limits.
@@ -14,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from anyteleop_core.timing import StampOrder
 from anyteleop_core.transforms import quat_to_matrix, so3_exp, so3_log
 
 from anyteleop_motion.config import SafetyConfig, Workspace
@@ -54,6 +57,7 @@ class WristTargetGate:
         self.last: WristTarget | None = None
         self.twist = np.zeros(6)
         self.clamped_count = 0
+        self.order = StampOrder()
 
     def accept(self, position, quat_xyzw, stamp: float, now: float) -> WristTarget:
         """Validate one pose; raises TargetRejected (nothing changes) or returns the accepted target."""
@@ -69,14 +73,16 @@ class WristTargetGate:
             raise TargetRejected('bad_quaternion', f'|q| = {n:.3g}')
         if stamp > 0 and now - stamp > self.safety.max_target_age_s:
             raise TargetRejected('too_old', f'stamp {now - stamp:.3f} s old')
-        if self.last is not None and stamp > 0 and stamp < self.last.stamp:
-            raise TargetRejected('out_of_order', f'stamp {self.last.stamp - stamp:.3f} s before the last one')
+        bad = self.order.reason(stamp, now)
+        if bad is not None:
+            raise TargetRejected(*bad)
         T = np.eye(4)
         T[:3, :3] = quat_to_matrix(q / n)
         pc = np.clip(p, self.lo, self.hi)
         clamped = bool(np.any(pc != p))
         self.clamped_count += clamped
         T[:3, 3] = pc
+        self.order.accept(stamp)
         prev = self.last
         self.last = WristTarget(T, stamp, now, clamped)
         self._update_twist(prev, self.last)
@@ -116,9 +122,15 @@ class HandTargetGate:
         self.target: np.ndarray | None = None       # full-length array; NaN where never given
         self.received: float | None = None
         self.ignored_names: set[str] = set()
+        self.order = StampOrder()
 
-    def accept(self, names, positions, now: float) -> np.ndarray:
+    def accept(self, names, positions, now: float, stamp: float = 0.0) -> np.ndarray:
+        """``stamp``: the header stamp (0 = unstamped): ahead of ``now`` or before the last accepted
+        one it is rejected (``stamp_in_future``, ``out_of_order``)."""
         names = list(names)
+        bad = self.order.reason(stamp, now) if math.isfinite(stamp) else ('non_finite', f'stamp {stamp}')
+        if bad is not None:
+            raise TargetRejected(*bad)
         try:
             pos = np.asarray(positions, dtype=float).reshape(-1)
         except (TypeError, ValueError) as e:
@@ -145,6 +157,7 @@ class HandTargetGate:
         t[ok] = np.clip(t[ok], self.robot.lower_cmd[ok], self.robot.upper_cmd[ok])
         self.target = t
         self.received = now
+        self.order.accept(stamp)
         return t
 
     def fresh(self, now: float) -> bool:

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from anyteleop_core.transforms import matrix_to_quat, so3_exp
-from anyteleop_motion.generator import DEVIATION, HOLDING, STOPPING, TRACKING, MotionGenerator
+from anyteleop_motion.generator import DEVIATION, HOLDING, STALE_STATE, STOPPING, TRACKING, MotionGenerator
 from anyteleop_motion.targets import TargetRejected
 from anyteleop_motion.verify import MeshCollisionChecker
 
@@ -389,3 +389,62 @@ def test_start_from_a_measured_state_just_outside_a_limit_commands_inside_it(mak
     cmd = gen.step(0.0)
     assert np.all(cmd.state.q >= gen.robot.lower) and np.all(cmd.state.q <= gen.robot.upper)
     assert abs(cmd.state.q[j] - gen.robot.lower[j]) < 1e-6
+
+
+def test_one_future_stamped_target_does_not_stop_tracking(make_generator):
+    """A wrist target stamped one hour ahead is rejected (stamp_in_future) and not remembered: the
+    correctly stamped targets after it are tracked (it used to latch every later one as out_of_order)."""
+    gen = make_generator('ur5_allegro')
+    run = Run(gen)
+    T0 = gen.robot.ee_pose(gen.robot.home)
+    t0 = run.now
+    with pytest.raises(TargetRejected, match='stamp_in_future'):
+        gen.set_wrist_target(T0[:3, 3], matrix_to_quat(T0[:3, :3]), run.now + 3600.0, run.now)
+    for k in range(120):
+        if k % 4 == 0:
+            run.wrist(circle(T0, run.now - t0, freq=0.5))
+        run.step()
+    assert run.rejections == 0
+    assert run.modes[-1] == TRACKING
+    check_limits(run)
+
+
+def test_stale_joint_states_brake_to_a_hold_and_resume_from_the_measured_state(make_generator):
+    """Joint states that stop arriving (the simulator paused) brake the command to a hold within the
+    braking distance after ``state_timeout_s``; when they return, motion resumes from the measured state
+    without a jump."""
+    gen = make_generator('ur5_allegro')
+    run = Run(gen)
+    T0 = gen.robot.ee_pose(gen.robot.home)
+    t0 = run.now
+    timeout = gen.motion.safety.state_timeout_s
+    assert 0 < timeout <= 0.2
+    for k in range(240):
+        if k % 4 == 0:
+            run.wrist(circle(T0, run.now - t0, radius=0.1, freq=0.5))
+        gen.set_measured(gen.state.q, run.now)                   # the robot follows the command
+        run.step()
+    assert np.abs(run.V[-1]).max() > 0.05
+    last_state, q_at_loss = run.now, run.Q[-1].copy()
+    n_before = len(run.Q)
+    for k in range(int(1.5 / gen.dt)):                          # joint states stop for 1.5 s; targets go on
+        if k % 4 == 0:
+            run.wrist(circle(T0, run.now - t0, radius=0.1, freq=0.5))
+        run.step()
+    assert run.modes[-1] == STALE_STATE
+    assert not np.any(run.V[-1]) and not np.any(run.A[-1])          # braked to rest, holds
+    Q = np.array(run.Q[n_before:])
+    v0, a = np.abs(run.V[n_before - 1]), gen.robot.a_max
+    # motion after the loss: what it travelled in the timeout plus a braking distance from its speed
+    allowed = v0 * (timeout + 2 * gen.dt) + gen.robot.v_max * gen.robot.v_max / (2 * a) + 1e-6
+    assert np.all(np.abs(Q - q_at_loss) <= allowed)
+    held = run.Q[-1].copy()
+    assert run.now - last_state > timeout
+    # joint states return (the robot stood where it was commanded): tracking resumes from there
+    for k in range(180):
+        if k % 4 == 0:
+            run.wrist(circle(T0, run.now - t0, radius=0.1, freq=0.5))
+        gen.set_measured(held if k == 0 else gen.state.q, run.now)
+        run.step()
+    assert run.modes[-1] == TRACKING
+    check_limits(run)                                               # across stop, hold and resume

@@ -78,3 +78,25 @@ def test_deviation_hysteresis(cached_generator):
     assert d.update(meas, cmd)
     meas[0] = cmd[0] + 0.05
     assert not d.update(meas, cmd)
+
+
+def test_a_future_stamp_is_rejected_and_not_remembered(cached_generator):
+    """One target stamped an hour ahead is `stamp_in_future`; the order check then compares with the last
+    accepted stamp, so the correctly stamped targets after it are accepted (wrist and hand gates)."""
+    g = gate()
+    g.accept((0.5, 0, 0.5), Q, 10.0, 10.0)
+    with pytest.raises(TargetRejected) as e:
+        g.accept((0.5, 0, 0.5), Q, 10.0 + 3600.0, 10.01)
+    assert e.value.reason == 'stamp_in_future'
+    g.accept((0.5, 0, 0.5), Q, 10.02, 10.02)                    # not out_of_order
+    with pytest.raises(TargetRejected, match='out_of_order'):
+        g.accept((0.5, 0, 0.5), Q, 10.01, 10.03)
+    m = cached_generator('panda_gripper').robot
+    h = HandTargetGate(m, SafetyConfig())
+    with pytest.raises(TargetRejected, match='stamp_in_future'):
+        h.accept(['panda_finger_joint1'], [0.02], 10.0, stamp=10.0 + 3600.0)
+    h.accept(['panda_finger_joint1'], [0.02], 10.0, stamp=10.0)
+    with pytest.raises(TargetRejected, match='out_of_order'):
+        h.accept(['panda_finger_joint1'], [0.02], 10.1, stamp=9.9)
+    with pytest.raises(TargetRejected, match='non_finite'):
+        h.accept(['panda_finger_joint1'], [0.02], 10.1, stamp=float('nan'))

@@ -12,6 +12,10 @@ The one pipeline of ``retargeting_node`` (live) and ``anyteleop replay`` (offlin
 
 One frame, in this order; the first step that fails names the outcome:
 
+0. the stamp (:class:`anyteleop_core.timing.StampOrder`): more than
+   :data:`~anyteleop_core.timing.FUTURE_TOLERANCE_S` ahead of the caller's clock ``now`` ->
+   ``stamp_in_future`` (offline, without ``now``, not checked); before the last accepted frame's ->
+   ``out_of_order``. A rejected stamp is not remembered, so one bad stamp latches nothing;
 1. ``state`` LOST -> ``lost``: the robot holds its last target and the next accepted frame re-anchors;
 2. ``handedness`` other than right / left (empty means right) -> ``bad_handedness``;
 3. the keypoints (:class:`~anyteleop_retargeting.input_check.KeypointValidator`) -> ``wrong_shape``,
@@ -37,6 +41,7 @@ import numpy as np
 from anyteleop_core.hand import check_handedness
 from anyteleop_core.interfaces import STATE_LOST, STATE_REACQUIRED
 from anyteleop_core.robots import load_robot_config, robot_workspace
+from anyteleop_core.timing import StampOrder
 from anyteleop_core.transforms import make_transform, quat_to_matrix
 from anyteleop_retargeting.config import HandTarget, load_config, resolve_hand
 from anyteleop_retargeting.retargeter import RetargetOutput, Retargeter
@@ -107,6 +112,7 @@ class HandPipeline:
         self.mapper = mapper
         self.target = target
         self.tracking = False             # the last frame was accepted and the hand not lost since
+        self.order = StampOrder()
 
     @classmethod
     def for_robot(cls, robot: str = '', hand: str = '', config: str = '', urdf_dir: str = '',
@@ -131,7 +137,12 @@ class HandPipeline:
         ns = namespace.strip('/')
         return f'{ns}/{link}' if ns else link
 
-    def process(self, hand: HandInput) -> HandTargets | Rejection:
+    def process(self, hand: HandInput, now: float | None = None) -> HandTargets | Rejection:
+        """One frame; ``now``: the caller's clock (s, the stamps' time base), None offline."""
+        bad = self.order.reason(hand.stamp, hand.stamp if now is None else now)
+        if bad is not None:
+            return Rejection(*bad)
+        self.order.accept(hand.stamp)
         if hand.state == STATE_LOST:
             self.tracking = False
             return Rejection(LOST, 'operator hand lost')

@@ -78,7 +78,7 @@ class RetargetingNode(AnyteleopNode):
 
     def on_hand(self, msg: OperatorHand) -> None:
         t0 = time.perf_counter()
-        res = self.pipeline.process(HandInput.from_message(msg))
+        res = self.pipeline.process(HandInput.from_message(msg), now=time.time())
         if isinstance(res, Rejection):
             if res.reason != LOST:
                 self.diag.reject(res.reason, res.detail)

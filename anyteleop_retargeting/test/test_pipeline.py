@@ -139,3 +139,18 @@ def test_input_from_either_message_flavour(human, flavour):
     assert h.stamp == pytest.approx(1000.5) and h.state == STATE_REACQUIRED and h.handedness == 'left'
     assert np.array_equal(np.asarray(h.keypoints_wrist, dtype=float), kp)
     assert h.wrist_position == (0.1, 0.2, 0.3) and h.wrist_quaternion == pytest.approx((0.0, 0.0, 0.6, 0.8))
+
+
+def test_a_future_stamped_frame_is_rejected_and_latches_nothing(pipe, human):
+    """An operator hand stamped an hour ahead of the clock is `stamp_in_future` (it used to pass through
+    to wrist_target with its stamp); the correctly stamped frames after it go on, without a re-anchor;
+    a frame before the last accepted one is `out_of_order`."""
+    first = pipe.process(frame(human[0], 10.0), now=10.0)
+    assert isinstance(first, HandTargets)
+    res = pipe.process(frame(human[1], 10.0 + 3600.0), now=10.03)
+    assert isinstance(res, Rejection) and res.reason == 'stamp_in_future' and pipe.tracking
+    after = pipe.process(frame(human[2], 10.06), now=10.06)
+    assert isinstance(after, HandTargets) and not after.reanchor
+    res = pipe.process(frame(human[3], 10.05), now=10.07)
+    assert isinstance(res, Rejection) and res.reason == 'out_of_order'
+    assert isinstance(pipe.process(frame(human[4], 10.09)), HandTargets)    # offline: no clock, order only

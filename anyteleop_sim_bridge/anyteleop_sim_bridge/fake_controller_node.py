@@ -17,7 +17,12 @@ controller manager of a real robot would, over real DDS:
   must reorder), after ``start_delay_s``.
 
 Malformed commands are rejected and counted (diagnostics ``rejected.<reason>``),
-as the real controllers would refuse them.
+as the real controllers would refuse them. Every command it receives is checked,
+in project units, against the position, velocity and acceleration limits the
+real bridge enforces relative to the previous command of that controller
+(:class:`~anyteleop_sim_bridge.real_bridge.StepMonitor`; diagnostics
+``max_step_ratio.<controller>``, ``max_accel_ratio.<controller>``,
+``limit_violations.<controller>``).
 """
 from __future__ import annotations
 
@@ -32,7 +37,8 @@ from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_ros.node_common import AnyteleopNode, QOS_STREAM, DiagnosticsReporter, run_node
 
 from anyteleop_sim_bridge.commands import points_from_msg
-from anyteleop_sim_bridge.real_bridge import load_real_config
+from anyteleop_sim_bridge.real_bridge import StepMonitor, load_real_config
+from anyteleop_sim_bridge.real_node import QOS_COMMANDS
 
 
 PARAMETERS = ParameterTable('fake_ros2_control', [
@@ -67,14 +73,20 @@ class FakeControllerNode(AnyteleopNode):
             raise ValueError(f'initial_positions needs {len(self.order)} values (joint_order), got {len(initial)}')
         self.diag = DiagnosticsReporter(self, 'fake_driver')
         self.received: dict[str, int] = {c.name: 0 for c in cfg.controllers}
+        self.monitors: dict[str, StepMonitor] = {}
+        self._maps: dict[str, tuple] = {}
+        for c in cfg.controllers:
+            k = [cfg.joint_names.index(j.project) for j in c.joints]
+            self.monitors[c.name] = StepMonitor(cfg.lower[k], cfg.upper[k], cfg.v_max[k], cfg.a_max[k], cfg.period)
+            self._maps[c.name] = (np.array([j.scale for j in c.joints]), np.array([j.offset for j in c.joints]))
         self._traj: dict[str, tuple] = {}
         for c in cfg.controllers:
             if c.type == 'joint_trajectory':
                 self.create_subscription(JointTrajectory, c.topic,
-                                         lambda m, c=c: self.on_trajectory(c, m), QOS_STREAM)
+                                         lambda m, c=c: self.on_trajectory(c, m), QOS_COMMANDS)
             else:
                 self.create_subscription(Float64MultiArray, c.topic,
-                                         lambda m, c=c: self.on_forward(c, m), QOS_STREAM)
+                                         lambda m, c=c: self.on_forward(c, m), QOS_COMMANDS)
         self.pub = self.create_publisher(JointState, topic, QOS_STREAM)
         self._t0 = time.monotonic()
         self.create_timer(1.0 / rate, self.tick)
@@ -97,6 +109,12 @@ class FakeControllerNode(AnyteleopNode):
         pos = np.array([p.positions for p in pts])
         self._traj[c.name] = (idx, time.monotonic(), self.q[idx].copy(), times, pos)
         self.received[c.name] += 1
+        order = [names.index(n) for n in c.driver_names]
+        self._monitor(c, pos[0][order])
+
+    def _monitor(self, c, driver_positions) -> None:
+        scale, offset = self._maps[c.name]
+        self.monitors[c.name].add((np.asarray(driver_positions, dtype=float) - offset) / scale)
 
     def on_forward(self, c, msg: Float64MultiArray) -> None:
         if len(msg.data) != len(c.joints):
@@ -105,6 +123,7 @@ class FakeControllerNode(AnyteleopNode):
         idx = np.array([self.index[n] for n in c.driver_names])
         self.q[idx] = np.asarray(msg.data, dtype=float)
         self.received[c.name] += 1
+        self._monitor(c, msg.data)
 
     def tick(self) -> None:
         now = time.monotonic()
@@ -130,6 +149,10 @@ class FakeControllerNode(AnyteleopNode):
         self.diag.tick()
         for name, n in self.received.items():
             self.diag.set(f'received.{name}', n)
+            m = self.monitors[name]
+            self.diag.set(f'max_step_ratio.{name}', m.max_step_ratio)
+            self.diag.set(f'max_accel_ratio.{name}', m.max_accel_ratio)
+            self.diag.set(f'limit_violations.{name}', m.violations)
 
 
 def main(args=None) -> int:

@@ -6,8 +6,9 @@ driver's controllers::
 
     robot: xarm7_allegro                 # config/robots/<name>.yaml: joint names and limits
     joint_states_topics: [/joint_states] # the driver(s)' joint states (driver names)
-    command_timeout: 0.2                 # s without a fresh command -> stop forwarding, hold
-    state_timeout: 0.5                   # s without driver joint states -> stop forwarding, hold
+    command_timeout: 0.2                 # s without a fresh command -> brake to a stop, hold
+    state_timeout: 0.5                   # s without driver joint states -> brake to a stop, hold
+    resume_after: 0.1                    # s of commands without a gap > command_timeout / 2 -> forward again
     max_deviation: 0.35                  # rad/m: a command this far from the measured state is refused (0: off)
     controllers:
       - name: xarm7_traj_controller
@@ -28,6 +29,16 @@ Conversion: ``driver = scale * project + offset`` (positions), ``driver =
 scale * project`` (velocities, accelerations); driver joint states go back with
 the inverse. Limits are the URDF's (tightened by ``limits``); a commanded
 position outside them is clamped before conversion and counted.
+
+Whatever is forwarded is bounded relative to the previous command actually
+sent (:class:`CommandLimiter`, what ros2_control's joint_limits do), whatever
+the motion node sends and however late it arrives: per forwarded command, a
+step of at most ``v_max * T`` and a change of step of at most ``a_max * T^2``
+per joint, with ``T`` the robot's command period (``1 / motion.rate_hz`` of the
+robot config) and ``v_max`` / ``a_max`` the robot config's ``motion.limits``
+(the ones the motion node plans with), and never a velocity that could not
+stop before a position limit. When commands stop, the bridge brakes along
+those limits to zero velocity, then holds.
 """
 from __future__ import annotations
 
@@ -41,6 +52,7 @@ import numpy as np
 from anyteleop_core.paths import config_path, list_configs
 from anyteleop_core.robots import compose_urdf, load_robot_config
 from anyteleop_core.config import REQUIRED, ConfigError, Reader, read_yaml
+from anyteleop_motion.config import load_motion_config
 
 from anyteleop_sim_bridge.commands import CommandValidator, JointCommand, Rejection, TrajectoryPoint
 
@@ -84,25 +96,43 @@ class RealBridgeConfig:
     command_timeout: float = 0.2
     state_timeout: float = 0.5
     max_deviation: float = 0.35
+    resume_after: float = 0.1
+    v_max: np.ndarray | None = None        # per joint (rad/s, m/s): the robot config's motion.limits
+    a_max: np.ndarray | None = None        # per joint (rad/s^2, m/s^2)
+    period: float = 1.0 / 120.0            # s: the robot's command period (1 / motion.rate_hz)
 
 
-def urdf_joint_limits(urdf_text: str) -> tuple[list[str], np.ndarray, np.ndarray]:
-    """Movable joints of a URDF (document order) with position limits (+-inf for continuous)."""
+def urdf_joint_limits(urdf_text: str, velocity: bool = False):
+    """Movable joints of a URDF (document order) with position limits (+-inf for continuous),
+    with ``velocity`` also the velocity limits (0 where none is given)."""
     root = ET.fromstring(urdf_text)
-    names, lo, hi = [], [], []
+    names, lo, hi, vel = [], [], [], []
     for j in root.findall('joint'):
         kind = j.get('type')
         if kind not in ('revolute', 'prismatic', 'continuous'):
             continue
         lim = j.find('limit')
         names.append(j.get('name'))
+        vel.append(float(lim.get('velocity', '0')) if lim is not None else 0.0)
         if kind == 'continuous' or lim is None:
             lo.append(-math.inf)
             hi.append(math.inf)
         else:
             lo.append(float(lim.get('lower', '-inf')))
             hi.append(float(lim.get('upper', 'inf')))
+    if velocity:
+        return names, np.array(lo), np.array(hi), np.array(vel)
     return names, np.array(lo), np.array(hi)
+
+
+def robot_kinematic_limits(robot: str, names: Sequence[str], urdf_velocity: np.ndarray):
+    """(v_max, a_max, period) of a robot config's joints: its ``motion.limits`` as the motion node
+    applies them (group caps, overrides, ``velocity_scale`` of the URDF velocity) and 1 / ``rate_hz``."""
+    cfg = load_robot_config(robot)
+    motion = load_motion_config(cfg)
+    hand = set(urdf_joint_limits(cfg.hand.urdf.read_text())[0]) if cfg.hand else set()
+    lims = [motion.limits.for_joint(n, n in hand, float(v)) for n, v in zip(names, urdf_velocity)]
+    return np.array([x[0] for x in lims]), np.array([x[1] for x in lims]), 1.0 / motion.rate_hz
 
 
 def parse_real_config(data: Any, path: Path | None = None, robot_override: str | None = None) -> RealBridgeConfig:
@@ -111,7 +141,7 @@ def parse_real_config(data: Any, path: Path | None = None, robot_override: str |
     r = Reader(data, '', path or 'real bridge config', RealConfigError)
     r.string('description', '')
     robot = robot_override or r.string('robot', '' if robot_override else REQUIRED)
-    names, lower, upper = urdf_joint_limits(compose_urdf(load_robot_config(robot)))
+    names, lower, upper, urdf_velocity = urdf_joint_limits(compose_urdf(load_robot_config(robot)), velocity=True)
     limits = r.sub('limits')
     for jn, lim in limits.entries():
         if jn not in names:
@@ -159,7 +189,9 @@ def parse_real_config(data: Any, path: Path | None = None, robot_override: str |
     cfg = RealBridgeConfig(path, str(robot), names, lower, upper, controllers, topics,
                            r.number('command_timeout', 0.2, positive=True),
                            r.number('state_timeout', 0.5, positive=True),
-                           r.number('max_deviation', 0.35, minimum=0.0))   # 0 disables the check
+                           r.number('max_deviation', 0.35, minimum=0.0),   # 0 disables the check
+                           r.number('resume_after', 0.1, minimum=0.0))
+    cfg.v_max, cfg.a_max, cfg.period = robot_kinematic_limits(str(robot), names, urdf_velocity)
     r.finish()
     return cfg
 
@@ -220,15 +252,140 @@ class DriverState:
         return now - min(self.stamp[n] for n in self.needed)
 
 
+def braking_step(distance: np.ndarray, dv: np.ndarray) -> np.ndarray:
+    """A step (>= 0) after which steps shrinking by ``dv`` each command stop within ``distance``
+    (the discrete form of v = sqrt(2 a d): s + (s - dv) + ... <= d; the sum exceeds
+    s^2 / (2 dv) + s / 2 by at most dv / 8 when s is not a multiple of dv, hence the margin)."""
+    d = np.maximum(distance - dv / 8.0, 0.0)
+    # a last step of at most dv, then rest, also stops within the distance
+    return np.maximum(dv * (np.sqrt(0.25 + 2.0 * d / dv) - 0.5), np.clip(distance, 0.0, dv))
+
+
+class CommandLimiter:
+    """Bounds each forwarded position relative to the previous one sent (project units, every joint).
+
+    Per command and joint: position within [lower, upper]; step ``|q_k - q_{k-1}| <= v_max T``;
+    change of step ``|s_k - s_{k-1}| <= a_max T^2``; never faster than it can stop before a position
+    limit, nor (relative to the target's own step) than it can stop at a target it approaches, so a
+    far or jumping target is approached along the limits without overshoot. A smooth command within
+    the limits passes unchanged. ``brake()`` is one step towards rest.
+    """
+
+    def __init__(self, lower, upper, v_max, a_max, period: float) -> None:
+        self.lower = np.asarray(lower, dtype=float)
+        self.upper = np.asarray(upper, dtype=float)
+        self.ds = np.asarray(v_max, dtype=float) * period           # step bound
+        self.dv = np.asarray(a_max, dtype=float) * period ** 2      # change-of-step bound
+        self.period = period
+        self.q: np.ndarray | None = None                            # the last position sent
+        self.step = np.zeros(len(self.lower))                       # the last step sent
+        self._target: np.ndarray | None = None
+        self.limited_total = 0                                      # commands changed by the limiter
+
+    @property
+    def started(self) -> bool:
+        return self.q is not None
+
+    @property
+    def at_rest(self) -> bool:
+        return self.q is None or not np.any(self.step)
+
+    def reset(self, q: np.ndarray) -> None:
+        """Start at rest at ``q`` (clipped into the limits)."""
+        self.q = np.clip(np.asarray(q, dtype=float), self.lower, self.upper)
+        self.step = np.zeros(len(self.q))
+        self._target = None
+
+    def limit(self, target: np.ndarray) -> np.ndarray:
+        """The next position to send towards ``target`` (project units, every joint); remembered."""
+        target = np.clip(np.asarray(target, dtype=float), self.lower, self.upper)
+        q, s0, dv = self.q, self.step, self.dv
+        st = np.zeros(len(q)) if self._target is None else np.clip(target - self._target, -self.ds, self.ds)
+        want = target - q
+        # arrive at the target without overshooting it (relative to the target's own motion)
+        want = np.where(want > 0, np.minimum(want, st + braking_step(want - st, dv)), want)
+        want = np.where(want < 0, np.maximum(want, st - braking_step(st - want, dv)), want)
+        # the hard bounds: step, change of step, stop before the position limits (jointly feasible
+        # from any state this limiter sent; the change-of-step bound wins otherwise)
+        lo = np.maximum(-self.ds, s0 - dv)
+        hi = np.minimum(self.ds, s0 + dv)
+        hi = np.maximum(np.minimum(hi, braking_step(self.upper - q, dv)), s0 - dv)
+        lo = np.minimum(np.maximum(lo, -braking_step(q - self.lower, dv)), s0 + dv)
+        s = np.clip(want, np.minimum(lo, hi), hi)
+        q_new = np.clip(q + s, self.lower, self.upper)
+        if np.any(np.abs(q_new - target) > 1e-12):
+            self.limited_total += 1
+        self.step = q_new - q
+        self.q = q_new
+        self._target = target
+        return q_new.copy()
+
+    def brake(self) -> np.ndarray:
+        """One step towards rest (the step shrinks by a_max T^2 per command)."""
+        s = np.sign(self.step) * np.maximum(np.abs(self.step) - self.dv, 0.0)
+        q_new = np.clip(self.q + s, self.lower, self.upper)
+        self.step = q_new - self.q
+        self.q = q_new
+        self._target = None
+        return q_new.copy()
+
+    def velocity(self) -> np.ndarray:
+        return self.step / self.period
+
+
+class StepMonitor:
+    """Checks a stream of sent positions (project units) against the limits a :class:`CommandLimiter`
+    enforces: ``max_step_ratio`` (largest step / (v_max T)), ``max_accel_ratio`` (largest change of step /
+    (a_max T^2)), and the commands that broke one (``velocity_violations``, ``acceleration_violations``,
+    ``position_violations``; ``violations`` counts a command once)."""
+
+    def __init__(self, lower, upper, v_max, a_max, period: float, tol: float = 1e-6) -> None:
+        self.lower, self.upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+        self.ds = np.asarray(v_max, dtype=float) * period
+        self.dv = np.asarray(a_max, dtype=float) * period ** 2
+        self.tol = tol
+        self.last: np.ndarray | None = None
+        self.step: np.ndarray | None = None
+        self.n = 0
+        self.max_step_ratio = 0.0
+        self.max_accel_ratio = 0.0
+        self.velocity_violations = self.acceleration_violations = self.position_violations = 0
+        self.violations = 0
+
+    def add(self, q) -> None:
+        q = np.asarray(q, dtype=float)
+        self.n += 1
+        bad = False
+        if not (np.all(q >= self.lower - 1e-9) and np.all(q <= self.upper + 1e-9)) or not np.all(np.isfinite(q)):
+            self.position_violations += 1
+            bad = True
+        if self.last is not None:
+            s = q - self.last
+            r = float(np.max(np.abs(s) / self.ds))
+            self.max_step_ratio = max(self.max_step_ratio, r)
+            if r > 1 + self.tol:
+                self.velocity_violations += 1
+                bad = True
+            if self.step is not None:
+                a = float(np.max(np.abs(s - self.step) / self.dv))
+                self.max_accel_ratio = max(self.max_accel_ratio, a)
+                if a > 1 + self.tol:
+                    self.acceleration_violations += 1
+                    bad = True
+            self.step = s
+        self.last = q
+        self.violations += bad
+
+
 class CommandForwarder:
-    """Project command -> per-controller driver commands (reordered, converted, clamped)."""
+    """Project command -> per-controller driver commands (reordered, converted, clamped, limited)."""
 
     def __init__(self, cfg: RealBridgeConfig) -> None:
         self.cfg = cfg
         self.validator = CommandValidator(cfg.joint_names, cfg.lower, cfg.upper)
         self._index = {n: i for i, n in enumerate(cfg.joint_names)}
         self.clamped_total = 0
-        self.last_target: dict[str, float] = {}      # project units, per project joint
+        self.limiter = CommandLimiter(cfg.lower, cfg.upper, cfg.v_max, cfg.a_max, cfg.period)
 
     def project_state(self, state: DriverState) -> tuple[list[str], list[float], list[float]]:
         """Driver joint states -> project names/units (the joints of the map only)."""
@@ -241,14 +398,21 @@ class CommandForwarder:
                     vel.append(state.velocity.get(j.driver, 0.0) / j.scale)
         return names, pos, vel
 
+    def _measured(self, state: DriverState) -> np.ndarray:
+        q = np.zeros(len(self.cfg.joint_names))           # joints without a controller are never sent
+        for n, x in zip(*self.project_state(state)[:2]):
+            q[self._index[n]] = x
+        return q
+
     def convert(self, names: Sequence[str], points: Sequence[TrajectoryPoint],
                 state: DriverState) -> list[ControllerOutput] | Rejection:
-        """Validate a command and build every controller's output.
+        """:meth:`check` then :meth:`forward`."""
+        parsed = self.check(names, points, state)
+        return parsed if isinstance(parsed, Rejection) else self.forward(parsed, state)
 
-        Joints of a controller that the command does not name are filled with
-        their last commanded value, or the measured one (so a hand-only
-        command holds the arm where it is).
-        """
+    def check(self, names: Sequence[str], points: Sequence[TrajectoryPoint],
+              state: DriverState) -> JointCommand | Rejection:
+        """Validate a command (names, lengths, NaN, limits clamped, ``max_deviation``); changes nothing."""
         parsed = self.validator.parse(names, points)
         if isinstance(parsed, Rejection):
             return parsed
@@ -263,46 +427,82 @@ class CommandForwarder:
                     if dev > self.cfg.max_deviation:
                         return Rejection('far_from_state', f'{n}: command {dev:.3f} from the measured position '
                                                            f'(max_deviation {self.cfg.max_deviation})')
+        return parsed
+
+    def forward(self, parsed: JointCommand, state: DriverState) -> list[ControllerOutput]:
+        """Every controller's output for a checked command: its first point, limited.
+
+        Joints of a controller that the command does not name keep their last sent value (before the
+        first command: the measured one, so a hand-only command holds the arm where it is).
+        """
         self.clamped_total += parsed.clamped
+        lim = self.limiter
+        if not lim.started:
+            lim.reset(self._measured(state))
+        target = lim.q.copy()
+        target[parsed.indices] = parsed.positions[0]
+        q = lim.limit(target)
+        vel = lim.velocity()
+        if parsed.velocities is not None:
+            exact = np.abs(q[parsed.indices] - parsed.positions[0]) <= 1e-12
+            given = np.clip(parsed.velocities[0], -lim.ds[parsed.indices] / lim.period,
+                            lim.ds[parsed.indices] / lim.period)
+            vel[parsed.indices] = np.where(exact, given, vel[parsed.indices])
+        return self.outputs(q, vel, float(parsed.times[0]))
+
+    def brake(self) -> list[ControllerOutput] | None:
+        """One braking step of every controller, or None when at rest (or nothing was sent yet)."""
+        if self.limiter.at_rest:
+            return None
+        q = self.limiter.brake()
+        return self.outputs(q, self.limiter.velocity(), self.cfg.period)
+
+    def outputs(self, q: np.ndarray, v: np.ndarray, time_from_start: float) -> list[ControllerOutput]:
+        """Every controller's one-point command for project positions/velocities (every joint)."""
         outputs = []
-        n_pts = len(parsed.times)
         for c in self.cfg.controllers:
-            pos = np.empty((n_pts, len(c.joints)))
-            vel = np.zeros((n_pts, len(c.joints))) if parsed.velocities is not None else None
-            for k, j in enumerate(c.joints):
-                if j.project in col:
-                    v = parsed.positions[:, col[j.project]]
-                    if vel is not None:
-                        vel[:, k] = parsed.velocities[:, col[j.project]] * j.scale
-                else:
-                    held = self.last_target.get(j.project)
-                    if held is None:
-                        held = (state.position[j.driver] - j.offset) / j.scale
-                        i = self._index[j.project]
-                        held = float(np.clip(held, self.cfg.lower[i], self.cfg.upper[i]))
-                    v = np.full(n_pts, held)
-                pos[:, k] = j.scale * v + j.offset
-            times = parsed.times.copy()
-            if c.time_from_start > 0:
-                times = times - times[0] + c.time_from_start
-            outputs.append(ControllerOutput(c, times, pos, vel))
-        for n, k in col.items():
-            self.last_target[n] = float(parsed.positions[0, k])
+            idx = [self._index[j.project] for j in c.joints]
+            scale = np.array([j.scale for j in c.joints])
+            offset = np.array([j.offset for j in c.joints])
+            t = c.time_from_start if c.time_from_start > 0 else time_from_start
+            outputs.append(ControllerOutput(c, np.array([t]), (scale * q[idx] + offset)[None, :],
+                                            (scale * v[idx])[None, :]))
         return outputs
 
 
 @dataclass
 class Watchdog:
-    """Decides whether the bridge may forward: fresh driver states and fresh commands."""
+    """Decides whether the bridge may forward: fresh driver states and fresh commands, with hysteresis.
+
+    Holding starts when commands are older than ``command_timeout`` (or driver states older than
+    ``state_timeout``); forwarding resumes only once commands have arrived for ``resume_after`` s
+    without a gap longer than ``command_timeout / 2``: a stream that stalls now and then under load
+    holds for at least ``resume_after`` each time instead of flapping with every late command.
+    """
     command_timeout: float
     state_timeout: float
+    resume_after: float = 0.0
     last_command: float | None = None
+    run_start: float | None = None
+    holding: bool = True
+    holds: int = 0                      # times forwarding stopped
 
     def command_received(self, now: float) -> None:
+        if self.last_command is None or now - self.last_command > self.command_timeout / 2:
+            self.run_start = now
         self.last_command = now
 
     def reason_to_hold(self, now: float, state: DriverState) -> str | None:
         """None when forwarding is allowed, else why not (also the hold reason for the motion node)."""
+        reason = self._reason(now, state)
+        if reason is None and self.holding and now - self.run_start < self.resume_after:
+            reason = f'resuming: commands fresh for {now - self.run_start:.2f} of {self.resume_after} s'
+        if reason is not None and not self.holding:
+            self.holds += 1
+        self.holding = reason is not None
+        return reason
+
+    def _reason(self, now: float, state: DriverState) -> str | None:
         if not state.complete():
             missing = sorted(state.needed - set(state.position))
             return f'no driver joint states yet (missing {missing[:4]}{"..." if len(missing) > 4 else ""})'

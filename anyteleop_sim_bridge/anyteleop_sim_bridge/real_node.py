@@ -11,35 +11,52 @@ In the robot's namespace (``/<robot>``):
 * publishes ``joint_states`` (sensor_msgs/JointState, project names and units,
   converted from the driver's) for the motion node;
 * publishes ``hold`` (std_msgs/Bool, latched): True while the bridge is not
-  forwarding (no or stale driver joint states, no or stale commands). The
-  robot then holds where it is; a motion node holds its output at the measured
-  joint state and keeps publishing, and forwarding resumes with its next fresh
-  command (refused while farther than ``max_deviation`` from the measured state).
+  forwarding (no or stale driver joint states, no or stale commands, or not yet
+  ``resume_after`` s of fresh commands since). The bridge then brakes the robot
+  to rest along its limits and holds; a motion node holds its output at the
+  measured joint state and keeps publishing, and forwarding resumes once its
+  commands have been fresh for ``resume_after`` s (each refused while farther
+  than ``max_deviation`` from the measured state).
 
 Every command is validated (names, lengths, NaN: rejected and counted),
 clamped to the limits (counted ``clamped_total``) and refused until the driver's
 joint states of every mapped joint have arrived (``rejected.no_driver_state``)
 or while they are stale (``rejected.stale_driver_state``). A command whose
-header stamp is older than ``command_timeout`` is dropped (``rejected.stale_command``).
-When commands go stale, each trajectory controller receives one empty
-JointTrajectory (ros2_control: stop and hold the current position).
+header stamp is older than ``command_timeout`` is dropped (``rejected.stale_command``),
+one stamped more than :data:`anyteleop_core.timing.FUTURE_TOLERANCE_S` ahead of
+the bridge's clock too (``rejected.stamp_in_future``). What is forwarded is the
+command's first point after :class:`~anyteleop_sim_bridge.real_bridge.CommandLimiter`
+(position, velocity and acceleration limits relative to the previous command
+sent; ``limited_total`` counts the commands it changed). When the bridge stops
+forwarding (commands older than ``command_timeout``: an upstream node died or
+stalls), it sends braking commands at ``watchdog_rate`` until the limiter is at
+rest, then each trajectory controller receives one empty JointTrajectory
+(ros2_control: stop and hold the current position).
 """
 from __future__ import annotations
 
 import time
 
 from builtin_interfaces.msg import Duration
+from rclpy.qos import QoSProfile
 from diagnostic_msgs.msg import DiagnosticStatus
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from anyteleop_core.parameters import Param, ParameterTable
+from anyteleop_core.timing import stamp_in_future
 from anyteleop_ros.node_common import (AnyteleopNode, QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, run_node,
                                            stamp_to_sec)
 
 from anyteleop_sim_bridge.commands import Rejection, points_from_msg
 from anyteleop_sim_bridge.real_bridge import CommandForwarder, DriverState, Watchdog, load_real_config
+
+
+#: the controllers' commands: reliable, and a history deep enough that a reader lagging under load by
+#: 0.8 s of 120 Hz commands loses none (a lost command would be a double step at the robot)
+QOS_COMMANDS = QoSProfile(depth=100, reliability=QOS_STREAM.reliability, durability=QOS_STREAM.durability,
+                          history=QOS_STREAM.history)
 
 
 def _duration(seconds: float) -> Duration:
@@ -51,7 +68,8 @@ PARAMETERS = ParameterTable('real_bridge', [
     Param('config', 'ur5_allegro', 'joint maps, controllers, timeouts and limits: config/real/<name>.yaml or a '
           'path'),
     Param('robot', '', 'overrides the config\'s robot (config/robots/<name>.yaml); "" = the config\'s'),
-    Param('watchdog_rate', 50.0, 'Hz of the stale-command / stale-state check', positive=True),
+    Param('watchdog_rate', 120.0, 'Hz of the stale-command / stale-state check and of the braking commands',
+          positive=True),
 ])
 
 
@@ -63,12 +81,12 @@ class RealBridgeNode(AnyteleopNode):
         self.cfg = load_real_config(config, robot_override=robot or None)
         self.state = DriverState(self.cfg)
         self.forwarder = CommandForwarder(self.cfg)
-        self.watchdog = Watchdog(self.cfg.command_timeout, self.cfg.state_timeout)
+        self.watchdog = Watchdog(self.cfg.command_timeout, self.cfg.state_timeout, self.cfg.resume_after)
         self.diag = DiagnosticsReporter(self, 'bridge')
         self.pubs = {}
         for c in self.cfg.controllers:
             kind = JointTrajectory if c.type == 'joint_trajectory' else Float64MultiArray
-            self.pubs[c.name] = self.create_publisher(kind, c.topic, QOS_STREAM)
+            self.pubs[c.name] = self.create_publisher(kind, c.topic, QOS_COMMANDS)
         self.js_pub = self.create_publisher(JointState, 'joint_states', QOS_STREAM)
         self.hold_pub = self.create_publisher(Bool, 'hold', QOS_LATCHED)
         for topic in self.cfg.joint_states_topics:
@@ -77,7 +95,9 @@ class RealBridgeNode(AnyteleopNode):
         self.create_timer(1.0 / watchdog_rate, self.check)
         self._holding: bool | None = None
         self._forwarding = False
+        self._braking = False
         self.sent = 0
+        self.braking_sent = 0
         self.check()
         self.get_logger().info(
             f'robot {self.cfg.robot}: controllers '
@@ -104,7 +124,12 @@ class RealBridgeNode(AnyteleopNode):
         now = time.monotonic()
         stamp = msg.header.stamp
         if stamp.sec or stamp.nanosec:
-            age = self.get_clock().now().nanoseconds * 1e-9 - stamp_to_sec(stamp)
+            clock = self.get_clock().now().nanoseconds * 1e-9
+            ahead = stamp_in_future(stamp_to_sec(stamp), clock)
+            if ahead is not None:
+                self.diag.reject('stamp_in_future', f'command stamped {ahead:.3f} s ahead of the clock')
+                return
+            age = clock - stamp_to_sec(stamp)
             if age > self.cfg.command_timeout:
                 self.diag.reject('stale_command', f'command stamped {age:.3f} s ago')
                 return
@@ -114,11 +139,25 @@ class RealBridgeNode(AnyteleopNode):
         if self.state.age(now) > self.cfg.state_timeout:
             self.diag.reject('stale_driver_state', f'driver joint states {self.state.age(now):.2f} s old')
             return
-        res = self.forwarder.convert(list(msg.joint_names), points_from_msg(msg), self.state)
-        if isinstance(res, Rejection):
-            self.diag.reject(res.reason, res.detail)
+        parsed = self.forwarder.check(list(msg.joint_names), points_from_msg(msg), self.state)
+        if isinstance(parsed, Rejection):
+            self.diag.reject(parsed.reason, parsed.detail)
             return
-        for out in res:
+        self.watchdog.command_received(now)
+        if self.watchdog.reason_to_hold(now, self.state) is not None:
+            self.check(brake=False)         # holding (or not resumed yet): the timer brakes
+            return
+        self.publish(self.forwarder.forward(parsed, self.state))
+        self.sent += 1
+        self.diag.set('clamped_total', self.forwarder.clamped_total)
+        self.diag.set('limited_total', self.forwarder.limiter.limited_total)
+        self.diag.set('forwarded_total', self.sent)
+        self.diag.tick(proc_ms=(time.perf_counter() - t0) * 1e3, input_stamp=stamp if stamp.sec else None)
+        if self._holding:
+            self.check(brake=False)
+
+    def publish(self, outputs) -> None:
+        for out in outputs:
             c = out.controller
             if c.type == 'joint_trajectory':
                 m = JointTrajectory()
@@ -134,34 +173,39 @@ class RealBridgeNode(AnyteleopNode):
                 m = Float64MultiArray()
                 m.data = out.positions[0].tolist()
             self.pubs[c.name].publish(m)
-        self.sent += 1
-        self.watchdog.command_received(now)
-        self.diag.set('clamped_total', self.forwarder.clamped_total)
-        self.diag.set('forwarded_total', self.sent)
-        self.diag.tick(proc_ms=(time.perf_counter() - t0) * 1e3, input_stamp=stamp if stamp.sec else None)
-        if self._holding:
-            self.check()
 
     # ------------------------------------------------------------------ watchdog
-    def check(self) -> None:
+    def check(self, brake: bool = True) -> None:
+        """The watchdog (timer, ``watchdog_rate``): hold state, and with ``brake`` one braking step."""
         reason = self.watchdog.reason_to_hold(time.monotonic(), self.state)
         holding = reason is not None
         if holding and self._forwarding:
-            # commands (or driver states) went stale while forwarding: stop trajectory controllers
-            for c in self.cfg.controllers:
-                if c.type == 'joint_trajectory':
-                    m = JointTrajectory()
-                    m.joint_names = c.driver_names
-                    self.pubs[c.name].publish(m)
             self._forwarding = False
-            self.get_logger().warning(f'holding: {reason}')
+            self._braking = True
+            self.get_logger().warning(f'holding: {reason}: braking to a stop')
         elif not holding:
             self._forwarding = True
+            self._braking = False
+        if self._braking and brake:
+            out = self.forwarder.brake()
+            if out is not None:
+                self.publish(out)
+                self.braking_sent += 1
+            else:
+                # at rest: stop the trajectory controllers (ros2_control holds the current position)
+                for c in self.cfg.controllers:
+                    if c.type == 'joint_trajectory':
+                        m = JointTrajectory()
+                        m.joint_names = c.driver_names
+                        self.pubs[c.name].publish(m)
+                self._braking = False
         if holding != self._holding:
             self._holding = holding
             self.hold_pub.publish(Bool(data=holding))
         self.diag.set('hold', str(holding).lower())
         self.diag.set('hold_reason', reason or '')
+        self.diag.set('holds_total', self.watchdog.holds)
+        self.diag.set('braking_sent', self.braking_sent)
         if holding:
             self.diag.set_level(DiagnosticStatus.WARN, f'holding: {reason}')
         else:

@@ -9,7 +9,13 @@ so ``/<r>/...`` when the node runs in ``/``):
   (``rejected.<reason>``: unknown_joint, duplicate_joint, wrong_length,
   non_finite, bad_time, no_points, no_joints); out-of-limit positions are
   clamped and counted (``clamped_total``). The header stamp places the
-  trajectory in time (0 = now), as ros2_control's JointTrajectoryController does.
+  trajectory in time (0 = now), as ros2_control's JointTrajectoryController does;
+  a stamp more than :data:`anyteleop_core.timing.FUTURE_TOLERANCE_S` ahead of the
+  node's clock is rejected (``rejected.stamp_in_future``). When commands stop,
+  the robot holds the last commanded position (past a trajectory's last point
+  its target stays there at zero velocity). The motors never aim outside the
+  joint limits, and a joint pushed past one (finger contacts) is put back on it
+  (counted ``limit_resets``).
 * publishes ``<r>/joint_states`` (sensor_msgs/JointState: position, velocity,
   effort of every movable joint, URDF order) every ``round(physics_rate /
   joint_states_rate)`` physics steps (240 / 2 = 120 Hz by default).
@@ -38,6 +44,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from anyteleop_core.parameters import Param, ParameterTable
+from anyteleop_core.timing import stamp_in_future
 from anyteleop_ros.node_common import (AnyteleopNode, QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, make_executor,
                                            run_node, stamp_to_sec)
 from anyteleop_core.scenes import load_scene, override_robots
@@ -167,9 +174,14 @@ class SimBridgeNode(AnyteleopNode):
     def on_command(self, robot: str, msg: JointTrajectory) -> None:
         delay = 0.0
         stamp = msg.header.stamp
-        if self.real_time and (stamp.sec or stamp.nanosec):
+        if stamp.sec or stamp.nanosec:
             now = self.get_clock().now().nanoseconds * 1e-9
-            delay = min(max(stamp_to_sec(stamp) - now, -0.5), 1.0)
+            ahead = stamp_in_future(stamp_to_sec(stamp), now)
+            if ahead is not None:
+                self.diag.reject('stamp_in_future', f'{robot}/joint_command stamped {ahead:.3f} s ahead')
+                return
+            if self.real_time:
+                delay = max(stamp_to_sec(stamp) - now, -0.5)
         with self.lock:
             res = self.sim.command(robot, list(msg.joint_names), points_from_msg(msg), start_delay=delay)
         if isinstance(res, Rejection):
@@ -259,6 +271,7 @@ class SimBridgeNode(AnyteleopNode):
             self.diag.set('step_ms_median', s['median'])
             self.diag.set('step_ms_p99', s['p99'])
             self.diag.set('overruns', self._pacer.overruns)
+            self.diag.set('limit_resets', sum(r.limit_resets for r in self.sim.robots.values()))
             self.diag.set('episode', self.episode.index)
             self.diag.set('episode_state', STATE_NAMES[self.episode.state])
 

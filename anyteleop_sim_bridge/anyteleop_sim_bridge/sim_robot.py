@@ -166,6 +166,7 @@ class SimRobot:
                                  where=f'robot {name} ({cfg.path}) home')
         self._target = self.home.copy()
         self._target_vel = np.zeros(len(names))
+        self.limit_resets = 0                   # joints put back on their limit (enforce_limits)
         self._commands: dict[int, JointCommand] = {}
         self._owner = np.full(len(names), -1, dtype=int)
         self._next_slot = 0
@@ -236,6 +237,21 @@ class SimRobot:
         tau = np.array([s[3] for s in states])
         return q, dq, tau
 
+    def enforce_limits(self) -> int:
+        """Put every joint pushed past its URDF position limit (finger contacts: pybullet's limit
+        constraint is soft) back on the limit, at rest; returns how many were."""
+        states = pb.getJointStates(self.body, self.joint_indices.tolist(), physicsClientId=self.client)
+        n = 0
+        for k, st in enumerate(states):
+            q = st[0]
+            if q < self.lower[k] or q > self.upper[k]:
+                pb.resetJointState(self.body, int(self.joint_indices[k]), float(np.clip(q, self.lower[k],
+                                                                                       self.upper[k])),
+                                   0.0, physicsClientId=self.client)
+                n += 1
+        self.limit_resets += n
+        return n
+
     @property
     def target(self) -> np.ndarray:
         return self._target.copy()
@@ -279,14 +295,24 @@ class SimRobot:
             raise ValueError(f'robot {self.name}: {parsed.reason}: {parsed.detail}')
         self.command(parsed, now)
 
-    def apply(self, now: float) -> None:
+    def apply(self, now: float, dt: float = 0.0) -> None:
         """Sample the active commands at sim time ``now`` (the step's start) and set the motors.
 
         pybullet's position motor ends a step near ``target + target_velocity * dt``,
         so the robot reaches the command's position of ``now + dt`` after the step.
+        The motors never aim outside the joint position limits: the target is clamped into them and
+        the target velocity (at most the URDF's) may not carry it past them within the step ``dt``
+        (pybullet does not enforce the URDF limits of a position-controlled joint).
         """
-        self._target, self._target_vel = self._desired(now)
-        vel = np.clip(self._target_vel, -self.velocity_limit, self.velocity_limit)
+        q, v = self._desired(now)
+        self._target = np.clip(q, self.lower, self.upper)
+        self._target_vel = v
+        vel = np.clip(v, -self.velocity_limit, self.velocity_limit)
+        if dt > 0:
+            with np.errstate(invalid='ignore'):
+                vel = np.clip(vel, np.minimum((self.lower - self._target) / dt, 0.0),
+                              np.maximum((self.upper - self._target) / dt, 0.0))
+            vel = np.nan_to_num(vel, nan=0.0, posinf=0.0, neginf=0.0)
         pb.setJointMotorControlArray(
             self.body, self.joint_indices.tolist(), pb.POSITION_CONTROL,
             targetPositions=self._target.tolist(), targetVelocities=vel.tolist(),

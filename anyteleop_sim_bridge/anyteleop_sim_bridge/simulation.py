@@ -218,9 +218,11 @@ class Simulation:
         # pybullet's position motor ends the step near target + target_velocity * dt: sample the
         # command at the step's start so the robot is at the command's t_next position after it
         for r in self.robots.values():
-            r.apply(self.time)
+            r.apply(self.time, self.dt)
         self.task.pre_step()
         pb.stepSimulation(physicsClientId=self.client)
+        for r in self.robots.values():
+            r.enforce_limits()
         self.time = t_next
         self.steps += 1
 

@@ -1,4 +1,4 @@
-"""Real-bridge logic: config errors, joint maps, conversion, clamping, watchdog (pure)."""
+"""Real-bridge logic: config errors, joint maps, conversion, clamping, limiting, braking, watchdog (pure)."""
 import copy
 import math
 
@@ -9,8 +9,8 @@ from anyteleop_core.config import ConfigError
 from anyteleop_core.paths import list_configs
 
 from anyteleop_sim_bridge.commands import Rejection, TrajectoryPoint
-from anyteleop_sim_bridge.real_bridge import (CommandForwarder, DriverState, RealConfigError, Watchdog,
-                                              load_real_config, parse_real_config)
+from anyteleop_sim_bridge.real_bridge import (CommandForwarder, CommandLimiter, DriverState, RealConfigError,
+                                              Watchdog, load_real_config, parse_real_config)
 
 ARM = ['shoulder_pan_joint', 'shoulder_lift_joint', 'elbow_joint', 'wrist_1_joint', 'wrist_2_joint', 'wrist_3_joint']
 HAND = [f'joint_{k}.0' for k in range(16)]
@@ -40,6 +40,19 @@ def _state(cfg, value=0.0):
     s = DriverState(cfg)
     names = [j.driver for c in cfg.controllers for j in c.joints]
     assert s.update(names, [value] * len(names), [], now=0.0) is None
+    return s
+
+
+def _state_at(cfg, q_project):
+    """Driver joint states at project positions (one value per cfg.joint_names entry)."""
+    s = DriverState(cfg)
+    idx = {n: i for i, n in enumerate(cfg.joint_names)}
+    names, pos = [], []
+    for c in cfg.controllers:
+        for j in c.joints:
+            names.append(j.driver)
+            pos.append(j.scale * float(q_project[idx[j.project]]) + j.offset)
+    assert s.update(names, pos, [], now=0.0) is None
     return s
 
 
@@ -114,7 +127,9 @@ def test_commands_are_reordered_converted_and_clamped(cfg):
     names = ARM + HAND
     q = np.linspace(-0.5, 0.5, len(names))
     q[2] = 2.5                                      # elbow past the tightened limit 1.0
-    out = fwd.convert(names, [TrajectoryPoint(0.01, q.tolist(), [0.1] * len(names))], _state(cfg))
+    at = np.array([q[names.index(n)] for n in cfg.joint_names])
+    at[cfg.joint_names.index('elbow_joint')] = 1.0  # the robot stands at the command (no limiter step)
+    out = fwd.convert(names, [TrajectoryPoint(0.01, q.tolist(), [0.1] * len(names))], _state_at(cfg, at))
     assert not isinstance(out, Rejection)
     arm, hand = out
     assert arm.controller.driver_names == [f'ur_{n}' for n in reversed(ARM)]
@@ -130,10 +145,11 @@ def test_commands_are_reordered_converted_and_clamped(cfg):
 
 def test_a_hand_only_command_holds_the_arm_at_its_measured_position(cfg):
     fwd = CommandForwarder(cfg)
-    out = fwd.convert(HAND, [TrajectoryPoint(0.0, [0.4] * 16)], _state(cfg, 0.3))
+    at = np.array([0.3 if n in ARM else 0.4 for n in cfg.joint_names])
+    out = fwd.convert(HAND, [TrajectoryPoint(0.0, [0.401] * 16)], _state_at(cfg, at))   # a step from rest
     arm, hand = out
     assert np.allclose(arm.positions, 0.3)
-    assert np.allclose(hand.positions[0, 2:], 0.4)
+    assert np.allclose(hand.positions[0, 2:], 0.401)
 
 
 def test_bad_commands_are_rejected(cfg):
@@ -178,3 +194,98 @@ def test_watchdog_reasons(cfg):
     assert 'commands stale' in wd.reason_to_hold(1.3, st)
     wd.command_received(1.6)
     assert 'driver joint states stale' in wd.reason_to_hold(1.7, st)
+
+
+def _check_steps(lim: CommandLimiter, Q: np.ndarray, tol: float = 1e-9) -> float:
+    """Every step of a sent position sequence within the limits; returns the largest step / allowed step."""
+    assert np.all(np.isfinite(Q))
+    assert np.all(Q >= lim.lower - tol) and np.all(Q <= lim.upper + tol), 'position limit'
+    S = np.diff(Q, axis=0)
+    assert np.all(np.abs(S) <= lim.ds * (1 + 1e-9) + tol), 'velocity: step over v_max T'
+    assert np.all(np.abs(np.diff(S, axis=0)) <= lim.dv * (1 + 1e-6) + tol), 'acceleration: step change over a_max T^2'
+    return float(np.max(np.abs(S) / lim.ds))
+
+
+def test_hostile_commands_are_forwarded_within_position_velocity_and_acceleration_limits(cfg):
+    """Jumps, out-of-limit positions, NaN, bursts of far targets, a long gap (the watchdog brakes) and
+    then a far command: every position sent is within the limits and every step (and step change)
+    relative to the previous one sent within v_max T (a_max T^2). The limits are the robot config's
+    motion.limits; smooth commands inside them pass unchanged."""
+    assert cfg.period == pytest.approx(1 / 120) and np.all(cfg.v_max > 0) and np.all(cfg.a_max > 0)
+    fwd = CommandForwarder(cfg)
+    lim = fwd.limiter
+    rng = np.random.default_rng(3)
+    names = ARM + HAND
+    order = [cfg.joint_names.index(n) for n in names]
+    st = _state(cfg)
+    sent = []
+
+    def send(q):
+        out = fwd.convert(names, [TrajectoryPoint(1 / 120, list(q))], st)
+        if not isinstance(out, Rejection):
+            sent.append(lim.q.copy())
+        return out
+    mid = np.clip(np.zeros(len(names)), cfg.lower[order], cfg.upper[order])
+    for _ in range(200):                                            # random jumps every command
+        send(mid + rng.normal(0, 1.0, len(names)))
+    for _ in range(50):                                             # far outside every limit
+        send(np.where(rng.random(len(names)) < 0.5, 10.0, -10.0))
+    assert send([math.nan] * len(names)).reason == 'non_finite'     # NaN: rejected, nothing sent
+    for k in range(60):                                             # a burst alternating between extremes
+        send(np.full(len(names), 3.0 if k % 2 else -3.0))
+    while fwd.brake() is not None:                                  # commands stop: brake to rest
+        sent.append(lim.q.copy())
+    assert lim.at_rest
+    for _ in range(300):                                            # then one far target, held
+        send(mid + 0.8)
+    Q = np.array(sent)
+    ratio = _check_steps(lim, Q)
+    assert 0.9 < ratio <= 1.0 + 1e-9                                # the limiter ran at its bound
+    # the far target is approached without overshoot and reached
+    goal = np.zeros(len(names))
+    goal[order] = mid + 0.8
+    goal = np.clip(goal, cfg.lower, cfg.upper)
+    assert np.allclose(Q[-1], goal, atol=1e-9)
+    # a smooth command within the limits passes unchanged
+    fwd2 = CommandForwarder(cfg)
+    centre = (cfg.lower + cfg.upper) / 2
+    t = np.arange(240) / 120
+    smooth = [centre[order] + 0.3 * np.sin(1.5 * tk) * (1 - np.cos(np.minimum(tk, 1) * np.pi)) / 2 for tk in t]
+    for q in smooth:
+        fwd2.convert(names, [TrajectoryPoint(1 / 120, list(q))], _state_at(cfg, centre))
+    assert fwd2.limiter.limited_total == 0
+
+
+def test_limiter_stops_before_a_position_limit():
+    lim = CommandLimiter([-1.0], [1.0], [2.0], [10.0], 0.01)
+    lim.reset(np.array([0.0]))
+    Q = [lim.q.copy()]
+    for _ in range(200):
+        Q.append(lim.limit(np.array([5.0])))                         # pushes past the upper limit
+    Q = np.array(Q)
+    _check_steps(lim, Q)
+    assert Q[-1, 0] == pytest.approx(1.0) and lim.at_rest or abs(lim.step[0]) <= lim.dv[0]
+
+
+def test_watchdog_resumes_only_after_resume_after_of_fresh_commands(cfg):
+    """Hysteresis: holding starts after command_timeout; a stalling stream (commands 0.25 s apart)
+    never resumes; a steady one resumes after resume_after."""
+    st = DriverState(cfg)
+    names = [j.driver for c in cfg.controllers for j in c.joints]
+    wd = Watchdog(0.2, 0.5, resume_after=0.1)
+    t = 0.0
+    for _ in range(40):                                             # stalls: one command every 0.25 s
+        t += 0.25
+        st.update(names, [0.0] * len(names), [], t)
+        wd.command_received(t)
+        assert wd.reason_to_hold(t, st) is not None
+    for _ in range(9):                                              # steady at 100 Hz for 0.09 s: not yet
+        t += 0.01
+        st.update(names, [0.0] * len(names), [], t)
+        wd.command_received(t)
+        assert 'resuming' in wd.reason_to_hold(t, st)
+    t += 0.02
+    wd.command_received(t)
+    st.update(names, [0.0] * len(names), [], t)
+    assert wd.reason_to_hold(t, st) is None and wd.holds == 0       # resumed; it never forwarded before
+    assert 'commands stale' in wd.reason_to_hold(t + 0.25, st) and wd.holds == 1

@@ -113,8 +113,9 @@ def test_real_bridge_against_a_fake_ros2_control_driver():
         sent = _stream(probe, pub, 2.0)
         assert probe.last('/robot0/hold').data is False              # forwarding while commands flow
         # every command is forwarded once (the bridge's own count; under heavy load a KEEP_LAST(10)
-        # reader may miss samples, so the probe's counts are only checked loosely)
-        wait_for(lambda: forwarded() - f0 >= 0.95 * len(sent), 5, 'forwarded commands', bridge)
+        # reader may miss samples, so the probe's counts are only checked loosely), except those of the
+        # first resume_after (0.1 s) after the hold of the pause before: the bridge resumes only then
+        wait_for(lambda: forwarded() - f0 >= 0.95 * len(sent) - 0.1 * 100, 5, 'forwarded commands', bridge)
         assert forwarded() - f0 <= len(sent)
         arm_msgs = probe.get(ARM_TOPIC)[n_arm0:]
         hand_msgs = probe.get(HAND_TOPIC)[n_hand0:]
@@ -150,10 +151,11 @@ def test_real_bridge_against_a_fake_ros2_control_driver():
         assert q['joint_0.0'] == pytest.approx(sent[-1][6], abs=0.02)
         assert q['joint_1.0'] == pytest.approx(sent[-1][7], abs=0.02)
 
-        # 4. watchdog: commands stop -> hold, the trajectory controller gets one empty trajectory
-        n_hand = probe.count(HAND_TOPIC)
+        # 4. watchdog: commands stop -> hold, braking commands to rest, then the trajectory controller
+        # gets one empty trajectory
         wait_for(lambda: probe.last('/robot0/hold').data is True, 0.3 + 2.0, 'hold after stale commands', bridge)
         wait_for(lambda: len(probe.last(ARM_TOPIC).points) == 0, 2, 'an empty (stop) trajectory', bridge)
+        n_hand = probe.count(HAND_TOPIC)
         time.sleep(0.3)
         assert probe.count(HAND_TOPIC) == n_hand                 # nothing more is sent
         # resuming far from the measured state is refused (max_deviation 0.5 rad)

@@ -234,3 +234,25 @@ def test_door_is_latched_until_the_lever_turns():
         assert task.angles()[0] < 1e-3 and task.latched
     finally:
         sim.close()
+
+
+def test_commands_far_outside_the_limits_never_take_a_joint_past_them():
+    """Every joint commanded to +-10 rad (clamped to its limits) with huge velocities, alternating: the
+    measured joint states stay within the URDF limits (finger contacts used to push hand joints up to
+    0.41 rad past them, e.g. joint_12.0 above its 1.396 upper limit)."""
+    sim = _single('ur5_allegro')
+    try:
+        r = sim.robots['r']
+        rng = np.random.default_rng(0)
+        worst = 0.0
+        for _ in range(300):
+            q = np.where(rng.random(len(r.joint_names)) < 0.5, 10.0, -10.0)
+            res = sim.command('r', r.joint_names, [TrajectoryPoint(1 / 120, q.tolist(), (50 * q).tolist())])
+            assert isinstance(res, JointCommand) and res.clamped == len(q)
+            sim.step(2)
+            qm, _, _ = r.state()
+            worst = max(worst, float(np.max(np.maximum(qm - r.upper, r.lower - qm))))
+        assert worst <= 1e-9, worst
+        assert r.limit_resets > 0                       # the contacts did push joints against the limits
+    finally:
+        sim.close()

@@ -8,7 +8,7 @@
     max_wait_s: 0.1                  # wait for a missing camera at most this long after a frame's first detection
     camera_timeout_s: 1.0            # silent camera dropped from pairing/selection; back with its next detection
     max_stamp_age_s: 1.0             # reject detections captured longer ago
-    max_stamp_future_s: 0.2          # reject detections stamped in the future
+    max_stamp_future_s: 0.05         # reject detections stamped in the future
     calibration_file: ""             # e.g. calibration/operator0.yaml ("" = do not save/load)
     load_calibration: false
     save_calibration: true

@@ -8,4 +8,4 @@
   ros__parameters:
     config: ur5_allegro         # config/real/<name>.yaml or a path
     robot: ""                   # overrides the config's robot (config/robots/<name>.yaml)
-    watchdog_rate: 50.0         # Hz of the stale-command / stale-state check
+    watchdog_rate: 120.0        # Hz of the stale-command / stale-state check and of the braking commands
