@@ -28,8 +28,9 @@ estimated from that set's RGB-D frames (``wrist_pose.HandSizeEstimator``).
 the still hand (RGB-D, filtered; ``_raw``: unfiltered); ``lag_frames``: the
 time shift that best aligns the filtered wrist position with the truth minus
 that of the unfiltered one (in motion, RGB-D). ``palm_length_mm``: estimated
-vs true. Not measured here (multi-camera): ``calibration_error_deg``,
-``fused_vs_best_single_mm``, ``reacquisitions_per_min``.
+vs true. ``detector_reacquisitions_per_min``: one camera's detector in the
+continuous 30 fps runs. Not measured here (multi-camera):
+``calibration_error_deg``, ``fused_vs_best_single_mm``, ``reacquisitions_per_min``.
 """
 from __future__ import annotations
 
@@ -49,7 +50,8 @@ import benchlib  # noqa: E402
 
 from anyteleop_core import hand as H  # noqa: E402
 from anyteleop_core.transforms import rotation_angle_deg, so3_log  # noqa: E402
-from anyteleop_detection.detector import POSE_SOURCE_RGBD, DetectorConfig, HandDetector  # noqa: E402
+from anyteleop_detection.detector import (POSE_SOURCE_RGBD, STATE_REACQUIRED, DetectorConfig,  # noqa: E402
+                                          HandDetector)
 from anyteleop_detection.mediapipe_hands import MediaPipeHands, RawHand  # noqa: E402
 from anyteleop_detection.synthetic import cache as synth_cache  # noqa: E402
 from anyteleop_detection.synthetic.camera import Intrinsics, VirtualCamera, look_at  # noqa: E402
@@ -164,7 +166,7 @@ def replay(data: dict, spec: dict, use_depth: bool, palm_length_m: float = 0.0, 
     size = (spec['intrinsics'].width, spec['intrinsics'].height)
     n = len(data['t'])
     res = {'T': np.full((n, 4, 4), np.nan), 'rgbd': np.zeros(n, bool), 'kw': np.full((n, 21, 3), np.nan),
-           'points_camera': [None] * n}
+           'points_camera': [None] * n, 'reacquired': np.zeros(n, bool)}
     for i in range(n):
         raw = []
         if data['found'][i]:
@@ -175,6 +177,7 @@ def replay(data: dict, spec: dict, use_depth: bool, palm_length_m: float = 0.0, 
             dm = data['depth_mm'][i]
             depth = np.where(dm > 0, dm.astype(np.float32) / 1000.0, np.nan).astype(np.float32)
         r = det.assemble(raw, float(data['t'][i]), size, intr, depth)[0]
+        res['reacquired'][i] = r.state == STATE_REACQUIRED
         if r.detected and r.wrist_pose is not None:
             res['T'][i] = r.wrist_pose
             res['rgbd'][i] = r.pose_source == POSE_SOURCE_RGBD
@@ -290,6 +293,13 @@ def measure_set(name: str, fps: float, distances=DISTANCES) -> dict:
     lag_f = [shift_frames(filt_move['T'][a:b, :3, 3], truth[a:b]) for a, b in seg_bounds]
     out['lag_frames_raw'] = round(float(np.mean(lag_raw)), 2)
     out['lag_frames'] = round(float(np.mean(lag_f)) - out['lag_frames_raw'], 2)
+    # one camera's detector (not fusion): re-acquisitions within the continuous stretches of the 30 fps runs
+    reacq = 0
+    for r, d in ((filt_still, still), (filt_move, moving)):
+        continuous = np.diff(d['t'], prepend=-1.0) < 0.05
+        reacq += int(np.sum(r['reacquired'] & continuous))
+    minutes = (len(still['t']) + len(moving['t'])) / 30.0 / 60.0
+    out['detector_reacquisitions_per_min'] = round(reacq / minutes, 2)
     pm, _ = errors(filt_move, moving)
     pr, _ = errors(raw_move, moving)
     out['moving_position_mm'] = {'raw': dist(pr), 'filtered': dist(pm)}
@@ -308,7 +318,8 @@ def print_table(name: str, r: dict) -> None:
                 for c in cells))
     print(f'jitter at rest: {r["jitter_mm"]} mm / {r["jitter_deg"]} deg (unfiltered {r["jitter_mm_raw"]} mm / '
           f'{r["jitter_deg_raw"]} deg); lag in motion {r["lag_frames"]} frames (unfiltered vs truth '
-          f'{r["lag_frames_raw"]}); detected {r["detected"]}')
+          f'{r["lag_frames_raw"]}); detected {r["detected"]}; re-acquisitions (one camera) '
+          f'{r["detector_reacquisitions_per_min"]} / min')
 
 
 def main(argv=None) -> int:
