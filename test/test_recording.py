@@ -1,6 +1,7 @@
 """Recording demos: two real node processes started by the launcher exchange JointState and the
 custom HandDetection over DDS; the recorder's rosbag2 is read back by independent readers
 (rosbags' AnyReader and mcap + mcap-ros2-support) and holds exactly what was published."""
+import contextlib
 import os
 import signal
 import subprocess
@@ -56,6 +57,18 @@ def read_with_mcap(path: Path) -> dict[str, list]:
     return out
 
 
+@contextlib.contextmanager
+def recorder_and_publisher(bag: Path, storage: str = 'mcap'):
+    """A recorder of both sequences and a sequence publisher that waits for it and one probe."""
+    with NodeProcess('anyteleop_bringup', 'recorder', ros_args=[
+            '-p', f'output:={bag}', '-p', f'storage:={storage}',
+            '-p', 'topics:=[/joint_states,/cam0/hand_detection]']) as rec, \
+         NodeProcess('anyteleop_bringup', 'sequence_publisher', ros_args=[
+            '-p', 'joint_states_count:=100000', '-p', 'detections_count:=100000',
+            '-p', 'wait_for_subscribers:=2']) as pub:
+        yield rec, pub
+
+
 def launch(graph: Path) -> int:
     proc = process.spawn([sys.executable, '-m', 'anyteleop_bringup.cli', 'launch', str(graph), '--duration', '60'],
                          env=dict(os.environ, PYTHONUNBUFFERED='1'))
@@ -104,11 +117,7 @@ def test_sigterm_mid_stream_keeps_everything_published_before_the_stop(tmp_path)
     probe.node.create_subscription(HandDetection, '/cam0/hand_detection', on_raw, 1000, raw=True)
     probe.subscribe('/joint_states', JointState)
     try:
-        with NodeProcess('anyteleop_bringup', 'recorder', ros_args=[
-                '-p', f'output:={bag}', '-p', 'topics:=[/joint_states,/cam0/hand_detection]']) as rec, \
-             NodeProcess('anyteleop_bringup', 'sequence_publisher', ros_args=[
-                '-p', 'joint_states_count:=100000', '-p', 'detections_count:=100000',
-                '-p', 'wait_for_subscribers:=2']) as pub:
+        with recorder_and_publisher(bag) as (rec, pub):
             wait_for(lambda: probe.count('/joint_states') >= 150, 30, 'publishing', rec, pub)
             rec.signal(signal.SIGTERM)
             seen_js = probe.count('/joint_states')
@@ -148,12 +157,7 @@ def test_sigkill_of_the_recorder_loses_at_most_the_last_flush_and_recover_makes_
     probe.subscribe('/joint_states', JointState)
     probe.subscribe('/cam0/hand_detection', HandDetection)
     try:
-        with NodeProcess('anyteleop_bringup', 'recorder', ros_args=[
-                '-p', f'output:={bag}', '-p', f'storage:={storage}',
-                '-p', 'topics:=[/joint_states,/cam0/hand_detection]']) as rec, \
-             NodeProcess('anyteleop_bringup', 'sequence_publisher', ros_args=[
-                '-p', 'joint_states_count:=100000', '-p', 'detections_count:=100000',
-                '-p', 'wait_for_subscribers:=2']) as pub:
+        with recorder_and_publisher(bag, storage) as (rec, pub):
             wait_for(lambda: probe.count('/joint_states') >= 250, 30, 'publishing', rec, pub)
             rec.signal(signal.SIGKILL)
             seen_js = probe.count('/joint_states')
