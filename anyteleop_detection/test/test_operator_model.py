@@ -146,7 +146,8 @@ def test_a_dropped_can_is_grasped_again():
     assert dropped and op.plan.regrasps == 1 and cmd.goal.done
 
 
-@pytest.mark.parametrize('kw', [{'reaction_range_s': (0.3, 0.1)}, {'max_speed_m_s': 0.0}, {'gain': -1.0}])
+@pytest.mark.parametrize('kw', [{'reaction_range_s': (0.3, 0.1)}, {'max_speed_m_s': 0.0}, {'gain': -1.0},
+                                {'reach_min': (0, 0, 0)}])
 def test_bad_limits(kw):
     with pytest.raises(ValueError):
         HumanLimits(**kw)
@@ -156,3 +157,30 @@ def test_non_positive_dt_is_an_error():
     op = OperatorModel(RelocatePlan('can', 0.03), WristMapper(WristMappingConfig()), T_OP0)
     with pytest.raises(ValueError, match='dt'):
         op.step(0.0, None, 0.0)
+
+
+def test_the_hand_stays_in_its_reach_box_and_holds_still_while_closing():
+    lim = HumanLimits(reach_min=(-0.05, -0.05, 0.45), reach_max=(0.05, 0.05, 0.55))
+    op, world, log = run(limits=lim, seconds=8.0)
+    p = np.array([c.T_op_wrist[:3, 3] for c in log])
+    assert np.all(p >= np.array(lim.reach_min) - 0.005) and np.all(p <= np.array(lim.reach_max) + 0.005)
+    # unconstrained, the same operator leaves that box (the box is what held it)
+    free = np.array([c.T_op_wrist[:3, 3] for c in run(seconds=8.0)[2]])
+    assert np.any(free < np.array(lim.reach_min) - 0.01) or np.any(free > np.array(lim.reach_max) + 0.01)
+    # closing the fingers on the can: the intended wrist does not move (only the tremor shows)
+    _, _, log = run()
+    closing = np.array([c.T_op_wrist[:3, 3] for c in log if c.goal is not None and c.goal.steady])
+    assert len(closing) > 10 and np.ptp(closing, axis=0).max() < 0.006
+
+
+def test_an_untracked_hand_returns_to_the_centre_of_the_view():
+    world = KinematicWorld()
+    op = OperatorModel(RelocatePlan('can', 0.03), WristMapper(WristMappingConfig()), T_OP0, seed=0)
+    for i in range(60):                                        # 2 s of tracked operation
+        op.step(i * DT, world.observe(i * DT), DT)
+    away = np.linalg.norm(op.T[:3, 3] - T_OP0[:3, 3])
+    for i in range(60, 150):                                   # 3 s with the hand shown as lost
+        o = world.observe(i * DT)
+        o.tracked = False
+        op.step(i * DT, o, DT)
+    assert away > 0.05 and np.linalg.norm(op.T[:3, 3] - T_OP0[:3, 3]) < 0.01

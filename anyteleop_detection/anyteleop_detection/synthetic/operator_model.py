@@ -10,10 +10,15 @@ Each control step (:meth:`OperatorModel.step`) the operator
    *measured* there" (``mapping.anchor(T_op, T_measured)``, ``mapping.inverse(goal)``, a
    :class:`anyteleop_retargeting.wrist_mapping.WristMapper` or anything with those two methods), so
    it corrects from what the robot did, not from what was commanded;
-4. moves its hand towards that operator-frame pose at ``gain`` (1/s) of the remaining error, at most
-   ``max_speed_m_s`` (0.6) and ``max_turn_deg_s``, with a small seeded tremor (an Ornstein-Uhlenbeck
-   wobble of ``tremor_m`` / ``tremor_deg``), and blends its fingers towards the phase's posture
-   (a ``hand_model`` preset) at ``finger_speed_rad_s``.
+4. when the system shows its hand as not tracked, brings it back to where it started (the centre of
+   the view; the relative wrist mapping re-anchors when tracking resumes, so the robot does not
+   jump) and waits there; else moves its hand towards that operator-frame pose at ``gain`` (1/s) of
+   the remaining error, at most ``max_speed_m_s`` (0.6) and ``max_turn_deg_s``, with a small seeded
+   tremor (an Ornstein-Uhlenbeck wobble of ``tremor_m`` / ``tremor_deg``), and blends its fingers
+   towards the phase's posture (a ``hand_model`` preset) at ``finger_speed_rad_s``. The hand stays
+   inside the reach box (``reach_min`` / ``reach_max``, operator frame) when one is given. In a
+   phase the plan marks ``steady`` (closing the fingers on an object) the wrist holds still; when
+   the robot hand stalls (``stall_s`` / ``stall_m``) the operator waits instead of pushing on.
 
 The output (:class:`OperatorCommand`) is the operator's wrist pose in the operator frame (the frame
 the wrist mapping reads: the camera's, for one camera) and its 21 joint angles, which the synthetic
@@ -41,8 +46,17 @@ class HumanLimits:
     tremor_deg: float = 0.3
     tremor_tau_s: float = 0.3
     finger_speed_rad_s: float = 3.0
+    #: the robot hand moved less than ``stall_m`` in ``stall_s`` while more than 3 ``stall_m`` from its goal
+    #: (blocked, or not following): the operator holds its hand instead of pushing on
+    stall_s: float = 0.6
+    stall_m: float = 0.005
+    #: where the hand can go in the operator frame (the camera's view): a box, None = anywhere
+    reach_min: tuple | None = None
+    reach_max: tuple | None = None
 
     def __post_init__(self) -> None:
+        if (self.reach_min is None) != (self.reach_max is None):
+            raise ValueError('set both reach_min and reach_max, or neither')
         lo, hi = self.reaction_range_s
         if not 0.0 <= lo <= hi:
             raise ValueError(f'reaction_range_s must be 0 <= low <= high, got {self.reaction_range_s}')
@@ -69,12 +83,15 @@ class OperatorModel:
         lo, hi = self.limits.reaction_range_s
         self.reaction_s = float(self.rng.uniform(lo, hi))
         self.T = np.array(T_op_start, dtype=float)           # the intended hand pose (no tremor)
+        self.T_start = self.T.copy()
         self.angles = hm.preset(posture)
         self.goal: Goal | None = None
         self._seen: deque[Observation] = deque()
         self._tremor = np.zeros(6)
         self.t: float | None = None
         self.path_m = 0.0                                     # operator hand path length
+        self._robot_path: deque[tuple[float, np.ndarray]] = deque()   # (t, measured robot hand position)
+        self.stalls = 0                                       # steps spent waiting on a stalled robot
 
     def _perceive(self, obs: Observation | None) -> Observation | None:
         """The newest observation at least ``reaction_s`` old (older ones are forgotten)."""
@@ -87,6 +104,18 @@ class OperatorModel:
         if self._seen and self._seen[0].t <= self.t - self.reaction_s:
             return self._seen[0]
         return None
+
+    def _stalled(self, seen: Observation) -> bool:
+        """The robot hand stood still (within ``stall_m``) for ``stall_s`` while far from its goal."""
+        lim = self.limits
+        p = seen.hand[:3, 3]
+        if not self._robot_path or self._robot_path[-1][0] < seen.t:
+            self._robot_path.append((seen.t, p.copy()))
+        while len(self._robot_path) > 1 and self._robot_path[1][0] <= seen.t - lim.stall_s:
+            self._robot_path.popleft()
+        t0, p0 = self._robot_path[0]
+        far = float(np.linalg.norm(self.goal.pose[:3, 3] - p)) > 3 * lim.stall_m
+        return seen.t - t0 >= lim.stall_s and far and float(np.linalg.norm(p - p0)) < lim.stall_m
 
     def target(self, seen: Observation, goal: Goal) -> np.ndarray:
         """Operator-frame pose that would put the robot hand at the goal, from where it was seen."""
@@ -101,8 +130,18 @@ class OperatorModel:
         lim = self.limits
         seen = self._perceive(obs)
         if seen is not None:
-            self.goal = self.plan.update(seen)
-            T_goal = self.target(seen, self.goal)
+            if seen.tracked:
+                self.goal = self.plan.update(seen)
+                T_goal = self.target(seen, self.goal)
+                if self.goal.steady:
+                    T_goal = self.T
+                elif self._stalled(seen):
+                    T_goal = self.T
+                    self.stalls += 1
+                if lim.reach_min is not None:
+                    T_goal[:3, 3] = np.clip(T_goal[:3, 3], lim.reach_min, lim.reach_max)
+            else:
+                T_goal = self.T_start
             dp = T_goal[:3, 3] - self.T[:3, 3]
             step = dp * min(lim.gain * dt, 1.0)
             n = float(np.linalg.norm(step))
@@ -115,7 +154,7 @@ class OperatorModel:
                 w *= a_max / a
             self.path_m += float(np.linalg.norm(step))
             self.T = make_transform(so3_exp(w) @ self.T[:3, :3], self.T[:3, 3] + step)
-            want = hm.preset(self.goal.posture)
+            want = hm.preset(self.goal.posture) if self.goal is not None else self.angles
             self.angles = self.angles + np.clip(want - self.angles, -lim.finger_speed_rad_s * dt,
                                                 lim.finger_speed_rad_s * dt)
         # tremor: Ornstein-Uhlenbeck, stationary deviation tremor_m / tremor_deg

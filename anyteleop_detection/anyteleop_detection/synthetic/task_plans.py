@@ -23,6 +23,10 @@ from anyteleop_core.transforms import make_transform, rotation_angle_deg
 POSTURE_OF = {'open': 'open', 'thumb_in': 'pregrasp', 'power': 'power_grasp', 'pinch': 'pinch'}
 #: the phases' operator finger postures (each is a hand_model preset)
 PHASE_POSTURES = ('open', 'pregrasp', 'power_grasp', 'pinch')
+#: the phases in which the operator holds its wrist still: closing the fingers on the object
+STEADY = ('thumb_in', 'close', 'settle')
+#: the phases of a pick whose pose follows the object as it is seen
+PRE_CLOSE = ('high', 'above', 'pregrasp', 'reach', 'thumb_in')
 
 
 @dataclass
@@ -32,6 +36,7 @@ class Observation:
     hand: np.ndarray                                     # 4x4 measured robot hand root pose
     objects: dict[str, np.ndarray] = field(default_factory=dict)   # name -> 4x4 (``target``: the goal)
     success: bool = False                                # the task's success test holds
+    tracked: bool = True                                 # the system shows the operator's hand as tracked
 
 
 @dataclass
@@ -40,6 +45,7 @@ class Goal:
     posture: str              # operator finger posture (hand_model preset)
     phase: str
     done: bool = False        # the plan has nothing left to do (holding)
+    steady: bool = False      # the operator keeps its wrist still (while its fingers close on the object)
 
 
 @dataclass
@@ -53,6 +59,11 @@ class Tolerance:
 class RelocatePlan:
     """Relocate: lateral power grasp of the cylinder ``obj`` from +y, lift, carry its centre to ``target``.
 
+    Phases: ``high`` (``clearance`` above the approach point), then the sim's scripted pick
+    (``above``, ``pregrasp``, ``reach``, ``thumb_in``, ``close``, ``settle``, ``lift``), then ``carry``.
+    ``grasp_posture``: the operator's posture for the robot's power grasp (``power_grasp``; a person
+    who sees the robot's fingers close too little squeezes harder: ``fist``).
+
     The carry aims from the object's observed position (the error between object and target moves the
     hand), so a can that slipped in the hand still arrives. When the object is no longer where the hand
     holds it (more than ``lost_m`` from its grasp point) the hand opens, backs off and grasps again
@@ -60,8 +71,11 @@ class RelocatePlan:
     """
 
     def __init__(self, obj: str, radius: float, tol: Tolerance | None = None, lift: float = 0.12,
-                 lost_m: float = 0.05, approach=(0.0, 1.0, 0.0)) -> None:
+                 lost_m: float = 0.05, approach=(0.0, 1.0, 0.0), clearance: float = 0.10,
+                 grasp_posture: str = 'power_grasp') -> None:
+        self.postures = {**POSTURE_OF, 'power': grasp_posture}
         self.obj, self.radius, self.lift, self.lost_m = obj, float(radius), float(lift), float(lost_m)
+        self.clearance = float(clearance)
         self.tol = tol or Tolerance()
         self.approach = np.asarray(approach, dtype=float)
         self.R = LATERAL
@@ -78,11 +92,25 @@ class RelocatePlan:
         steps = []
         posture = 'open'
         for w in lateral_pick(c, self.radius, self.R, self.approach, lift=self.lift):
-            posture = POSTURE_OF[w.posture] if w.posture else posture
+            posture = self.postures[w.posture] if w.posture else posture
             steps.append((w.name, make_transform(w.rotation, w.position), posture))
-        self._steps = steps + [('carry', steps[-1][1], posture)]
+        # a person first brings the hand over the approach point from above, clear of the object
+        high = make_transform(steps[0][1][:3, :3], steps[0][1][:3, 3] + [0.0, 0.0, self.clearance])
+        self._steps = [('high', high, 'open')] + steps + [('carry', steps[-1][1], posture)]
         self._k = 0
         self._t_phase = obs.t
+
+    def _reaim(self, obs: Observation) -> None:
+        """Before the hand closes, the grasp follows the object where it is seen now (it may have been pushed)."""
+        c = obs.objects[self.obj][:3, 3]
+        fresh = {w.name: make_transform(w.rotation, w.position)
+                 for w in lateral_pick(c, self.radius, self.R, self.approach, lift=self.lift)}
+        fresh['high'] = fresh['above'].copy()
+        fresh['high'][2, 3] += self.clearance
+        for i in range(self._k, len(self._steps)):
+            name, T, posture = self._steps[i]
+            if name in PRE_CLOSE:
+                self._steps[i] = (name, fresh[name], posture)
 
     def _holding(self, obs: Observation) -> bool:
         held = obs.hand[:3, :3] @ grasp_offset(self.radius) + obs.hand[:3, 3]
@@ -95,6 +123,8 @@ class RelocatePlan:
     def update(self, obs: Observation) -> Goal:
         if not self._steps:
             self._pick(obs)
+        if self._steps[self._k][0] in PRE_CLOSE:
+            self._reaim(obs)
         name, T, posture = self._steps[self._k]
         if name in ('lift', 'carry') and not self._holding(obs):
             self.regrasps += 1
@@ -110,13 +140,13 @@ class RelocatePlan:
             self._posture, self._posture_t = posture, obs.t
         settled = obs.t - self._posture_t >= self.tol.posture_s
         timed_out = obs.t - self._t_phase >= self.tol.phase_timeout_s
-        if (settled and self._reached(obs, T)) or timed_out:
+        if (settled and (name in STEADY or self._reached(obs, T))) or timed_out:
             self._k += 1
             self._t_phase = obs.t
             name, T, posture = self._steps[self._k]
             if posture != self._posture:
                 self._posture, self._posture_t = posture, obs.t
-        return Goal(T.copy(), posture, name)
+        return Goal(T.copy(), posture, name, steady=name in STEADY)
 
 
 PLANS = {'relocate': RelocatePlan}
