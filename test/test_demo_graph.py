@@ -56,6 +56,10 @@ def test_demo_runs_and_prints_status_and_summary(demo_run):
     assert f'bag {bag} finalised' in out
     # every node stops cleanly at the end (SIGINT from the launcher): no exception, no error exit
     assert 'during shutdown' not in out and 'Traceback' not in out and 'FATAL' not in out, out[-5000:]
+    # the upstream nodes stop first; the simulator gets time to bring the robot to a stop, the recorder goes last
+    assert 'upstream nodes stopped: giving sim 1 s to bring the robot to a stop' in out
+    assert (out.index('giving sim 1 s') < out.index('[anyteleop] stopping sim')
+            < out.index('[anyteleop] stopping recorder'))
 
 
 def test_bag_holds_every_recorded_topic(demo_run):

@@ -83,7 +83,10 @@ class NodeSpec:
     respawn_delay: float = 1.0
     shutdown_on_exit: bool = False
     nice: int = 0
-    role: str = 'node'
+    role: str = ''                 # '' = by executable (DEFAULT_ROLES), else 'node'
+
+    def __post_init__(self) -> None:
+        self.role = self.role or DEFAULT_ROLES.get((self.package, self.executable), 'node')
 
     @property
     def fqn(self) -> str:
@@ -229,8 +232,8 @@ def _nice(value: Any, where: str, path: Path) -> int:
 
 
 def _role(raw: dict, where: str, path: Path) -> str:
-    role = raw.get('role', DEFAULT_ROLES.get((raw['package'], raw['executable']), 'node'))
-    if role not in ROLES:
+    role = raw.get('role', '')
+    if role and role not in ROLES:
         raise GraphError(f'{path}: {where}.role: expected one of {", ".join(ROLES)}, got {role!r}')
     return role
 

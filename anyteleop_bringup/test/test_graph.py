@@ -5,7 +5,7 @@ import pytest
 import yaml
 
 from anyteleop_core import executables
-from anyteleop_bringup.graph import GraphError, load_graph
+from anyteleop_bringup.graph import GraphError, NodeSpec, load_graph
 
 
 def write(tmp_path: Path, data, name='g.yaml') -> Path:
@@ -140,3 +140,4 @@ def test_roles_default_by_executable_and_a_graph_can_set_them(tmp_path):
         {'name': 'real', 'package': 'anyteleop_sim_bridge', 'executable': 'real_bridge'},
         dict(NODE, name='driver', role='bridge')]}), executable_check=executables.resolve)
     assert [n.role for n in g.nodes] == ['node', 'recorder', 'bridge', 'bridge', 'bridge']
+    assert NodeSpec(name='r', package='anyteleop_bringup', executable='recorder').role == 'recorder'
