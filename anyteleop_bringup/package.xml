@@ -16,6 +16,9 @@
   <exec_depend>anyteleop_ros</exec_depend>
   <exec_depend>anyteleop_retargeting</exec_depend>
   <exec_depend>anyteleop_motion</exec_depend>
+  <exec_depend>anyteleop_detection</exec_depend>
+  <exec_depend>anyteleop_fusion</exec_depend>
+  <exec_depend>anyteleop_sim_bridge</exec_depend>
   <exec_depend>anyteleop_msgs</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>launch</exec_depend>
