@@ -1,4 +1,5 @@
-"""Time sanity of input stamps, shared by every node that orders or ages messages (pure Python, no rclpy).
+"""Time sanity of input stamps, shared by every node that orders or ages messages, and real-time
+scheduling of a node's thread (pure Python, no rclpy).
 
 One rule everywhere: a stamp more than ``FUTURE_TOLERANCE_S`` ahead of the
 receiving node's clock is rejected (diagnostics ``rejected.stamp_in_future``,
@@ -16,6 +17,7 @@ clocks synchronised, not a larger tolerance.
 from __future__ import annotations
 
 import math
+import os
 
 FUTURE_TOLERANCE_S = 0.05        # s a stamp may be ahead of the receiver's clock
 STAMP_IN_FUTURE = 'stamp_in_future'
@@ -69,3 +71,13 @@ class StampOrder:
 
     def forget(self) -> None:
         self.last = None
+
+
+def set_realtime(priority: int) -> str | None:
+    """SCHED_FIFO ``priority`` for the calling thread (threads it starts later inherit it); None when
+    granted, else why not (no CAP_SYS_NICE, no such policy): the caller warns and runs on."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (PermissionError, OSError, AttributeError) as e:
+        return str(e)
+    return None

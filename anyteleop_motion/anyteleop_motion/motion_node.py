@@ -28,7 +28,6 @@ against the last accepted stamp (``out_of_order``).
 from __future__ import annotations
 
 import math
-import os
 import sys
 import threading
 import time
@@ -46,7 +45,7 @@ from anyteleop_ros.node_common import (AnyteleopNode, QOS_LATCHED, QOS_STREAM, D
 from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_core.robots import is_robot_frame
 from anyteleop_core.stats import RollingStats
-from anyteleop_core.timing import stamp_in_future
+from anyteleop_core.timing import set_realtime, stamp_in_future
 
 from anyteleop_motion.generator import DEVIATION, STALE_STATE, MotionGenerator
 from anyteleop_motion.targets import TargetRejected
@@ -141,11 +140,11 @@ class MotionNode(AnyteleopNode):
         self._thread.start()
 
     def _set_fifo(self, priority: int, what: str) -> None:
-        try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))   # the calling thread
+        error = set_realtime(priority)                      # the calling thread
+        if error is None:
             self.get_logger().info(f'{what} runs with SCHED_FIFO priority {priority}')
-        except (PermissionError, OSError) as e:
-            self.get_logger().warning(f'realtime_priority {priority} not granted for the {what} ({e}); '
+        else:
+            self.get_logger().warning(f'realtime_priority {priority} not granted for the {what} ({error}); '
                                       f'running with the default scheduler')
 
     # ------------------------------------------------------------------ inputs

@@ -34,6 +34,7 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from anyteleop_core.parameters import Param, ParameterTable
+from anyteleop_core.timing import set_realtime
 from anyteleop_ros.node_common import AnyteleopNode, QOS_STREAM, DiagnosticsReporter, run_node
 
 from anyteleop_sim_bridge.commands import points_from_msg
@@ -49,6 +50,8 @@ PARAMETERS = ParameterTable('fake_ros2_control', [
     Param('initial_positions', [0.0], 'one per `joint_order` entry, or [0.0] for zeros'),
     Param('start_delay_s', 0.0, 'publish joint states only after this long', minimum=0.0),
     Param('joint_states_topic', '/joint_states', 'where it publishes its joint states'),
+    Param('realtime_priority', 0, '> 0: SCHED_FIFO priority of its executor thread (a real driver runs real-time); '
+          '0 = normal scheduling', minimum=0, maximum=99),
 ])
 
 
@@ -57,6 +60,8 @@ class FakeControllerNode(AnyteleopNode):
         super().__init__('fake_ros2_control')
         p = self.declare_table(PARAMETERS)
         config, rate, topic = p['config'], p['rate'], p['joint_states_topic']
+        if p['realtime_priority'] > 0 and (error := set_realtime(p['realtime_priority'])) is not None:
+            self.get_logger().warning(f'realtime_priority not granted ({error})')
         order = [s for s in p['joint_order'] if s]
         initial = p['initial_positions']
         self.start_delay = p['start_delay_s']

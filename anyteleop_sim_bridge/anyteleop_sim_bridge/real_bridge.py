@@ -9,7 +9,7 @@ driver's controllers::
     command_timeout: 0.2                 # s without a fresh command -> brake to a stop, hold
     state_timeout: 0.5                   # s without driver joint states -> brake to a stop, hold
     resume_after: 0.1                    # s of commands without a gap > command_timeout / 2 -> forward again
-    max_deviation: 0.35                  # rad/m: a command this far from the measured state is refused (0: off)
+    max_deviation: 0.35                  # rad/m: resuming, a command this far from the measured state is refused
     controllers:
       - name: xarm7_traj_controller
         type: joint_trajectory           # -> /<name>/joint_trajectory (trajectory_msgs/JointTrajectory)
@@ -411,15 +411,18 @@ class CommandForwarder:
         return parsed if isinstance(parsed, Rejection) else self.forward(parsed, state)
 
     def check(self, names: Sequence[str], points: Sequence[TrajectoryPoint],
-              state: DriverState) -> JointCommand | Rejection:
-        """Validate a command (names, lengths, NaN, limits clamped, ``max_deviation``); changes nothing."""
+              state: DriverState, resuming: bool = True) -> JointCommand | Rejection:
+        """Validate a command (names, lengths, NaN, limits clamped); changes nothing. ``resuming`` (the
+        bridge holds): also refuse it farther than ``max_deviation`` from the measured state. While
+        forwarding the limiter keeps every step bounded, and refusing a command there would only turn a
+        robot lagging under load into a hold."""
         parsed = self.validator.parse(names, points)
         if isinstance(parsed, Rejection):
             return parsed
         assert isinstance(parsed, JointCommand)
         cmd_names = [self.cfg.joint_names[i] for i in parsed.indices]
         col = {n: k for k, n in enumerate(cmd_names)}
-        if self.cfg.max_deviation > 0:
+        if resuming and self.cfg.max_deviation > 0:
             measured = dict(zip(*self.project_state(state)[:2]))
             for n, k in col.items():
                 if n in measured:

@@ -15,8 +15,8 @@ In the robot's namespace (``/<robot>``):
   ``resume_after`` s of fresh commands since). The bridge then brakes the robot
   to rest along its limits and holds; a motion node holds its output at the
   measured joint state and keeps publishing, and forwarding resumes once its
-  commands have been fresh for ``resume_after`` s (each refused while farther
-  than ``max_deviation`` from the measured state).
+  commands have been fresh for ``resume_after`` s (while holding, a command
+  farther than ``max_deviation`` from the measured state is refused).
 
 Every command is validated (names, lengths, NaN: rejected and counted),
 clamped to the limits (counted ``clamped_total``) and refused until the driver's
@@ -45,7 +45,7 @@ from std_msgs.msg import Bool, Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from anyteleop_core.parameters import Param, ParameterTable
-from anyteleop_core.timing import stamp_in_future
+from anyteleop_core.timing import set_realtime, stamp_in_future
 from anyteleop_ros.node_common import (AnyteleopNode, QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, run_node,
                                            stamp_to_sec)
 
@@ -53,9 +53,9 @@ from anyteleop_sim_bridge.commands import Rejection, points_from_msg
 from anyteleop_sim_bridge.real_bridge import CommandForwarder, DriverState, Watchdog, load_real_config
 
 
-#: the controllers' commands: reliable, and a history deep enough that a reader lagging under load by
-#: 0.8 s of 120 Hz commands loses none (a lost command would be a double step at the robot)
-QOS_COMMANDS = QoSProfile(depth=100, reliability=QOS_STREAM.reliability, durability=QOS_STREAM.durability,
+#: the controllers' commands: reliable, and a history deep enough that a reader stalled (load, a paused
+#: driver) for several seconds of 120 Hz commands loses none (a lost command would be a double step)
+QOS_COMMANDS = QoSProfile(depth=1000, reliability=QOS_STREAM.reliability, durability=QOS_STREAM.durability,
                           history=QOS_STREAM.history)
 
 
@@ -70,6 +70,8 @@ PARAMETERS = ParameterTable('real_bridge', [
     Param('robot', '', 'overrides the config\'s robot (config/robots/<name>.yaml); "" = the config\'s'),
     Param('watchdog_rate', 120.0, 'Hz of the stale-command / stale-state check and of the braking commands',
           positive=True),
+    Param('realtime_priority', 20, '> 0: SCHED_FIFO priority of the executor thread (commands, watchdog, '
+          'braking); needs CAP_SYS_NICE, else a warning; 0 = normal scheduling', minimum=0, maximum=99),
 ])
 
 
@@ -79,6 +81,11 @@ class RealBridgeNode(AnyteleopNode):
         p = self.declare_table(PARAMETERS)
         config, robot, watchdog_rate = p['config'], p['robot'], p['watchdog_rate']
         self.cfg = load_real_config(config, robot_override=robot or None)
+        if p['realtime_priority'] > 0:
+            error = set_realtime(p['realtime_priority'])
+            if error is not None:
+                self.get_logger().warning(f'realtime_priority {p["realtime_priority"]} not granted ({error}); '
+                                          f'running with the default scheduler')
         self.state = DriverState(self.cfg)
         self.forwarder = CommandForwarder(self.cfg)
         self.watchdog = Watchdog(self.cfg.command_timeout, self.cfg.state_timeout, self.cfg.resume_after)
@@ -139,7 +146,8 @@ class RealBridgeNode(AnyteleopNode):
         if self.state.age(now) > self.cfg.state_timeout:
             self.diag.reject('stale_driver_state', f'driver joint states {self.state.age(now):.2f} s old')
             return
-        parsed = self.forwarder.check(list(msg.joint_names), points_from_msg(msg), self.state)
+        parsed = self.forwarder.check(list(msg.joint_names), points_from_msg(msg), self.state,
+                                      resuming=self.watchdog.holding)
         if isinstance(parsed, Rejection):
             self.diag.reject(parsed.reason, parsed.detail)
             return

@@ -122,11 +122,13 @@ def test_real_bridge_against_a_fake_ros2_control_driver():
         print(f'forwarded {forwarded() - f0:.0f} commands for {len(sent)} sent; the probe received '
               f'{len(arm_msgs)} arm / {len(hand_msgs)} hand messages')
         assert len(arm_msgs) >= 0.5 * len(sent) and len(hand_msgs) >= 0.5 * len(sent)
-        # the stream has ended, so the watchdog may already have sent its empty stop trajectory
-        # (checked in part 4): the last forwarded command is the last message with a point
+        # the stream has ended, so the watchdog may already have braked (points with time_from_start =
+        # the command period) and sent its empty stop trajectory (checked in part 4): the last forwarded
+        # command is the last message with the stream's 10 ms point
         if arm_msgs and not arm_msgs[-1].points:
             arm_msgs = arm_msgs[:-1]
         assert all(m.points for m in arm_msgs)                    # one stop message at most, at the end
+        arm_msgs = [m for m in arm_msgs if m.points[0].time_from_start.nanosec == 10_000_000]
         a = arm_msgs[-1]
         assert isinstance(a, JointTrajectory) and len(a.points) == 1
         assert a.joint_names == ['ur_wrist_3_joint', 'ur_wrist_2_joint', 'ur_wrist_1_joint', 'ur_elbow_joint',

@@ -9,3 +9,4 @@
     initial_positions: [0.0]    # one per joint_order entry, or [0.0] for zeros
     start_delay_s: 0.0          # publish joint states only after this long
     joint_states_topic: /joint_states
+    realtime_priority: 0        # > 0: SCHED_FIFO priority (a real driver runs real-time)

@@ -9,3 +9,4 @@
     config: ur5_allegro         # config/real/<name>.yaml or a path
     robot: ""                   # overrides the config's robot (config/robots/<name>.yaml)
     watchdog_rate: 120.0        # Hz of the stale-command / stale-state check and of the braking commands
+    realtime_priority: 20       # SCHED_FIFO priority of the executor thread (0 = normal scheduling)
