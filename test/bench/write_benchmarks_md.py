@@ -167,6 +167,18 @@ ROWS: tuple[Row, ...] = (
         '{:+.1f} / {:+.1f} mm', (('<=', 10.0), ('<=', 10.0))),
     Row('fusion: largest step error at a camera switch, fusion / naive absolute switching', 'bench_fusion.json',
         ('switch_jump_mm_max', 'naive_switch_jump_mm_max'), '{:.1f} / {:.1f} mm', (('<=', 10.0), None)),
+    Row('safety: largest forwarded command step / allowed step at the driver, quiet / 4 busy processes',
+        'bench_safety.json', ('max_step_ratio/quiet', 'max_step_ratio/loaded'), '{:.3f} / {:.3f}',
+        (('<=', 1.0), ('<=', 1.0))),
+    Row('safety: commands over a position, velocity or acceleration limit at the driver, quiet / loaded',
+        'bench_safety.json', ('limit_violations/quiet', 'limit_violations/loaded'), '{} / {}', (('==', 0), ('==', 0))),
+    Row('safety: bridge hold/resume cycles per minute of teleoperation, quiet / loaded', 'bench_safety.json',
+        ('holds_per_minute/quiet', 'holds_per_minute/loaded'), '{:.1f} / {:.1f}'),
+    Row('safety: joint states stop -> motion commands at rest, quiet / loaded', 'bench_safety.json',
+        ('stale_state_stop_ms/quiet', 'stale_state_stop_ms/loaded'), '{:.0f} / {:.0f} ms'),
+    Row('safety: commands at rest after one future-stamped message (0 = not latched), quiet / loaded',
+        'bench_safety.json', ('future_stamp_recovery_s/quiet', 'future_stamp_recovery_s/loaded'),
+        '{:.2f} / {:.2f} s'),
 )
 
 
