@@ -35,8 +35,8 @@ from anyteleop_detection.detector import DetectorConfig, HandDetector, HandResul
 from anyteleop_detection.frame_sync import ColorDepthSync, GapCounter
 from anyteleop_detection.messages import to_msg
 from anyteleop_detection.preview import draw_preview, encode_jpeg
-from anyteleop_detection.ros_convert import (FrameRejected, camera_info_to_intrinsics, check_sizes, image_to_depth,
-                                             image_to_rgb)
+from anyteleop_detection.ros_convert import (MAX_IMAGE_PIXELS, FrameRejected, camera_info_to_intrinsics, check_sizes,
+                                             image_to_depth, image_to_rgb)
 from anyteleop_detection.sources import CaptureLoop, Frame, make_source
 from anyteleop_detection.tracking import STATE_NAMES, TrackerConfig
 
@@ -76,6 +76,8 @@ PARAMETERS = ParameterTable('hand_detector', [
     Param('image_queue_depth', 2, 'images kept while the detector is busy; 1 = always process the newest frame '
           '(lowest latency when the detector is slower than the camera; the teleop graphs use 1)',
           minimum=1, maximum=100),
+    Param('max_image_pixels', MAX_IMAGE_PIXELS, 'subscribed images (colour and depth) with more pixels are rejected '
+          '(`image_too_large`) before their data is read', minimum=1),
     Param('preview_rate', 10.0, 'Hz of the preview (encoded only while someone subscribes); 0 = no preview',
           minimum=0.0),
     Param('preview_max_width', 640, 'preview width at most (px)', positive=True),
@@ -95,6 +97,7 @@ class HandDetectorNode(AnyteleopNode):
         p = self.declare_table(PARAMETERS)
         self.p = p
         self.camera_id = str(p['camera_id'])
+        self.max_pixels = int(p['max_image_pixels'])
         if not self.camera_id:
             raise ValueError('parameter camera_id must not be empty')
         tracker = TrackerConfig(max_image_speed=float(p['max_image_speed']), max_speed_mps=float(p['max_speed_mps']),
@@ -162,7 +165,7 @@ class HandDetectorNode(AnyteleopNode):
         stamp_ns = stamp_to_ns(msg.header.stamp)
         self.hop_ms.add((self.get_clock().now().nanoseconds - stamp_ns) * 1e-6)
         try:
-            rgb = image_to_rgb(msg)
+            rgb = image_to_rgb(msg, self.max_pixels)
             if self._intr is None:
                 raise FrameRejected('no_camera_info', f'no CameraInfo on {self.camera_id}/color/camera_info yet')
             check_sizes(rgb, self._intr, None)
@@ -179,7 +182,7 @@ class HandDetectorNode(AnyteleopNode):
 
     def _on_depth(self, msg: Image) -> None:
         try:
-            raw, enc = image_to_depth(msg)
+            raw, enc = image_to_depth(msg, self.max_pixels)
             depth = depth_to_metres(raw, enc)
         except FrameRejected as e:
             self.diag.reject(e.reason, e.detail)
@@ -345,5 +348,5 @@ class HandDetectorNode(AnyteleopNode):
 
 
 def main(args=None) -> int:
-    image_transport.configure_fastdds()
+    image_transport.configure_fastdds(free_large_samples=True)     # one huge image does not stay allocated
     return run_node(HandDetectorNode, args, executor_factory=make_executor)

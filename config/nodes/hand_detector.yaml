@@ -28,6 +28,7 @@
     reacquire_frames: 1
     image_qos: reliable           # reliable | best_effort (match an external driver's publisher)
     image_queue_depth: 2          # images queued while the detector is busy; 1 = always the newest frame
+    max_image_pixels: 16777216    # 4096 x 4096; larger images are rejected (image_too_large)
     preview_rate: 10.0            # Hz (0 = off); encoded only while someone subscribes
     preview_max_width: 640
     preview_jpeg_quality: 70
