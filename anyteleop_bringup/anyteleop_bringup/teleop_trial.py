@@ -38,7 +38,7 @@ from anyteleop_detection.synthetic.evaluate import detector_intrinsics
 from anyteleop_detection.synthetic.motion import hand_orientation
 from anyteleop_detection.synthetic.operator_model import HumanLimits, OperatorModel
 from anyteleop_detection.synthetic.renderer import HandInstance, Renderer
-from anyteleop_detection.synthetic.task_plans import Observation, RelocatePlan
+from anyteleop_detection.synthetic.task_plans import Observation, RelocatePlan, Tolerance
 from anyteleop_fusion.fusion import Fuser
 from anyteleop_fusion.observation import Observation as CameraObservation
 from anyteleop_motion.generator import MotionGenerator
@@ -69,6 +69,8 @@ class TrialConfig:
                                                                     reach_max=(0.22, 0.2, 0.95)))
     start_xyz: tuple = (0.0, 0.05, 0.33)   # the operator's hand at the start (world of the rig, m)
     grasp_posture: str = 'fist'            # how hard the operator closes for the robot's power grasp
+    press_m: float = 0.0                   # the operator presses the palm this far into the object
+    reach_tolerance_m: float = 0.015       # a phase's pose is reached within this distance
 
 
 @dataclass
@@ -120,7 +122,8 @@ def make_plan(sim: Simulation, cfg: TrialConfig):
     task = sim.task
     if task.name == 'relocate':
         return RelocatePlan(task.object, float(sim.objects[task.object].spec.params.get('radius', 0.03)),
-                            grasp_posture=cfg.grasp_posture)
+                            tol=Tolerance(position_m=cfg.reach_tolerance_m), grasp_posture=cfg.grasp_posture,
+                            press_m=cfg.press_m)
     raise KeyError(f'no operator task plan for task {task.name!r} (have: relocate)')
 
 

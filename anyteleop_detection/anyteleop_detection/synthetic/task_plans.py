@@ -25,8 +25,9 @@ POSTURE_OF = {'open': 'open', 'thumb_in': 'pregrasp', 'power': 'power_grasp', 'p
 PHASE_POSTURES = ('open', 'pregrasp', 'power_grasp', 'pinch')
 #: the phases in which the operator holds its wrist still: closing the fingers on the object
 STEADY = ('thumb_in', 'close', 'settle')
-#: the phases of a pick whose pose follows the object as it is seen
-PRE_CLOSE = ('high', 'above', 'pregrasp', 'reach', 'thumb_in')
+#: the phases of a pick whose pose follows the object as it is seen (not once the hand is at the object:
+#: re-aiming at an object the hand pushes would chase it)
+PRE_CLOSE = ('high', 'above', 'pregrasp')
 
 
 @dataclass
@@ -72,7 +73,8 @@ class RelocatePlan:
 
     def __init__(self, obj: str, radius: float, tol: Tolerance | None = None, lift: float = 0.12,
                  lost_m: float = 0.05, approach=(0.0, 1.0, 0.0), clearance: float = 0.10,
-                 grasp_posture: str = 'power_grasp') -> None:
+                 grasp_posture: str = 'power_grasp', press_m: float = 0.0) -> None:
+        self.press_m = float(press_m)
         self.postures = {**POSTURE_OF, 'power': grasp_posture}
         self.obj, self.radius, self.lift, self.lost_m = obj, float(radius), float(lift), float(lost_m)
         self.clearance = float(clearance)
@@ -93,18 +95,22 @@ class RelocatePlan:
         posture = 'open'
         for w in lateral_pick(c, self.radius, self.R, self.approach, lift=self.lift):
             posture = self.postures[w.posture] if w.posture else posture
-            steps.append((w.name, make_transform(w.rotation, w.position), posture))
+            steps.append((w.name, self._pressed(w), posture))
         # a person first brings the hand over the approach point from above, clear of the object
         high = make_transform(steps[0][1][:3, :3], steps[0][1][:3, 3] + [0.0, 0.0, self.clearance])
         self._steps = [('high', high, 'open')] + steps + [('carry', steps[-1][1], posture)]
         self._k = 0
         self._t_phase = obs.t
 
+    def _pressed(self, w) -> np.ndarray:
+        """A waypoint's pose; from ``reach`` on, ``press_m`` further along the approach (palm against the object)."""
+        p = w.position + (self.press_m * self.approach if w.name not in ('above', 'pregrasp') else 0.0)
+        return make_transform(w.rotation, p)
+
     def _reaim(self, obs: Observation) -> None:
-        """Before the hand closes, the grasp follows the object where it is seen now (it may have been pushed)."""
+        """Until the hand goes in (``PRE_CLOSE``), the grasp follows the object where it is seen now."""
         c = obs.objects[self.obj][:3, 3]
-        fresh = {w.name: make_transform(w.rotation, w.position)
-                 for w in lateral_pick(c, self.radius, self.R, self.approach, lift=self.lift)}
+        fresh = {w.name: self._pressed(w) for w in lateral_pick(c, self.radius, self.R, self.approach, lift=self.lift)}
         fresh['high'] = fresh['above'].copy()
         fresh['high'][2, 3] += self.clearance
         for i in range(self._k, len(self._steps)):
