@@ -101,9 +101,10 @@ if ! stamp_ok msgs "$h"; then
 fi
 
 # --- 4. ament_python packages (editable) -----------------------------------
-PY_PKGS=$(ls -d anyteleop_*/setup.py | xargs -n1 dirname)
+# (none in a tree holding only the dependency inputs: docker/Dockerfile's cached first layer)
+PY_PKGS=$(ls -d anyteleop_*/setup.py 2>/dev/null | xargs -r -n1 dirname) || PY_PKGS=""
 h=$(hash_of $(for p in $PY_PKGS; do echo "$p/setup.py" "$p/setup.cfg" "$p/package.xml"; done))
-if ! stamp_ok pkgs "$h"; then
+if [ -n "$PY_PKGS" ] && ! stamp_ok pkgs "$h"; then
   say "installing packages:" $PY_PKGS
   for p in $PY_PKGS; do
     pipq install --no-deps --no-build-isolation -e "$p"
