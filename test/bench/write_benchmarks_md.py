@@ -179,6 +179,11 @@ ROWS: tuple[Row, ...] = (
     Row('safety: commands at rest after one future-stamped message (0 = not latched), quiet / loaded',
         'bench_safety.json', ('future_stamp_recovery_s/quiet', 'future_stamp_recovery_s/loaded'),
         '{:.2f} / {:.2f} s'),
+    Row('teleop success (synthetic operator in the loop, 1 RGB-D camera, lockstep): relocate, tuned / held-out '
+        'seeds', 'bench_teleop_success.json', ('success_rate_tuned/relocate', 'success_rate_held_out/relocate'),
+        '{:.0%} / {:.0%}', (('>=', 0.9), ('>=', 0.9))),
+    Row('teleop success: wall time of one 25 s relocate trial (median)', 'bench_teleop_success.json',
+        ('trial_wall_s/relocate/median',), '{:.0f} s', (('<=', 60.0),)),
 )
 
 
