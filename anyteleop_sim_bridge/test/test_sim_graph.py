@@ -101,6 +101,10 @@ def test_commands_are_executed_and_bad_ones_counted(relocate):
 
 def test_episode_services_and_reset_restores_the_initial_state(relocate):
     node, probe = relocate
+    # start from the scene's initial state (the module's earlier tests moved the arm, which can nudge the can)
+    assert probe.call_trigger('/scene/reset').success
+    wait_for(lambda: probe.last('/scene/task_state').episode_state == TaskState.EPISODE_IDLE, 5, 'idle')
+    time.sleep(0.5)
     initial_q = np.array(probe.last('/robot0/joint_states').position)
     initial_can = probe.last('/scene/object_poses').poses[0].position
     r = probe.call_trigger('/scene/start_episode')
