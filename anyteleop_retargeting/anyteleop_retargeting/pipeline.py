@@ -40,7 +40,7 @@ import numpy as np
 
 from anyteleop_core.hand import check_handedness
 from anyteleop_core.interfaces import STATE_LOST, STATE_REACQUIRED
-from anyteleop_core.robots import load_robot_config, robot_workspace
+from anyteleop_core.robots import load_robot_config, robot_frame, robot_workspace
 from anyteleop_core.timing import StampOrder
 from anyteleop_core.transforms import make_transform, quat_to_matrix
 from anyteleop_retargeting.config import HandTarget, load_config, resolve_hand
@@ -133,9 +133,7 @@ class HandPipeline:
 
     def base_frame(self, namespace: str) -> str:
         """``<namespace>/<link>``: the arm's base link (robot), else the hand root (a hand on its own)."""
-        link = self.target.base_link or self.target.spec.root_link
-        ns = namespace.strip('/')
-        return f'{ns}/{link}' if ns else link
+        return robot_frame(namespace, self.target.base_link or self.target.spec.root_link)
 
     def process(self, hand: HandInput, now: float | None = None) -> HandTargets | Rejection:
         """One frame; ``now``: the caller's clock (s, the stamps' time base), None offline."""

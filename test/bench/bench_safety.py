@@ -32,7 +32,6 @@ import json
 import math
 import os
 import signal
-import subprocess
 import sys
 import threading
 import time
@@ -68,19 +67,6 @@ COMMAND = f'{NS}/joint_command'
 BURNERS = 4
 #: at most this many bridge hold/resume cycles per minute of steady teleoperation (the load test's bound)
 MAX_HOLDS_PER_MINUTE = 2.0
-
-
-@contextlib.contextmanager
-def cpu_burners(n: int):
-    """``n`` busy processes (killed, by their pid, on exit)."""
-    procs = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(n)]
-    try:
-        yield procs
-    finally:
-        for p in procs:
-            p.kill()
-        for p in procs:
-            p.wait()
 
 
 def _stamp(msg, t: float) -> None:
@@ -228,7 +214,7 @@ def run(seconds: float, loaded: bool, log=print) -> dict:
                  'the bridge forwarding', *nodes)
         wait_for(lambda: diagnostics(probe, f'{NS}/real_bridge').get('forwarded_total', 0) > 60, 30,
                  'forwarded commands', *nodes)
-        stack.enter_context(cpu_burners(BURNERS if loaded else 0))
+        stack.enter_context(benchlib.cpu_burners(BURNERS if loaded else 0))
         log(f'{"loaded" if loaded else "quiet"}: steady teleoperation for {seconds:.0f} s')
         time.sleep(1.5)
         holds0 = diagnostics(probe, f'{NS}/real_bridge').get('holds_total', 0)

@@ -67,15 +67,9 @@ def one_kill(record_s: float = RECORD_S) -> dict:
 
 def measure_recover(loaded: bool, trials: int = 3, record_s: float = RECORD_S) -> dict:
     """``trials`` kills, quiet or with BURNERS busy processes; the worst loss and every trial."""
-    burners = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(BURNERS if loaded else 0)]
-    try:
+    with benchlib.cpu_burners(BURNERS if loaded else 0):
         runs = [one_kill(record_s) for _ in range(trials)]
         load = os.getloadavg()[0]
-    finally:
-        for p in burners:
-            p.kill()
-        for p in burners:
-            p.wait()
     return {'recover_lost_s': max(r['lost_s'] for r in runs), 'trials': runs, 'loadavg_1min': load,
             'all_contiguous': all(r['contiguous'] for r in runs)}
 

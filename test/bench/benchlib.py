@@ -3,16 +3,31 @@ the git commit; and how it writes its JSON. Import from a bench script with
 ``sys.path.insert(0, str(Path(__file__).parent))`` then ``import benchlib``."""
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import platform
 import subprocess
+import sys
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_PACKAGES = ('numpy', 'ros-jazzy-rclpy', 'mediapipe', 'opencv-python-headless', 'pin', 'coal', 'proxsuite',
                     'ruckig', 'pybullet', 'meshcat')
+
+
+@contextlib.contextmanager
+def cpu_burners(n: int):
+    """``n`` busy processes (killed, by their pid, on exit)."""
+    procs = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(n)]
+    try:
+        yield procs
+    finally:
+        for p in procs:
+            p.kill()
+        for p in procs:
+            p.wait()
 
 
 def git_commit() -> str:
