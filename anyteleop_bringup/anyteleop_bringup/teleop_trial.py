@@ -1,4 +1,4 @@
-"""One teleoperation trial with the synthetic operator in the loop, in lockstep on the simulated clock (no rclpy).
+"""One teleoperation trial with the synthetic operator in the loop, in lockstep on the simulated clock.
 
 Every camera frame (``fps`` of simulated time) the chain runs once, in this order, all real parts in
 one process:
@@ -7,7 +7,8 @@ one process:
    scene (object poses, task state, the robot hand's pose from the *measured* joints by forward
    kinematics, all as ``/scene/*`` and ``joint_states`` give them) and moves its hand;
 2. the synthetic camera renders that hand live (llvmpipe), RGB-D or RGB;
-3. the hand detector (MediaPipe) finds it; the fusion (one camera: pass-through) puts it in the
+3. the hand detector (MediaPipe) finds it; its HandDetection message is read as the fusion node
+   reads it (the same conversions as the graph); the fusion (one camera: pass-through) puts it in the
    operator frame; an optional injected latency delays it by whole frames;
 4. the retargeting pipeline turns it into hand joint targets and a wrist target;
 5. the motion generator runs its 120 Hz cycles over the frame, each command goes through the
@@ -26,11 +27,13 @@ from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
+from std_msgs.msg import Header
 
 from anyteleop_core.scenes import load_scene
 from anyteleop_core.transforms import (invert_transform, make_transform, matrix_to_quat, quat_to_matrix,
                                       rotation_angle_deg)
 from anyteleop_detection.detector import DetectorConfig, HandDetector
+from anyteleop_detection.messages import to_msg
 from anyteleop_detection.synthetic import hand_model as hm
 from anyteleop_detection.synthetic.backgrounds import Background
 from anyteleop_detection.synthetic.camera import Intrinsics, VirtualCamera, rig as load_rig
@@ -40,7 +43,7 @@ from anyteleop_detection.synthetic.operator_model import HumanLimits, OperatorMo
 from anyteleop_detection.synthetic.renderer import HandInstance, Renderer
 from anyteleop_detection.synthetic.task_plans import Observation, RelocatePlan, Tolerance
 from anyteleop_fusion.fusion import Fuser
-from anyteleop_fusion.observation import Observation as CameraObservation
+from anyteleop_fusion.observation import observation_from_msg
 from anyteleop_motion.generator import MotionGenerator
 from anyteleop_retargeting.pipeline import HandInput, HandPipeline, HandTargets
 from anyteleop_retargeting.wrist_mapping import WristMapper, WristMappingConfig
@@ -101,21 +104,6 @@ def scaled_camera(cam: VirtualCamera, scale: float) -> VirtualCamera:
     intr = Intrinsics(int(round(i.width * scale)), int(round(i.height * scale)), i.fx * scale, i.fy * scale,
                       i.cx * scale, i.cy * scale)
     return dataclasses.replace(cam, intrinsics=intr)
-
-
-def camera_observation(r, camera: str, stamp_ns: int) -> CameraObservation:
-    """A detector result as the fusion sees it (what ``observation_from_msg`` makes of its message)."""
-    obs = CameraObservation(camera=camera, stamp_ns=stamp_ns, state=int(r.state), handedness=r.handedness,
-                            pose_source=int(r.pose_source), detection_score=float(r.detection_score),
-                            confidence=float(r.confidence), camera_id=camera)
-    if r.detected:
-        obs.keypoints_wrist = np.asarray(r.keypoints_wrist, dtype=float)
-        if r.wrist_pose is not None:
-            obs.R, obs.p = r.wrist_pose[:3, :3].copy(), r.wrist_pose[:3, 3].copy()
-            obs.quat_xyzw = matrix_to_quat(obs.R)
-        obs.descriptor = np.asarray(r.shape_descriptor, dtype=float)
-        obs.keypoints_camera = r.keypoints_camera
-    return obs
 
 
 def make_plan(sim: Simulation, cfg: TrialConfig):
@@ -240,7 +228,8 @@ class Trial:
                                    'goal': g.pose[:3, 3].tolist() if g else None,
                                    'objects': {k: v[:3, 3].tolist() for k, v in obs.objects.items()}})
             stamp_ns = int(round(t * 1e9))
-            self.delay.append((t, camera_observation(r, cfg.camera, stamp_ns)))
+            # the detector's message and the fusion node's reading of it: the conversions the graph runs
+            self.delay.append((t, observation_from_msg(to_msg(r, Header(), cfg.camera), cfg.camera, stamp_ns)))
             targets = None
             if len(self.delay) > self.delay_frames:
                 t_cap, cam_obs = self.delay.popleft()
