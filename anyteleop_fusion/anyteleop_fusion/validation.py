@@ -27,7 +27,7 @@ from typing import Iterable
 
 import numpy as np
 
-from anyteleop_core.timing import FUTURE_TOLERANCE_S
+from anyteleop_core.timing import FUTURE_TOLERANCE_S, StampOrder
 
 from anyteleop_fusion.observation import NUM_DESCRIPTOR, POSE_SOURCE_NONE, POSE_SOURCES, STATES, Observation
 
@@ -42,30 +42,35 @@ class InputGate:
                  max_future_s: float = FUTURE_TOLERANCE_S) -> None:
         self.cameras = tuple(cameras)
         self.max_age_ns = int(max_age_s * 1e9)
-        self.max_future_ns = int(max_future_s * 1e9)
-        self._last_stamp: dict[str, int] = {}
+        self.max_future_s = float(max_future_s)
+        # the future and order checks are the ones every node uses (anyteleop_core.timing),
+        # strict: a duplicate stamp is out of order
+        self._order: dict[str, StampOrder] = {}
 
     def check(self, obs: Observation, now_ns: int) -> str | None:
         """The rejection reason, or None when accepted (then the stamp is remembered)."""
         reason = self._reason(obs, now_ns)
         if reason is None:
-            self._last_stamp[obs.camera] = obs.stamp_ns
+            self._stream(obs.camera).accept(obs.stamp_ns * 1e-9)
         return reason
+
+    def _stream(self, camera: str) -> StampOrder:
+        if camera not in self._order:
+            self._order[camera] = StampOrder(self.max_future_s, strict=True)
+        return self._order[camera]
 
     def forget(self, camera: str) -> None:
         """Accept any newer stamp again (e.g. after the camera timed out and restarted)."""
-        self._last_stamp.pop(camera, None)
+        self._order.pop(camera, None)
 
     def _reason(self, obs: Observation, now_ns: int) -> str | None:
         if obs.camera not in self.cameras or (obs.camera_id and obs.camera_id != obs.camera):
             return 'unknown_camera'
         if obs.stamp_ns < now_ns - self.max_age_ns:
             return 'stamp_in_past'
-        if obs.stamp_ns > now_ns + self.max_future_ns:
-            return 'stamp_in_future'
-        last = self._last_stamp.get(obs.camera)
-        if last is not None and obs.stamp_ns <= last:
-            return 'out_of_order'
+        order = self._stream(obs.camera).reason(obs.stamp_ns * 1e-9, now_ns * 1e-9)
+        if order is not None:
+            return order[0]
         if obs.state not in STATES:
             return 'bad_state'
         if not obs.has_hand:
