@@ -12,6 +12,11 @@ and a warm-up, one measurement window of ``--duration`` seconds records:
   a rolling window of the last 300 targets, sampled every second: the median of
   the sampled medians and of the sampled p99s, and the largest sampled p99);
 * ``modules``: per node, processing time mean +- std (the paper's Table II form);
+* ``target_age_ms``: the age of the target the robot is moving toward: for every joint
+  command, publish time minus the capture stamp of the newest operator data behind it
+  (the motion node's ``input_age_ms``, sampled every second like the latency);
+* ``frames_processed_ratio``: per detector, frames it processed over frames its camera
+  published in the window (the nodes' diagnostics ``count``; 1.0 = every frame seen);
 * ``rates_hz``: per node output rate;
 * ``cpu_percent``: per node process CPU use (100 = one core) over the window.
 
@@ -21,7 +26,9 @@ camera, stand-ins for other hardware, at niceness 5), ``one_operator_single_exec
 (every node on rclpy's SingleThreadedExecutor, ``ANYTELEOP_EXECUTOR=single``), ``two_operators``
 (collaborative.yaml, full model).
 
-Targets: e2e median <= 30 ms, p99 <= 60 ms with everything running.
+Targets: e2e median <= 30 ms, p99 <= 60 ms, target age median <= 45 ms,
+frames_processed_ratio >= 0.97, total CPU <= 120 % of one core (one operator) with
+everything running.
 """
 from __future__ import annotations
 
@@ -77,6 +84,8 @@ def run_setup(name: str, graph_file: str, motion_nodes: list[str], operators: li
     probe = TopicProbe(f'bench_e2e_{name}')
     profile = GraphProfile()
     latency = {m: {'median': [], 'p99': []} for m in motion_nodes}
+    target_age = {m: {'median': [], 'p99': []} for m in motion_nodes}
+    counts: dict[str, dict] = {}             # node -> {'module', 'first', 'last'} of its diagnostics count
     window = {'on': False}
 
     def on_diag(msg):
@@ -88,6 +97,12 @@ def run_setup(name: str, graph_file: str, motion_nodes: list[str], operators: li
             if st.name in latency and isinstance(values.get('target_to_command_ms_median'), float):
                 latency[st.name]['median'].append(values['target_to_command_ms_median'])
                 latency[st.name]['p99'].append(values['target_to_command_ms_p99'])
+            if st.name in target_age and isinstance(values.get('input_age_ms_median'), float):
+                target_age[st.name]['median'].append(values['input_age_ms_median'])
+                target_age[st.name]['p99'].append(values['input_age_ms_p99'])
+            if isinstance(values.get('count'), (int, float)):
+                c = counts.setdefault(st.name, {'module': st.hardware_id, 'first': values['count']})
+                c['last'] = values['count']
     probe.node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, QOS_DIAGNOSTICS)
     from anyteleop_msgs.msg import OperatorHand
     for op in operators:
@@ -122,6 +137,9 @@ def run_setup(name: str, graph_file: str, motion_nodes: list[str], operators: li
         if d['median']:
             lat[m] = {'median': float(np.median(d['median'])), 'p99': float(np.median(d['p99'])),
                       'p99_max': float(np.max(d['p99'])), 'n': len(d['median'])}
+    age = {m: {'median': float(np.median(d['median'])), 'p99': float(np.median(d['p99'])), 'n': len(d['median'])}
+           for m, d in target_age.items() if d['median']}
+    processed = frames_processed(counts)
     modules = {n: {'mean': s['proc_ms_mean'], 'std': s['proc_ms_std'], 'module': s['module']}
                for n, s in summary.items() if s['proc_ms_mean'] is not None}
     rates = {n: s['rate_hz'] for n, s in summary.items() if s['rate_hz'] is not None}
@@ -131,9 +149,32 @@ def run_setup(name: str, graph_file: str, motion_nodes: list[str], operators: li
     for m, v in lat.items():
         print(f'e2e latency ({m}): median {v["median"]:.1f} ms, p99 {v["p99"]:.1f} ms (max sampled p99 '
               f'{v["p99_max"]:.1f})')
+    for m, v in age.items():
+        print(f'target age ({m}): median {v["median"]:.1f} ms, p99 {v["p99"]:.1f} ms')
+    print('frames processed: ' + ', '.join(f'{k} {v:.3f}' for k, v in processed.items()))
+    total = sum(v for v in cpu.values() if v is not None)
+    print(f'total cpu {total:.0f} % of one core')
     overall = next(iter(lat.values()), {'median': None, 'p99': None})
-    return {'e2e_latency_ms': overall, 'e2e_latency_per_robot_ms': lat, 'modules': modules, 'rates_hz': rates,
-            'cpu_percent': cpu, 'window_s': dt, 'loadavg_end': os.getloadavg()}
+    return {'e2e_latency_ms': overall, 'e2e_latency_per_robot_ms': lat,
+            'target_age_ms': next(iter(age.values()), {'median': None, 'p99': None}),
+            'target_age_per_robot_ms': age, 'frames_processed_ratio': processed, 'modules': modules,
+            'rates_hz': rates, 'cpu_percent': dict(cpu, total=total), 'window_s': dt,
+            'loadavg_end': os.getloadavg()}
+
+
+def frames_processed(counts: dict[str, dict]) -> dict[str, float]:
+    """Per detector node: frames it processed / frames its namespace's camera node published, from the
+    first and last diagnostics ``count`` seen in the window (a camera node publishes every camera of its rig
+    per tick, so each of its detectors is compared with its tick count)."""
+    def ns(name: str) -> str:
+        return name.rsplit('/', 1)[0]
+    cams = {ns(n): c['last'] - c['first'] for n, c in counts.items() if c['module'] == 'camera' and 'last' in c}
+    out = {}
+    for n, c in counts.items():
+        published = cams.get(ns(n))
+        if c['module'] == 'detection' and published:
+            out[n] = (c['last'] - c['first']) / published
+    return out
 
 
 def main() -> int:
@@ -151,10 +192,12 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix='bench_e2e_') as tmp:
         for name in args.setups:
             per[name] = run_setup(name, *SETUPS[name], args.duration, args.warmup, Path(tmp))
-    for key in ('e2e_latency_ms', 'modules', 'rates_hz', 'cpu_percent'):
+    for key in ('e2e_latency_ms', 'target_age_ms', 'frames_processed_ratio', 'modules', 'rates_hz', 'cpu_percent'):
         result[key] = {name: r[key] for name, r in per.items()}
     result['e2e_latency_per_robot_ms'] = {name: r['e2e_latency_per_robot_ms'] for name, r in per.items()}
-    result['targets'] = {'e2e_median_ms': 30, 'e2e_p99_ms': 60}
+    result['targets'] = {'e2e_median_ms': 30, 'e2e_p99_ms': 60, 'target_age_median_ms': 45,
+                         'frames_processed_ratio': 0.97, 'total_cpu_percent_one_operator': 120}
+    result['loadavg'] = os.getloadavg()
     benchlib.write_json(args.json, result)
     return 0
 
