@@ -16,6 +16,8 @@
   <exec_depend>anyteleop_msgs</exec_depend>
   <exec_depend>anyteleop_core</exec_depend>
   <exec_depend>anyteleop_ros</exec_depend>
+  <exec_depend>anyteleop_detection</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

@@ -10,7 +10,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
     ],
-    package_data={PACKAGE: ['static/*']},
+    package_data={PACKAGE: ['static/*', 'static/vendor/mediapipe_hands/*']},
     include_package_data=True,
     install_requires=['setuptools', 'numpy', 'PyYAML', 'tornado', 'meshcat', 'u-msgpack-python'],
     zip_safe=True,

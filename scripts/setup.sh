@@ -11,6 +11,8 @@
 #      built with rosidl and installed into the venv prefix.
 #   4. The ament_python packages installed editable (config/ and robots/ are then
 #      read from this source tree: anyteleop_core/anyteleop_core/paths.py).
+#   5. MediaPipe Hands for the browser (npm @mediapipe/hands) vendored into
+#      anyteleop_web's static files (scripts/vendor_mediapipe_hands.py).
 #
 # Every step records a stamp (hash of its inputs) under .venv/.stamps and is
 # skipped when its inputs did not change: a re-run with nothing changed takes
@@ -110,6 +112,14 @@ if [ -n "$PY_PKGS" ] && ! stamp_ok pkgs "$h"; then
     pipq install --no-deps --no-build-isolation -e "$p"
   done
   stamp_set pkgs "$h"
+fi
+# --- 5. MediaPipe Hands for the browser (npm @mediapipe/hands, pinned integrity) --------------
+# the viewer's /operate page runs it; served from the package, never from a CDN (anyteleop_web/static/vendor)
+h=$(hash_of scripts/vendor_mediapipe_hands.py 2>/dev/null || true)
+if [ -d anyteleop_web ] && [ -f scripts/vendor_mediapipe_hands.py ] && ! { stamp_ok mediapipe_js "$h" && [ -f anyteleop_web/anyteleop_web/static/vendor/mediapipe_hands/VERSION ]; }; then
+  say "vendoring @mediapipe/hands from the npm registry (13 MB)"
+  "$VENV/bin/python" scripts/vendor_mediapipe_hands.py
+  stamp_set mediapipe_js "$h"
 fi
 touch "$VENV/COLCON_IGNORE"   # colcon must not pick up the ROS packages inside the venv
 say "ready ($VENV)"

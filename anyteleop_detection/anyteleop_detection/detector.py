@@ -170,9 +170,12 @@ def visible_fraction(uv: np.ndarray, width: int, height: int) -> float:
 class HandDetector:
     """MediaPipe + wrist pose + shape + tracking for one camera's frame stream."""
 
-    def __init__(self, config: DetectorConfig | None = None, mediapipe: MediaPipeHands | None = None) -> None:
+    def __init__(self, config: DetectorConfig | None = None, mediapipe: MediaPipeHands | None = None,
+                 landmarks_from_elsewhere: bool = False) -> None:
+        """``landmarks_from_elsewhere``: no MediaPipe graph here; the landmarks come to :meth:`assemble` from
+        another MediaPipe (the browser operator's page, ``anyteleop_web.browser_operator``)."""
         self.config = c = config or DetectorConfig()
-        self.mediapipe = mediapipe or MediaPipeHands(
+        self.mediapipe = None if landmarks_from_elsewhere else mediapipe or MediaPipeHands(
             model=c.model, max_num_hands=c.num_hands, min_detection_confidence=c.min_detection_confidence,
             min_tracking_confidence=c.min_tracking_confidence, static_image_mode=c.static_image_mode,
             image_mirrored=c.image_mirrored)
@@ -188,7 +191,8 @@ class HandDetector:
         self.last_mediapipe_ms = math.nan
 
     def close(self) -> None:
-        self.mediapipe.close()
+        if self.mediapipe is not None:
+            self.mediapipe.close()
 
     @property
     def palm_length_m(self) -> float:
@@ -221,6 +225,8 @@ class HandDetector:
             # MediaPipe's landmarks are un-mirrored (mediapipe_hands): geometry uses the unmirrored image
             intrinsics = intrinsics.mirrored() if intrinsics is not None else None
             depth_m = depth_m[:, ::-1] if depth_m is not None else None
+        if self.mediapipe is None:
+            raise RuntimeError('this detector has no MediaPipe graph (landmarks_from_elsewhere): call assemble()')
         t0 = time.perf_counter()
         raw = self.mediapipe.process(rgb)
         self.last_mediapipe_ms = (time.perf_counter() - t0) * 1e3

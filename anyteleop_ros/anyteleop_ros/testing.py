@@ -35,6 +35,36 @@ def shared_data(name: str) -> Path:
     return path
 
 
+def video_to_y4m(src: Path, dst: Path, width: int = 640, max_frames: int | None = None) -> tuple[int, int, int]:
+    """A video file -> an uncompressed Y4M (I420) file Chromium's fake camera plays
+    (``--use-file-for-fake-video-capture=<dst>``), scaled to ``width`` (even sizes); (width, height, frames)."""
+    import cv2
+    import numpy as np
+    cap = cv2.VideoCapture(str(src))
+    fps = cap.get(cv2.CAP_PROP_FPS) or 30.0
+    n = 0
+    w = h = 0
+    try:
+        with open(dst, 'wb') as out:
+            while max_frames is None or n < max_frames:
+                ok, bgr = cap.read()
+                if not ok:
+                    break
+                if not n:
+                    w = width - width % 2
+                    h = int(round(bgr.shape[0] * w / bgr.shape[1])) // 2 * 2
+                    out.write(f'YUV4MPEG2 W{w} H{h} F{int(round(fps))}:1 Ip A1:1 C420jpeg\n'.encode())
+                small = cv2.resize(bgr, (w, h), interpolation=cv2.INTER_AREA)
+                out.write(b'FRAME\n')
+                out.write(np.ascontiguousarray(cv2.cvtColor(small, cv2.COLOR_BGR2YUV_I420)).tobytes())
+                n += 1
+    finally:
+        cap.release()
+    if not n:
+        raise ValueError(f'{src}: no frames could be read')
+    return w, h, n
+
+
 class NodeProcess:
     """One node executable in its own process (tied to the test process).
 

@@ -7,6 +7,10 @@ Routes (all served from this process, no CDN, nothing fetched from outside):
 ``/operator/<operator>``           3D view with that operator's status page beside it
 ``/viewer``                        3D view only (open as many windows as you like)
 ``/status``                        status page only (all operators)
+``/operate``                       the browser operator: camera + hand tracking in the page
+                                   (:mod:`anyteleop_web.browser_operator`), 404 unless enabled
+``/ws/operate``                    its frames, clock pings and the operator slot
+``/api/operate``                   what the page runs (model, hands) and the slot's state
 ``/ws``                            scene stream: meshcat ``set_object`` (binary msgpack) and
                                    JSON batches of deletes/properties/transforms
 ``/api/status``, ``/api/config``   JSON the pages poll
@@ -54,6 +58,7 @@ import tornado.websocket
 
 from anyteleop_core.stats import RateMeter, RollingStats
 from anyteleop_web import meshcat_codec
+from anyteleop_web.browser_operator import BrowserOperator
 from anyteleop_web.scene_model import SceneModel
 from anyteleop_web.status import PreviewStore
 
@@ -148,6 +153,25 @@ class _Page(_Base):
                         "default-src 'self'; img-src 'self' data: blob:; style-src 'self' 'unsafe-inline'; "
                         "script-src 'self'; connect-src 'self'")
         self.finish((STATIC_DIR / self.page).read_bytes())
+
+
+class _OperatePage(_Base):
+    def get(self) -> None:
+        if self.server.operate is None:
+            raise tornado.web.HTTPError(404, 'the browser operator is off (web_viewer parameter operate_operator)')
+        self.set_header('Content-Type', 'text/html; charset=utf-8')
+        # MediaPipe's WASM needs wasm-unsafe-eval; everything still comes from this server
+        self.set_header('Content-Security-Policy',
+                        "default-src 'self'; img-src 'self' data: blob:; style-src 'self' 'unsafe-inline'; "
+                        "script-src 'self' 'wasm-unsafe-eval'; connect-src 'self'; media-src 'self' blob: mediastream:")
+        self.finish((STATIC_DIR / 'operate.html').read_bytes())
+
+
+class _OperateConfig(_Base):
+    def get(self) -> None:
+        if self.server.operate is None:
+            raise tornado.web.HTTPError(404, 'the browser operator is off')
+        self.write_json({**self.server.operate_page, **self.server.operate.status()})
 
 
 class _Static(tornado.web.StaticFileHandler):
@@ -249,6 +273,60 @@ class _Mjpeg(_Base):
             self.server._mjpeg_clients -= 1
 
 
+class OperateSocket(tornado.websocket.WebSocketHandler):
+    """``/ws/operate``: one browser operator page (frames in; role, clock pings, acks out)."""
+    _ids = itertools.count(1)
+
+    def initialize(self, server: 'WebServer') -> None:
+        self.server = server
+        self.client = 0
+        self._pinger: asyncio.Task | None = None
+
+    def prepare(self) -> None:
+        self.server._check_request(self)
+        if self.server.operate is None:
+            raise tornado.web.HTTPError(404, 'the browser operator is off')
+
+    def open(self) -> None:
+        op = self.server.operate
+        self.client = next(self._ids)
+        hello = op.connect(self.client, has_token=bool(self.server.access_token))
+        self.server.log_info(f'operator page {self.client} from {self.request.remote_ip}: {hello["message"]}')
+        self._send(hello)
+        self._pinger = asyncio.ensure_future(self._ping())
+
+    async def _ping(self) -> None:
+        try:
+            for i in itertools.count():
+                ping = self.server.operate.ping(self.client)
+                if ping is None:
+                    return
+                self._send(ping)
+                await asyncio.sleep(0.1 if i < 10 else 1.0)      # a quick first estimate, then refreshes
+        except asyncio.CancelledError:
+            pass
+
+    def _send(self, msg: dict) -> None:
+        try:
+            self.write_message(json.dumps(msg, allow_nan=False))
+        except tornado.websocket.WebSocketClosedError:
+            pass
+
+    def on_message(self, message: str | bytes) -> None:
+        op = self.server.operate
+        reply = op.message(self.client, message)
+        if reply is not None:
+            self._send(reply)
+
+    def on_close(self) -> None:
+        if self._pinger is not None:
+            self._pinger.cancel()
+        if self.client:
+            was = self.server.operate.slot.holder == self.client
+            self.server.operate.disconnect(self.client)
+            self.server.log_info(f'operator page {self.client} gone' + (': operator slot released' if was else ''))
+
+
 class SceneSocket(tornado.websocket.WebSocketHandler):
     def initialize(self, server: 'WebServer') -> None:
         self.server = server
@@ -283,7 +361,8 @@ class WebServer:
                  status: Callable[[], dict] | None = None, config: Callable[[], dict] | None = None,
                  actions: Callable[[str], concurrent.futures.Future] | None = None,
                  access_token: str = '', preview_rate_hz: float = 10.0,
-                 log: Callable[[str, str], None] | None = None) -> None:
+                 log: Callable[[str, str], None] | None = None,
+                 operate: BrowserOperator | None = None, operate_page: dict | None = None) -> None:
         self.scene = scene
         self.previews = previews
         self.host = host
@@ -293,6 +372,8 @@ class WebServer:
         self.actions = actions
         self.access_token = access_token
         self.preview_rate_hz = float(preview_rate_hz)
+        self.operate = operate
+        self.operate_page = dict(operate_page or {})
         self._log = log or (lambda level, msg: print(f'[{level}] {msg}', flush=True))
         self._loop: asyncio.AbstractEventLoop | None = None
         self._thread: threading.Thread | None = None
@@ -351,6 +432,9 @@ class WebServer:
             (r'/viewer', _Page, {'server': self, 'page': 'viewer.html'}),
             (r'/status', _Page, {'server': self, 'page': 'status.html'}),
             (r'/operator/([A-Za-z0-9_]+)', _Page, {'server': self, 'page': 'index.html'}),
+            (r'/operate', _OperatePage, static),
+            (r'/ws/operate', OperateSocket, static),
+            (r'/api/operate', _OperateConfig, static),
             (r'/favicon.ico', _NoContent, static),
             (r'/ws', SceneSocket, static),
             (r'/api/status', _Status, static),
@@ -557,6 +641,8 @@ class WebServer:
                         'client_values_rejected': self.client_values_rejected,
                         'client_messages_rejected': self.client_messages_rejected,
                         'scene_seq': self.scene.seq}
+        if self.operate is not None:
+            st['operate'] = self.operate.status()
         return st
 
     def config_json(self) -> dict:

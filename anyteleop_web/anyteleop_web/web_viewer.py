@@ -14,6 +14,12 @@ and serves the scene and the status pages over HTTP on ``host:port``
 control loop runs elsewhere. Episode buttons call ``scene/start_episode``,
 ``scene/stop_episode``, ``scene/reset`` (std_srvs/Trigger) when they exist.
 
+With ``operate_operator`` set, the ``/operate`` page is a browser operator:
+its camera frames, tracked in the page, are published as
+``<operate_operator>/<operate_camera>/hand_detection`` (anyteleop_msgs/HandDetection,
+QOS_STREAM), the messages a camera + hand_detector pair publishes
+(:mod:`anyteleop_web.browser_operator`).
+
 The scene logic lives in :mod:`anyteleop_web.viewer_scene` (and the modules
 it uses), the status logic in :mod:`anyteleop_web.status`, the server in
 :mod:`anyteleop_web.server`; this module converts messages and parameters.
@@ -42,13 +48,21 @@ from anyteleop_ros.node_common import (AnyteleopNode, QOS_DIAGNOSTICS, QOS_LATCH
                                            DiagnosticsReporter, all_finite, pose_to_matrix, run_node,
                                            stamp_to_ns)
 from anyteleop_msgs.msg import HandDetection
+from std_msgs.msg import Header
+
+from anyteleop_detection.camera_driver_node import stamp_msg
+from anyteleop_detection.detector import HAND_SELECTIONS, DetectorConfig, HandDetector, HandResult
+from anyteleop_detection.messages import to_msg
 from anyteleop_web import scene_config
+from anyteleop_web.browser_operator import Accepted, BrowserOperator, OperateConfig
 from anyteleop_web.robot_geometry import RobotVisualModel
 from anyteleop_web.server import WebServer, is_loopback
 from anyteleop_web.status import ModuleBoard, OperatorBoard, PreviewStore, RobotBoard
 from anyteleop_web.viewer_scene import ViewerScene
 
 _NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
+#: an operator: a namespace name, or nested ones (a bimanual operator's hands: ``operator0/right``)
+_OPERATOR = re.compile(r'^[A-Za-z][A-Za-z0-9_]*(/[A-Za-z][A-Za-z0-9_]*)*$')
 EPISODE_SERVICES = {'start': 'start_episode', 'stop': 'stop_episode', 'reset': 'reset'}
 
 
@@ -107,6 +121,21 @@ PARAMETERS = ParameterTable('web_viewer', [
           'control loop; on a saturated machine this starves the viewer, `nice:=0` gives it a fair share',
           minimum=0, maximum=19),
     Param('show_workspaces', True, 'draw each robot config\'s `motion.workspace` box (translucent blue)'),
+    Param('operate_operator', '', 'the browser operator (`/operate`) publishes as this operator namespace; '
+          '"" = no `/operate` page'),
+    Param('operate_camera', 'browser', 'its camera id: topic `<operate_operator>/<operate_camera>/hand_detection`'),
+    Param('operate_hfov_deg', 60.0, 'horizontal field of view of the browser\'s camera (deg): the intrinsics of '
+          'its RGB-only wrist pose', minimum=10.0, maximum=170.0),
+    Param('operate_hands', 'right', 'which hand drives, as the detector\'s `hands`', choices=HAND_SELECTIONS),
+    Param('operate_model', 'full', 'MediaPipe model the page runs', choices=('full', 'lite')),
+    Param('operate_cpu_inference', True, 'the page runs the models on the CPU (WebAssembly SIMD); false: WebGL '
+          '(on a software renderer about 10x slower, docs/web.md)'),
+    Param('operate_width', 640, 'camera width the page asks for (px)', minimum=16, maximum=4096),
+    Param('operate_height', 480, 'camera height the page asks for (px)', minimum=16, maximum=4096),
+    Param('operate_max_rate_hz', 60.0, 'frames per second a page may send; more are rejected (`rate_limited`)',
+          positive=True),
+    Param('operate_max_age_s', 0.5, 'frames captured longer ago (server clock) are rejected (`stamp_in_past`)',
+          positive=True),
 ])
 
 
@@ -160,10 +189,16 @@ class WebViewerNode(AnyteleopNode):
                 f'web viewer listens on {host}:{p["port"]}, NOT loopback only: anyone who can reach this '
                 'address sees the cameras and the scene and can start/stop/reset episodes'
                 + ('' if p['access_token'] else ' (no access_token set!)'))
+        self.operate = self._browser_operator(p, host)
         self.server = WebServer(self.scene.scene, self.previews, host=host, port=p['port'],
                                 status=self._status_json, config=self._config_json, actions=self._episode_action,
                                 access_token=p['access_token'], preview_rate_hz=p['preview_rate_hz'],
-                                log=self._log)
+                                log=self._log, operate=self.operate,
+                                operate_page={'model': p['operate_model'], 'width': p['operate_width'],
+                                              'cpu_inference': p['operate_cpu_inference'],
+                                              'height': p['operate_height'],
+                                              'max_num_hands': 2 if p['operate_hands'] == 'both' else 1,
+                                              'operator': p['operate_operator'], 'camera': p['operate_camera']})
         try:
             self.url = self.server.start()
         except Exception as e:
@@ -178,6 +213,41 @@ class WebViewerNode(AnyteleopNode):
             self.create_timer(2.0, self._discover)
             self._discover()
 
+    # ------------------------------------------------------------------ browser operator
+    def _browser_operator(self, p: dict, host: str) -> BrowserOperator | None:
+        op, cam = p['operate_operator'], p['operate_camera']
+        if not op:
+            return None
+        if not _NAME.match(op) or not _NAME.match(cam):
+            raise ValueError(f'parameters operate_operator / operate_camera: {op!r} / {cam!r} are not valid names')
+        self._operate_frame = f'{op}/{cam}_optical_frame'
+        self._operate_camera = cam
+        self._operate_pub = self.create_publisher(HandDetection, f'{op}/{cam}/hand_detection', QOS_STREAM)
+        self._operate_hands = DetectorConfig(hands=p['operate_hands']).wanted
+        config = OperateConfig(max_rate_hz=p['operate_max_rate_hz'], max_age_s=p['operate_max_age_s'],
+                               hfov_deg=p['operate_hfov_deg'], require_token=not is_loopback(host))
+        detector = HandDetector(DetectorConfig(model=p['operate_model'], hands=p['operate_hands']),
+                                landmarks_from_elsewhere=True)
+        self.get_logger().info(f'browser operator at /operate -> {op}/{cam}/hand_detection '
+                               f'({p["operate_hfov_deg"]:.0f} deg field of view, hands {p["operate_hands"]})')
+        return BrowserOperator(config, detector, self._publish_browser, self._browser_released, time.time)
+
+    def _publish_browser(self, acc: Accepted) -> None:        # server thread
+        header = Header()
+        header.frame_id = self._operate_frame
+        stamp_msg(header, int(acc.stamp_s * 1e9))
+        for r in acc.results:
+            self._operate_pub.publish(to_msg(r, header, self._operate_camera))
+
+    def _browser_released(self) -> None:                      # server thread: the driving page went away
+        header = Header()
+        header.frame_id = self._operate_frame
+        stamp_msg(header, time.time_ns())
+        for side in self._operate_hands:
+            self._operate_pub.publish(to_msg(HandResult(handedness=side if side != 'any' else ''), header,
+                                             self._operate_camera))
+        self.get_logger().info('browser operator page gone: hand reported lost (the robot holds)')
+
     # ------------------------------------------------------------------ parameters
     def _read_parameters(self) -> dict:
         p = self.declare_table(PARAMETERS)
@@ -186,7 +256,7 @@ class WebViewerNode(AnyteleopNode):
         for key in ('camera_position', 'camera_target'):
             p[key] = list(p[key]) if len(p[key]) == 3 else []
         for op in p['operators']:
-            if not _NAME.match(op):
+            if not _OPERATOR.match(op):
                 raise ValueError(f'parameter operators: {op!r} is not a valid namespace name')
         return p
 
@@ -269,9 +339,9 @@ class WebViewerNode(AnyteleopNode):
                 continue
             rel = topic[len(ns) + 1:] if ns else topic.lstrip('/')
             parts = rel.split('/')
-            if len(parts) == 2 and parts[1] == 'operator_hand' and 'anyteleop_msgs/msg/OperatorHand' in types:
-                if _NAME.match(parts[0]):
-                    self._add_operator(parts[0])
+            if len(parts) >= 2 and parts[-1] == 'operator_hand' and 'anyteleop_msgs/msg/OperatorHand' in types:
+                if _OPERATOR.match('/'.join(parts[:-1])):          # operator0, or a hand: operator0/left
+                    self._add_operator('/'.join(parts[:-1]))
             elif (len(parts) == 4 and parts[2:] == ['hand_preview', 'compressed']
                   and 'sensor_msgs/msg/CompressedImage' in types):
                 if _NAME.match(parts[0]) and _NAME.match(parts[1]):
@@ -401,6 +471,14 @@ class WebViewerNode(AnyteleopNode):
         if lat['n']:
             self.diag.set('browser_latency_ms_median', float(lat['median']))
             self.diag.set('browser_latency_ms_p99', float(lat['p99']))
+        if self.operate is not None:
+            st = self.operate.status()
+            self.diag.set('operate.accepted', st['accepted'])
+            self.diag.set('operate.driver', st['driver'] or 'none')
+            for reason, n in st['rejected'].items():
+                self.diag.set(f'operate.rejected.{reason}', n)
+            if st['latency_ms_median'] is not None:
+                self.diag.set('operate.latency_ms_median', st['latency_ms_median'])
 
     # ------------------------------------------------------------------ server callbacks (server thread)
     def _status_json(self) -> dict:

@@ -163,7 +163,9 @@ def test_pages_assets_are_local_and_apis_answer(served):
         assert srcs and all(s.startswith('/') for s in srcs), srcs     # nothing from another origin
         for s in srcs:
             assert get(srv, s).status == 200
-    for f in STATIC_DIR.iterdir():
+    for f in STATIC_DIR.iterdir():             # this package's own files (vendor/: npm packages, test_browser_operator)
+        if not f.is_file():
+            continue
         text = f.read_text()
         assert not re.search(r'https?://', text), f'{f.name} references an external URL'
     assert get(srv, '/meshcat/main.min.js').read(100)
