@@ -171,6 +171,42 @@ def test_left_operator_performs_the_mirror_motion_in_the_world():
         assert np.linalg.det(Tl[:3, :3]) == pytest.approx(1.0)
 
 
+def test_a_bimanual_operator_has_two_hands_each_with_its_own_motion():
+    """The right hand does its motion on the operator's right (-x), the left hand its own, mirrored, on +x; each
+    is exactly the one-handed operator of its motion shifted by half the spacing; they close at different times."""
+    both = SyntheticOperator('bimanual_right', 'right', other_motion='bimanual_left', hand_spacing_m=0.3)
+    right = SyntheticOperator('bimanual_right', 'right')
+    left = SyntheticOperator('bimanual_left', 'left')
+    assert both.duration == right.duration == 12.0
+    for t in (0.0, 4.5, 8.0, 11.0):
+        r, lf = both.ground_truths(t)
+        assert (r.handedness, lf.handedness) == ('right', 'left')
+        assert both.ground_truth(t).handedness == 'right'
+        np.testing.assert_allclose(r.keypoints_world, right.ground_truth(t).keypoints_world - [0.15, 0, 0], atol=1e-12)
+        np.testing.assert_allclose(lf.keypoints_world, left.ground_truth(t).keypoints_world + [0.15, 0, 0],
+                                   atol=1e-12)
+        np.testing.assert_allclose(lf.angles, M.motion('bimanual_left').sample(t).angles)
+    closed = hm.preset('power_grasp')
+    r, lf = both.ground_truths(4.5)             # the right hand holds its grasp, the left is open
+    assert np.abs(r.angles - closed).max() < 1e-9 and np.abs(lf.angles - closed).max() > 0.5
+    r, lf = both.ground_truths(8.0)             # and the other way round
+    assert np.abs(lf.angles - closed).max() < 1e-9 and np.abs(r.angles - closed).max() > 0.5
+    with pytest.raises(ValueError, match='hand_spacing_m'):
+        SyntheticOperator('bimanual_right', other_motion='bimanual_left', hand_spacing_m=float('nan'))
+    assert right.ground_truths(1.0)[0].handedness == 'right' and len(right.ground_truths(1.0)) == 1
+
+
+def test_the_frame_cache_key_includes_the_second_hand():
+    """Cached frames of a bimanual operator show both hands: its key changes with the second hand's motion and
+    the spacing, and differs from the one-handed operator's (whose key the second hand does not enter)."""
+    from anyteleop_detection.synthetic.cache import cache_key
+    one = cache_key(SyntheticOperator('bimanual_right'), 30.0)
+    assert cache_key(SyntheticOperator('bimanual_right'), 30.0) == one
+    keys = {cache_key(SyntheticOperator('bimanual_right', other_motion=o, hand_spacing_m=d), 30.0)
+            for o, d in (('bimanual_left', 0.3), ('bimanual_right', 0.3), ('bimanual_left', 0.35))}
+    assert len(keys) == 3 and one not in keys
+
+
 # ---------------------------------------------------------------------- motions
 
 def test_demo_motion_has_every_gesture_and_starts_with_spread_fingers():
@@ -187,7 +223,7 @@ def test_demo_motion_has_every_gesture_and_starts_with_spread_fingers():
     assert stress == {'fast', 'edge_on'}
 
 
-@pytest.mark.parametrize('name', ['teleop_demo', 'relocate', 'calibration'])
+@pytest.mark.parametrize('name', ['teleop_demo', 'relocate', 'calibration', 'bimanual_right', 'bimanual_left'])
 def test_motions_are_smooth_at_human_speeds(name):
     m = M.motion(name)
     dt = 1 / 240

@@ -120,6 +120,26 @@ def test_left_hand_image_is_the_mirror_of_the_right(renderer):
     assert same_side < 0.8
 
 
+def test_a_bimanual_operator_renders_both_hands_in_every_image():
+    """Each hand's keypoints project onto skin of the one image; the view of either hand shows both hands, and
+    the image is the two one-handed images together (the union of their masks)."""
+    cam = {'cam0': VirtualCamera('cam0', Intrinsics(), look_at([0.0, -0.72, 0.50], [0.0, 0.0, 0.30]))}
+    with SyntheticOperator('bimanual_right', other_motion='bimanual_left', rig=cam, noise_sigma=0.0) as both, \
+            SyntheticOperator('bimanual_right', rig=cam, noise_sigma=0.0, workspace_offset=(-0.15, 0, 0)) as one:
+        truths = both.ground_truths(4.5)
+        views = [both.view(g, 'cam0') for g in truths]
+        np.testing.assert_array_equal(views[0].mask, views[1].mask)
+        for v in views:
+            assert v.in_image().all() and v.visible.mean() > 0.5
+            uv = np.clip(v.keypoints_image.astype(int), 0, [639, 479])
+            assert v.mask[uv[:, 1], uv[:, 0]].mean() > 0.8
+        # the hands are apart: the right hand on the image's left (the camera faces the operator)
+        assert views[0].keypoints_image[:, 0].max() < 320 < views[1].keypoints_image[:, 0].min()
+        right_only = one.view(one.ground_truth(4.5), 'cam0').mask
+        assert right_only.sum() < 0.7 * views[0].mask.sum()
+        assert (right_only & ~views[0].mask).sum() < 0.01 * right_only.sum()
+
+
 def test_rendering_is_deterministic_and_noise_is_sensor_like(renderer):
     inst = [HandInstance(hm.HandModel('left'), hm.preset('open'), wrist_pose())]
     a = renderer.render(CAM, inst, BG, noise=False)

@@ -8,6 +8,8 @@ In the operator namespace (``/<operator>``):
 
 * sub ``<camera>/hand_detection`` (``anyteleop_msgs/HandDetection``,
   ``QOS_STREAM``) for each camera of parameter ``cameras`` (reference first);
+* with ``handedness`` ``right`` / ``left``, only that hand's detections are
+  fused (bimanual: two fusion nodes per operator, outputs remapped apart);
 * pub ``operator_hand`` (``anyteleop_msgs/OperatorHand``, ``QOS_STREAM``),
   frame ``<operator>/operator`` = the reference camera's optical frame, one
   message per fusion frame (also when lost);
@@ -40,7 +42,7 @@ from anyteleop_fusion.calibration import load_calibration, save_calibration
 from anyteleop_fusion.fusion import FusedHand, FusionConfig, Fuser
 from anyteleop_fusion.observation import CALIBRATION_IN_PROGRESS, observation_from_msg
 from anyteleop_fusion.pairing import TimePairer
-from anyteleop_fusion.validation import InputGate
+from anyteleop_fusion.validation import HANDEDNESS_FILTERS, HandFilter, InputGate
 from anyteleop_msgs.msg import HandDetection, OperatorHand
 
 _NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
@@ -51,6 +53,9 @@ PARAMETERS = ParameterTable('fusion_node', [
           'topics `<camera>/hand_detection`'),
     Param('operator_id', '', 'operator id in the output, frame `<operator_id>/operator` ("" = the node namespace '
           'without "/")'),
+    Param('handedness', '', 'the hand this fusion follows: "" = every detection (one hand per camera); `right` / '
+          '`left` = only that hand\'s detections, the other hand\'s are ignored and counted (`other_hand_ignored`; '
+          'bimanual: one fusion per hand behind a detector with `hands: both`)', choices=HANDEDNESS_FILTERS),
     Param('pairing_tolerance_s', 0.02, 'max capture-time difference of detections fused together', minimum=0.0),
     Param('max_wait_s', 0.1, 'max wait for a missing camera after the first detection of a frame arrived',
           minimum=0.0),
@@ -145,6 +150,7 @@ class FusionNode(AnyteleopNode):
             if loaded is None:
                 raise
             raise ValueError(f'{self.calibration_file}: {e} (delete the file or set load_calibration false)') from None
+        self.hand_filter = HandFilter(str(p['handedness']))
         self.gate = InputGate(self.cameras, max_age_s=p['max_stamp_age_s'], max_future_s=p['max_stamp_future_s'])
         self.pairer = TimePairer(self.cameras, tolerance_s=p['pairing_tolerance_s'], max_wait_s=p['max_wait_s'],
                                  timeout_s=p['camera_timeout_s'])
@@ -160,7 +166,8 @@ class FusionNode(AnyteleopNode):
         mode = 'pass-through (one camera)' if self.fuser.passthrough else (
             f'{len(self.cameras)} cameras, reference {self.cameras[0]}, calibration '
             f'{CALIBRATION_NAMES[self.fuser.calibration.state]}')
-        self.get_logger().info(f'fusing {self.cameras} into operator_hand ({self.frame_id}): {mode}')
+        hand = f', {self.hand_filter.handedness} hand only' if self.hand_filter.handedness else ''
+        self.get_logger().info(f'fusing {self.cameras} into operator_hand ({self.frame_id}): {mode}{hand}')
 
     # ------------------------------------------------------------------ input
     def _now_ns(self) -> int:
@@ -173,6 +180,8 @@ class FusionNode(AnyteleopNode):
             obs = observation_from_msg(msg, camera, stamp_to_ns(msg.header.stamp))
         except (ValueError, TypeError) as e:
             self.diag.reject('malformed', f'{camera}: {e}')
+            return
+        if not self.hand_filter.wants(obs):
             return
         reason = self.gate.check(obs, now)
         if reason is None:
@@ -257,6 +266,9 @@ class FusionNode(AnyteleopNode):
             d.set(f'selected.{c}', int(n))
         d.set('switches', int(self.fuser.selector.switches))
         d.set('frames', int(self.fuser.frames))
+        if self.hand_filter.handedness:
+            d.set('handedness', self.hand_filter.handedness)
+            d.set('other_hand_ignored', int(self.hand_filter.ignored))
         if len(active) < len(self.cameras):
             d.set_level(DiagnosticStatus.WARN, f'cameras not publishing: {sorted(set(self.cameras) - set(active))}')
         elif cal.state == CALIBRATION_IN_PROGRESS:

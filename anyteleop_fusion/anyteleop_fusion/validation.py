@@ -20,6 +20,11 @@ Each check names the reason it returns; the node counts and logs it
 
 A LOST detection only needs a valid camera, state and stamp (its other fields
 are not valid by definition).
+
+Before the gate, :class:`HandFilter` keeps only the detections of one hand
+(bimanual: one fusion per hand, both fed by a detector with ``hands: both``,
+which publishes one detection per hand per frame with the frame's stamp). The
+other hand's detections are not errors: they are ignored and counted.
 """
 from __future__ import annotations
 
@@ -33,6 +38,27 @@ from anyteleop_fusion.observation import NUM_DESCRIPTOR, POSE_SOURCE_NONE, POSE_
 
 REASONS = ('unknown_camera', 'out_of_order', 'stamp_in_past', 'stamp_in_future', 'bad_state',
            'bad_handedness', 'non_finite', 'bad_pose', 'bad_descriptor')
+
+
+HANDEDNESS_FILTERS = ('', 'right', 'left')
+
+
+class HandFilter:
+    """Which hand's detections a fusion takes: ``''`` every detection (one hand per camera), or only
+    ``'right'`` / ``'left'`` ones (LOST included: the detector names the hand it lost)."""
+
+    def __init__(self, handedness: str = '') -> None:
+        if handedness not in HANDEDNESS_FILTERS:
+            raise ValueError(f"handedness must be '', 'right' or 'left', got {handedness!r}")
+        self.handedness = handedness
+        self.ignored = 0            # detections of another hand (or of no named hand) so far
+
+    def wants(self, obs: Observation) -> bool:
+        """True when ``obs`` is this fusion's hand; else it is counted in :attr:`ignored`."""
+        if not self.handedness or obs.handedness == self.handedness:
+            return True
+        self.ignored += 1
+        return False
 
 
 class InputGate:

@@ -5,7 +5,7 @@ import pytest
 from anyteleop_core.hand import shape_descriptor, to_wrist_frame
 from anyteleop_core.transforms import so3_exp
 from anyteleop_fusion.observation import POSE_SOURCE_NONE, POSE_SOURCE_RGB, STATE_LOST, STATE_TRACKING, Observation
-from anyteleop_fusion.validation import InputGate
+from anyteleop_fusion.validation import HandFilter, InputGate
 
 S = 1_000_000_000
 NOW = 5000 * S
@@ -92,3 +92,28 @@ def test_rejected_stamp_is_not_remembered(hand):
     kp[0, 0] = np.nan
     assert g.check(good(hand, keypoints_wrist=kp, stamp=NOW), NOW) == 'non_finite'
     assert g.check(good(hand, stamp=NOW), NOW) is None
+
+
+def test_hand_filter_keeps_one_hand_and_counts_the_other(hand):
+    """Bimanual: a detector with hands 'both' sends a right and a left detection with one stamp per frame; a
+    fusion with handedness 'left' takes the left ones (LOST included), ignores and counts the rest, and its gate
+    then sees one detection per stamp (no out_of_order for the second hand of a frame)."""
+    left, g = HandFilter('left'), gate()
+    frames = [[good(hand, stamp=NOW + i * S // 30, handedness=h) for h in ('right', 'left')] for i in range(3)]
+    frames.append([Observation(camera='cam0', camera_id='cam0', stamp_ns=NOW + 3 * S // 30, state=STATE_LOST,
+                               handedness=h) for h in ('right', 'left')])
+    taken = [o for frame in frames for o in frame if left.wants(o)]
+    assert [o.handedness for o in taken] == ['left'] * 4 and taken[-1].state == STATE_LOST
+    assert left.ignored == 4
+    assert [g.check(o, NOW) for o in taken] == [None] * 4
+    # a LOST detection of a detector with hands 'any' names no hand: not this fusion's
+    assert not left.wants(Observation(camera='cam0', stamp_ns=NOW, state=STATE_LOST, handedness=''))
+    assert left.ignored == 5
+
+
+def test_hand_filter_any_takes_everything_and_a_bad_setting_is_refused(hand):
+    anyhand = HandFilter('')
+    assert all(anyhand.wants(good(hand, handedness=h)) for h in ('right', 'left', ''))
+    assert anyhand.ignored == 0
+    with pytest.raises(ValueError, match='handedness'):
+        HandFilter('both')

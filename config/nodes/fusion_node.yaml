@@ -4,6 +4,7 @@
 # keeps them equal): a starting point to copy and change for a graph.
 /**:
   ros__parameters:
+    handedness: ""                   # "" = every detection; right / left = only that hand's (bimanual)
     pairing_tolerance_s: 0.02        # capture-time difference fused together (< half a 30 Hz frame)
     max_wait_s: 0.1                  # wait for a missing camera at most this long after a frame's first detection
     camera_timeout_s: 1.0            # silent camera dropped from pairing/selection; back with its next detection

@@ -6,7 +6,9 @@
   ros__parameters:
     rig: front                   # synthetic/rigs.yaml name, or a rig YAML path ('file.yaml[:name]')
     motion: teleop_demo          # synthetic/motions.yaml name, or a motion YAML path
-    handedness: right
+    handedness: right            # right | left | both (bimanual: the right hand does `motion`, the left `left_motion`)
+    left_motion: ""              # both: the left hand's motion ("" = `motion`, mirrored)
+    hand_spacing_m: 0.3          # both: distance between the hands' workspace centres along world x
     hand_scale: 1.0              # 1.0 = wrist to middle fingertip 17.9 cm
     skin: light                  # light | medium | dark
     sleeve: navy                 # navy | grey | black | red

@@ -33,10 +33,14 @@ def _code_hash() -> str:
     return h.hexdigest()[:12]
 
 
+def _motion_repr(m) -> list:
+    return [(s.name, s.label, s.start, s.duration, s.hold, s.target.angles.round(6).tolist(),
+             s.target.position.round(6).tolist(), s.target.quat.round(6).tolist()) for s in m.segments]
+
+
 def cache_key(op: SyntheticOperator, fps: float) -> str:
     m = op.motion
-    motion_repr = [(s.name, s.label, s.start, s.duration, s.hold, s.target.angles.round(6).tolist(),
-                    s.target.position.round(6).tolist(), s.target.quat.round(6).tolist()) for s in m.segments]
+    motion_repr = _motion_repr(m)
     cams = {cid: (c.intrinsics.__dict__, np.round(c.T_world_camera, 6).tolist(), c.depth)
             for cid, c in op.cameras.items()}
     desc = {
@@ -46,6 +50,11 @@ def cache_key(op: SyntheticOperator, fps: float) -> str:
         'cams': cams, 'bg': {cid: (b.style, b.seed, b.depth_m) for cid, b in op.backgrounds.items()},
         'fps': fps, 'offset': op.workspace_offset.tolist(),
     }
+    if op.other is not None:     # a bimanual operator: the second hand is in every image
+        model, other = op.other
+        desc['other'] = (model.handedness, _motion_repr(other),
+                         other.initial.angles.round(6).tolist() + other.initial.position.round(6).tolist()
+                         + other.initial.quat.round(6).tolist(), op.hand_spacing_m)
     return hashlib.sha256(json.dumps(desc, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 

@@ -53,6 +53,23 @@ motions:
       - {name: retreat, duration: 1.5, hold: 1.0, shape: relaxed, offset: [0.0, 0.06, 0.10],
          orientation: {pronation: 10, flexion: 0}}
 
+  # bimanual (synthetic_camera handedness: both): the right hand's and the left hand's motions, 12 s each,
+  # closing at different times (right 3-5.5 s, left 6.5-9 s) so that each robot hand's trajectory is its own
+  bimanual_right:
+    start: {shape: spread, position: [0.0, 0.0, 0.21], orientation: {flexion: -8}}
+    segments:
+      - {name: calibration_spread, duration: 0.6, hold: 2.4, shape: spread, offset: [0.0, 0.0, 0.006]}
+      - {name: power_grasp, duration: 0.8, hold: 1.7, shape: power_grasp, offset: [0.0, 0.0, 0.03]}
+      - {name: release, duration: 0.8, hold: 2.2, shape: open, offset: [0.0, 0.0, -0.03]}
+      - {name: rest, duration: 1.0, hold: 2.5, shape: relaxed, orientation: {pronation: 10, flexion: 0}}
+  bimanual_left:
+    start: {shape: spread, position: [0.0, 0.0, 0.21], orientation: {flexion: -8}}
+    segments:
+      - {name: calibration_spread, duration: 0.6, hold: 2.4, shape: spread, offset: [0.0, 0.0, 0.006]}
+      - {name: rest, duration: 0.8, hold: 2.7, shape: open, offset: [0.02, 0.0, 0.0]}
+      - {name: power_grasp, duration: 0.8, hold: 1.7, shape: power_grasp, offset: [0.0, 0.0, 0.03]}
+      - {name: release, duration: 0.8, hold: 2.2, shape: open, offset: [-0.02, 0.0, -0.03]}
+
   static_open:      # a still open hand (tests, demos)
     start: {shape: open, position: [0.0, 0.0, 0.21]}
     segments:

@@ -6,8 +6,9 @@ same ``CameraPublisher``): ``<camera>/color/image_raw`` (rgb8),
 ``<camera>/color/camera_info`` and, for RGB-D cameras with ``depth: true``,
 ``<camera>/aligned_depth_to_color/image_raw`` (16UC1, mm) and its
 camera_info; plus ``<camera>/ground_truth`` (anyteleop_msgs/HandGroundTruth,
-QOS_STREAM). All of one frame carry the same stamp (the capture time, wall
-clock); all cameras of a frame see the same instant of the motion.
+QOS_STREAM; one per hand per frame with ``handedness: both``). All of one
+frame carry the same stamp (the capture time, wall clock); all cameras of a
+frame see the same instant of the motion.
 
 ``mode``: ``live`` renders every frame (Mesa llvmpipe via EGL), ``cached``
 renders the whole motion once into a disk cache (progress bar on stderr)
@@ -45,7 +46,12 @@ PARAMETERS = ParameterTable('synthetic_camera', [
     Param('cameras', [''], 'camera ids of the rig to serve ([""] = all cameras of the rig)'),
     Param('rig', 'front', 'rig name (synthetic/rigs.yaml) or a rig YAML path (`file.yaml[:name]`)'),
     Param('motion', 'teleop_demo', 'motion name (synthetic/motions.yaml) or a motion YAML path (`file.yaml[:name]`)'),
-    Param('handedness', 'right', 'the operator\'s hand', choices=('right', 'left')),
+    Param('handedness', 'right', 'the operator\'s hand; `both`: bimanual, the right hand performs `motion`, the left '
+          'hand `left_motion`, both in every image', choices=('right', 'left', 'both')),
+    Param('left_motion', '', 'with `handedness: both`: the left hand\'s motion (name or YAML path; "" = `motion`, '
+          'mirrored); it runs on the clock of `motion` (holds its last pose if shorter)'),
+    Param('hand_spacing_m', 0.30, 'with `handedness: both`: distance between the two hands\' workspace centres '
+          'along world x (the right hand on the operator\'s right)', minimum=0.0),
     Param('hand_scale', 1.0, 'hand size factor (1.0 = wrist to middle fingertip 17.9 cm)', positive=True),
     Param('skin', 'light', 'skin tone', choices=tuple(SKIN_TONES)),
     Param('sleeve', 'navy', 'sleeve colour', choices=tuple(SLEEVE_COLOURS)),
@@ -106,11 +112,13 @@ class SyntheticCameraNode(AnyteleopNode):
         self.p = p
         cams = [c for c in (p['cameras'] or []) if c]
         rig = load_rig(p['rig'])
+        both = p['handedness'] == 'both'
         self.op = SyntheticOperator(
-            motion=p['motion'], handedness=p['handedness'], hand_scale=float(p['hand_scale']), rig=rig,
-            cameras=cams or None, background=p['background'], background_seed=int(p['background_seed']),
+            motion=p['motion'], handedness='right' if both else p['handedness'], hand_scale=float(p['hand_scale']),
+            rig=rig, cameras=cams or None, background=p['background'], background_seed=int(p['background_seed']),
             background_depth_m=float(p['background_depth_m']), skin=p['skin'], sleeve=p['sleeve'],
-            noise_sigma=float(p['noise_sigma']))
+            noise_sigma=float(p['noise_sigma']), other_motion=(p['left_motion'] or p['motion']) if both else None,
+            hand_spacing_m=float(p['hand_spacing_m']))
         self.camera_ids = list(self.op.cameras)
         prefix = p['frame_id_prefix'] or self.get_namespace().strip('/')
         self.frame_ids = {c: f'{prefix}/{c}_optical_frame' if prefix else f'{c}_optical_frame'
@@ -152,6 +160,8 @@ class SyntheticCameraNode(AnyteleopNode):
         self._thread.start()
         self.get_logger().info(
             f'synthetic camera: {self.op.handedness} hand, motion {self.op.motion.name!r} '
+            + (f'and {self.op.other[0].handedness} hand, motion {self.op.other[1].name!r}, '
+               if self.op.other is not None else '') +
             f'({self.op.duration:.1f} s), cameras {self.camera_ids}, {p["mode"]}, {p["pacing"]} at {p["rate"]} Hz')
 
     # ------------------------------------------------------------------ lockstep
@@ -176,7 +186,8 @@ class SyntheticCameraNode(AnyteleopNode):
         if self.cache is not None:   # the cached frame nearest to t_motion, and its exact time
             k = int(np.clip(round(t_motion * self.cache.fps), 0, len(self.cache) - 1))
             t_motion = float(self.cache.times[k])
-        truth = self.op.ground_truth(t_motion)
+        truths = self.op.ground_truths(t_motion)
+        truth = truths[0]
         t0 = time.perf_counter()
         frames = {}
         views = {}
@@ -185,14 +196,15 @@ class SyntheticCameraNode(AnyteleopNode):
                 v = self.op.view(truth, cid, render=False)
                 rgb, depth_mm = self.cache.load(k, cid)
             else:
-                v = self.op.view(truth, cid, render=True)
+                v = self.op.view(truth, cid, render=True)       # every hand in the image
                 rgb, depth_mm = v.rgb, v.depth_mm()
-            views[cid] = v
+            views[cid] = [v] + [self.op.view(g, cid, render=False) for g in truths[1:]]
             frames[cid] = Frame(rgb=rgb, stamp_ns=stamp_ns, index=index, depth_mm=depth_mm)
         render_ms = (time.perf_counter() - t0) * 1e3
         for cid in self.camera_ids:
             self.pubs[cid].publish(frames[cid])
-            self.gt_pubs[cid].publish(truth_msg(truth, views[cid], cid, self.frame_ids[cid], stamp_ns))
+            for g, v in zip(truths, views[cid]):       # one ground truth per hand per frame
+                self.gt_pubs[cid].publish(truth_msg(g, v, cid, self.frame_ids[cid], stamp_ns))
         self.diag.set('segment', truth.segment)
         self.diag.set('motion_time', float(truth.t))
         return render_ms

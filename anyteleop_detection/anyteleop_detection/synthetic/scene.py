@@ -6,6 +6,16 @@
         truth = frame.truth                          # keypoints_wrist, T_world_wrist, segment, ...
         view = frame.views['cam0']                   # rgb, depth, keypoints_camera, keypoints_image, ...
     stream = op.keypoint_stream(fps=30)              # ground truth only, no rendering (fast)
+    both = SyntheticOperator(motion='bimanual_right', rig='front_far', other_motion='bimanual_left')
+    right, left = both.ground_truths(3.0)            # two hands, each with its own motion, in every image
+
+Bimanual (``other_motion``): a second hand of the other side performs its own
+motion on the same clock (the operator's duration is the first motion's; a
+shorter second motion holds its last pose), mirrored as every left-hand
+motion is; the hands stand ``hand_spacing_m`` apart along world x, the right
+hand on the operator's right (-x: the operator faces the front camera, -y).
+Every rendered image shows both hands; ``ground_truth`` is the first hand's,
+``ground_truths`` both.
 
 Frames: world (z up, metres), camera optical frames (``camera.VirtualCamera``),
 the wrist frame of docs/interfaces.md for ``keypoints_wrist``.
@@ -86,10 +96,20 @@ class SyntheticOperator:
                  rig: str | dict[str, VirtualCamera] = 'front', cameras: list[str] | None = None,
                  background: str = 'plain', background_seed: int = 0, background_depth_m: float = 1.6,
                  skin: str = 'light', sleeve: str = 'navy', noise_sigma: float = 2.0,
-                 workspace_offset=(0.0, 0.0, 0.0)) -> None:
+                 workspace_offset=(0.0, 0.0, 0.0), other_motion: str | Motion | None = None,
+                 hand_spacing_m: float = 0.30) -> None:
         self.motion = load_motion(motion) if isinstance(motion, str) else motion
         self.model = hm.HandModel(handedness, hand_scale)
         self.handedness = self.model.handedness
+        #: the second hand of a bimanual operator: (its model, its motion), or None
+        self.other: tuple[hm.HandModel, Motion] | None = None
+        if other_motion is not None:
+            if not (np.isfinite(hand_spacing_m) and hand_spacing_m >= 0):
+                raise ValueError(f'hand_spacing_m must be a finite number >= 0, got {hand_spacing_m}')
+            other = 'left' if self.handedness == 'right' else 'right'
+            self.other = (hm.HandModel(other, hand_scale),
+                          load_motion(other_motion) if isinstance(other_motion, str) else other_motion)
+        self.hand_spacing_m = float(hand_spacing_m) if self.other is not None else 0.0
         all_cams = load_rig(rig) if isinstance(rig, str) else dict(rig)
         if cameras:
             missing = [c for c in cameras if c not in all_cams]
@@ -109,14 +129,25 @@ class SyntheticOperator:
         return self.motion.duration
 
     def ground_truth(self, t: float) -> HandTruth:
-        s = self.motion.sample(t)
-        T = s.T_world_wrist if self.handedness == 'right' else mirror_pose(s.T_world_wrist)
+        """The (first) hand at motion time ``t``."""
+        return self._truth(self.model, self.motion, t)
+
+    def ground_truths(self, t: float) -> list[HandTruth]:
+        """Every hand at motion time ``t``: the first, then the other of a bimanual operator."""
+        return [self.ground_truth(t)] + ([self._truth(*self.other, t)] if self.other is not None else [])
+
+    def _truth(self, model: hm.HandModel, motion: Motion, t: float) -> HandTruth:
+        s = motion.sample(t)
+        T = s.T_world_wrist if model.handedness == 'right' else mirror_pose(s.T_world_wrist)
         T = T.copy()
         T[:3, 3] += self.workspace_offset
-        kp = self.model.keypoints(s.angles)
-        return HandTruth(s.t, s.segment, s.stress, self.handedness, s.angles, kp, T)
+        if self.other is not None:      # the right hand on the operator's right (-x), the left on +x
+            T[0, 3] += self.hand_spacing_m / 2 * (-1.0 if model.handedness == 'right' else 1.0)
+        kp = model.keypoints(s.angles)
+        return HandTruth(s.t, s.segment, s.stress, model.handedness, s.angles, kp, T)
 
     def view(self, truth: HandTruth, camera_id: str, render: bool = True) -> CameraView:
+        """``truth``'s hand seen by a camera; the render shows every hand of the operator at ``truth.t``."""
         cam = self.cameras[camera_id]
         T_cw = invert_transform(cam.T_world_camera) @ truth.T_world_wrist
         kpc = truth.keypoints_wrist @ T_cw[:3, :3].T + T_cw[:3, 3]
@@ -125,8 +156,11 @@ class SyntheticOperator:
         v = CameraView(cam, T_cw, kpc, uv)
         if render:
             from anyteleop_detection.synthetic.renderer import HandInstance
-            res = self.renderer.render(cam, [HandInstance(self.model, truth.angles, truth.T_world_wrist)],
-                                       self.backgrounds[camera_id])
+            hands = [truth] + [g for g in self.ground_truths(truth.t) if g.handedness != truth.handedness]
+            models = {self.model.handedness: self.model} | ({self.other[0].handedness: self.other[0]}
+                                                             if self.other is not None else {})
+            res = self.renderer.render(cam, [HandInstance(models[g.handedness], g.angles, g.T_world_wrist)
+                                             for g in hands], self.backgrounds[camera_id])
             v.rgb, v.depth, v.mask = res.rgb, res.depth, res.mask
             v.visible = keypoint_visibility(v)
         return v

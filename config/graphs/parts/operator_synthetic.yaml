@@ -1,10 +1,15 @@
 # One operator unit on the synthetic operator with ONE camera (cam0):
 # synthetic_camera -> hand_detector -> fusion (pass-through for one camera).
+# hand: both = bimanual (both hands in the images, a detection per hand per frame): then
+# fusion: false, and one parts/hand_fusion.yaml per hand (config/graphs/bimanual.yaml).
 args:
   operator: /operator0
   rig: front
-  motion: teleop_demo
-  hand: right
+  motion: teleop_demo            # the hand's motion (with hand: both, the right hand's)
+  left_motion: ""                # hand: both: the left hand's motion ("" = motion, mirrored)
+  hand_spacing_m: 0.3            # hand: both: distance between the hands along world x
+  hand: right                    # right | left | both
+  fusion: true                   # the operator's fusion node (false: the graph adds its own)
   background: plain
   depth: true                    # RGB-D (true) or RGB only (false)
   hand_scale: 1.0
@@ -18,7 +23,8 @@ nodes:
     params_files: [config/nodes/synthetic_camera.yaml]
     parameters: {cameras: [cam0], rig: "${arg:rig}", motion: "${arg:motion}", handedness: "${arg:hand}",
                  background: "${arg:background}", mode: cached, publish_depth: "${arg:depth}",
-                 hand_scale: "${arg:hand_scale}"}
+                 hand_scale: "${arg:hand_scale}", left_motion: "${arg:left_motion}",
+                 hand_spacing_m: "${arg:hand_spacing_m}"}
     nice: "${arg:camera_nice}"
   - name: cam0_detector
     package: anyteleop_detection
@@ -33,3 +39,4 @@ nodes:
     namespace: "${arg:operator}"
     params_files: [config/nodes/fusion_node.yaml]
     parameters: {cameras: [cam0]}
+    enabled: "${arg:fusion}"
