@@ -226,7 +226,7 @@ class ClockSync:
     that of the lowest-RTT sample of the last ``window``.
     """
 
-    def __init__(self, window: int = 20, max_rtt_ms: float = 2000.0, max_pending: int = 8) -> None:
+    def __init__(self, window: int = 20, max_rtt_ms: float = 2000.0, max_pending: int = 32) -> None:
         self.max_rtt_ms = max_rtt_ms
         self.max_pending = max_pending
         self._ids = itertools.count(1)

@@ -43,6 +43,15 @@ def browser():
             b.close()
 
 
+@pytest.fixture(scope='session')
+def chromium_args():
+    """(executable, flags) of the tests' headless Chromium (skips where it is not installed)."""
+    exe = CHROMIUM if Path(CHROMIUM).exists() else shutil.which('chromium')
+    if not exe:
+        pytest.skip(f'chromium not installed ({CHROMIUM}); scripts/setup.sh installs it')
+    return exe, list(CHROMIUM_ARGS)
+
+
 class Viewer:
     """A running ``web_viewer`` process and its URL."""
 

@@ -143,7 +143,13 @@
     const useVfc = 'requestVideoFrameCallback' in HTMLVideoElement.prototype;
     const next = () => (useVfc ? video.requestVideoFrameCallback(onFrame) : requestAnimationFrame(() => onFrame()));
     async function onFrame(_ts, meta) {
-      if (!busy && video.readyState >= 2) {
+      if (state.role !== 'driver' && video.readyState >= 2) {
+        // a watching page shows its camera and tracks nothing (no CPU spent for frames nobody takes)
+        const w = video.videoWidth;
+        const h = video.videoHeight;
+        if (canvas.width !== w || canvas.height !== h) { canvas.width = w; canvas.height = h; }
+        ctx.drawImage(video, 0, 0, w, h);
+      } else if (!busy && video.readyState >= 2) {
         busy = true;
         let capture = now();
         // the camera's capture time where the browser gives it (same time base as performance.now())
