@@ -18,13 +18,17 @@ and a warm-up, one measurement window of ``--duration`` seconds records:
 * ``frames_processed_ratio``: per detector, frames it processed over frames its camera
   published in the window (the nodes' diagnostics ``count``; 1.0 = every frame seen);
 * ``rates_hz``: per node output rate;
-* ``cpu_percent``: per node process CPU use (100 = one core) over the window.
+* ``cpu_percent``: per node process CPU use (100 = one core) over the window;
+* ``tracked_fraction``: per operator hand topic, the fraction of its ``operator_hand``
+  messages in the window that carry a tracked hand (not LOST).
 
 Setups: ``one_operator`` (demo.yaml: MediaPipe's lite hand model), ``one_operator_full``
 (the same with the full model), ``one_operator_niced`` (the simulator and the synthetic
 camera, stand-ins for other hardware, at niceness 5), ``one_operator_single_executor``
 (every node on rclpy's SingleThreadedExecutor, ``ANYTELEOP_EXECUTOR=single``), ``two_operators``
-(collaborative.yaml, full model).
+(collaborative.yaml, full model), ``bimanual`` (bimanual.yaml: one operator's two hands, one detector with
+``hands: both``, a fusion per hand, full model; ``e2e_latency_per_robot_ms`` is the latency per hand:
+robot_right follows the right hand, robot_left the left).
 
 Targets: e2e median <= 30 ms, p99 <= 60 ms, target age median <= 45 ms,
 frames_processed_ratio >= 0.97, total CPU <= 120 % of one core (one operator) with
@@ -57,6 +61,8 @@ SETUPS = {
                                      {'ANYTELEOP_EXECUTOR': 'single'}),
     'two_operators': ('config/graphs/collaborative.yaml', ['/robot0/motion', '/robot1/motion'],
                       ['/operator0', '/operator1'], {}, {}),
+    'bimanual': ('config/graphs/bimanual.yaml', ['/robot_right/motion', '/robot_left/motion'],
+                 ['/operator0/right', '/operator0/left'], {}, {}),
 }
 
 
@@ -65,6 +71,7 @@ def run_setup(name: str, graph_file: str, motion_nodes: list[str], operators: li
     from diagnostic_msgs.msg import DiagnosticArray
 
     from anyteleop_core import executables
+    from anyteleop_core.interfaces import STATE_LOST
     from anyteleop_bringup.graph import load_graph
     from anyteleop_bringup.launcher import Launcher
     from anyteleop_ros.node_common import QOS_DIAGNOSTICS, parse_diagnostic_values
@@ -116,11 +123,16 @@ def run_setup(name: str, graph_file: str, motion_nodes: list[str], operators: li
         procs = {n.label: psutil.Process(n.proc.pid) for n in launcher.nodes if n.alive()}
         cpu0 = {k: sum(p.cpu_times()[:2]) for k, p in procs.items()}
         t0 = time.monotonic()
+        n0 = {op: probe.count(f'{op}/operator_hand') for op in operators}
         window['on'] = True
         print(f'[{name}] measuring for {duration:.0f} s', flush=True)
         time.sleep(duration)
         window['on'] = False
         dt = time.monotonic() - t0
+        tracked = {}
+        for op in operators:
+            hands = probe.get(f'{op}/operator_hand')[n0[op]:]
+            tracked[op] = sum(h.state != STATE_LOST for h in hands) / len(hands) if hands else 0.0
         cpu = {}
         for k, p in procs.items():
             try:
@@ -152,13 +164,14 @@ def run_setup(name: str, graph_file: str, motion_nodes: list[str], operators: li
     for m, v in age.items():
         print(f'target age ({m}): median {v["median"]:.1f} ms, p99 {v["p99"]:.1f} ms')
     print('frames processed: ' + ', '.join(f'{k} {v:.3f}' for k, v in processed.items()))
+    print('hand tracked: ' + ', '.join(f'{k} {v:.3f}' for k, v in tracked.items()))
     total = sum(v for v in cpu.values() if v is not None)
     print(f'total cpu {total:.0f} % of one core')
     overall = next(iter(lat.values()), {'median': None, 'p99': None})
     return {'e2e_latency_ms': overall, 'e2e_latency_per_robot_ms': lat,
             'target_age_ms': next(iter(age.values()), {'median': None, 'p99': None}),
             'target_age_per_robot_ms': age, 'frames_processed_ratio': processed, 'modules': modules,
-            'rates_hz': rates, 'cpu_percent': dict(cpu, total=total), 'window_s': dt,
+            'rates_hz': rates, 'cpu_percent': dict(cpu, total=total), 'window_s': dt, 'tracked_fraction': tracked,
             'loadavg_end': os.getloadavg()}
 
 
@@ -192,7 +205,8 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix='bench_e2e_') as tmp:
         for name in args.setups:
             per[name] = run_setup(name, *SETUPS[name], args.duration, args.warmup, Path(tmp))
-    for key in ('e2e_latency_ms', 'target_age_ms', 'frames_processed_ratio', 'modules', 'rates_hz', 'cpu_percent'):
+    for key in ('e2e_latency_ms', 'target_age_ms', 'frames_processed_ratio', 'modules', 'rates_hz', 'cpu_percent',
+                'tracked_fraction'):
         result[key] = {name: r[key] for name, r in per.items()}
     result['e2e_latency_per_robot_ms'] = {name: r['e2e_latency_per_robot_ms'] for name, r in per.items()}
     result['targets'] = {'e2e_median_ms': 30, 'e2e_p99_ms': 60, 'target_age_median_ms': 45,
