@@ -43,6 +43,12 @@ def browser():
             b.close()
 
 
+def fake_camera(video: Path) -> list[str]:
+    """Chromium flags: a camera that plays ``video`` (Y4M or MJPEG), allowed without asking."""
+    return ['--use-fake-device-for-media-stream', '--use-fake-ui-for-media-stream',
+            f'--use-file-for-fake-video-capture={video}']
+
+
 @pytest.fixture(scope='session')
 def chromium_args():
     """(executable, flags) of the tests' headless Chromium (skips where it is not installed)."""
@@ -50,6 +56,12 @@ def chromium_args():
     if not exe:
         pytest.skip(f'chromium not installed ({CHROMIUM}); scripts/setup.sh installs it')
     return exe, list(CHROMIUM_ARGS)
+
+
+@pytest.fixture(scope='session')
+def fake_camera_flags():
+    """``fake_camera_flags(video)``: :func:`fake_camera`."""
+    return fake_camera
 
 
 class Viewer:

@@ -11,7 +11,6 @@ from __future__ import annotations
 import json
 import time
 import urllib.request
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -28,11 +27,6 @@ HAND = '/operator0/operator_hand'
 TARGET = '/robot0/hand_target'
 
 
-def fake_camera(y4m: Path) -> list[str]:
-    return ['--use-fake-device-for-media-stream', '--use-fake-ui-for-media-stream',
-            f'--use-file-for-fake-video-capture={y4m}']
-
-
 @pytest.fixture(scope='module')
 def hand_y4m(tmp_path_factory):
     video = shared_data('human_hand_video.mp4')
@@ -45,8 +39,9 @@ def page_state(page) -> dict:
     return json.loads(page.evaluate('JSON.stringify(window.operateState || {})'))
 
 
-def test_browser_operator_drives_the_fingers(tmp_path, hand_y4m, chromium_args, viewer_factory):
+def test_browser_operator_drives_the_fingers(tmp_path, hand_y4m, chromium_args, fake_camera_flags, viewer_factory):
     exe, args = chromium_args
+    args = args + fake_camera_flags(hand_y4m)
     viewer = viewer_factory(tmp_path, {'operate_operator': 'operator0', 'robots': ['robot0:ur5_allegro'],
                                      'discover': False, 'nice': 0})
     fusion = NodeProcess('anyteleop_fusion', 'fusion_node', name='fusion',
@@ -59,7 +54,7 @@ def test_browser_operator_drives_the_fingers(tmp_path, hand_y4m, chromium_args, 
             probe.subscribe(DETECTIONS, HandDetection)
             probe.subscribe(HAND, OperatorHand)
             probe.subscribe(TARGET, JointState)
-            browser = pw.chromium.launch(executable_path=exe, headless=True, args=args + fake_camera(hand_y4m))
+            browser = pw.chromium.launch(executable_path=exe, headless=True, args=args)
             try:
                 ctx = browser.new_context()
                 ctx.grant_permissions(['camera'], origin=viewer.url.rstrip('/'))
