@@ -20,6 +20,7 @@ one teleoperation setup::
         nice: 10                   # optional, 0-19: lower CPU priority (nodes off the critical path)
         shutdown_on_exit: false    # optional: a clean exit (code 0) ends the graph
         role: node                 # optional: node, bridge or recorder (default: by executable, see ROLES)
+        container: operator_unit   # optional: nodes with the same container run in one process ("" = own)
         enabled: true              # optional: a bool or "${arg:...}" that is true/false
     include:                       # optional: other graph files whose nodes are added
       - file: config/graphs/parts/robot.yaml     # repo-relative (or relative to this file)
@@ -52,7 +53,8 @@ _SUBST = re.compile(r'\$\{([^}]*)\}')
 _NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
 _NAMESPACE = re.compile(r'^(/[A-Za-z][A-Za-z0-9_]*)*/?$')
 NODE_KEYS = {'name', 'package', 'executable', 'namespace', 'parameters', 'params_files', 'remappings',
-             'arguments', 'env', 'respawn', 'respawn_delay', 'shutdown_on_exit', 'enabled', 'nice', 'role'}
+             'arguments', 'env', 'respawn', 'respawn_delay', 'shutdown_on_exit', 'enabled', 'nice', 'role',
+             'container'}
 #: A node's role decides the launcher's shutdown order and what its exit means: ``node`` (upstream: stopped
 #: first), ``bridge`` (drives a robot: stopped after the upstream nodes and a grace period in which it brakes
 #: the robot to a stop), ``recorder`` (stopped last, so the bag holds the stop; its exit while the graph runs
@@ -84,6 +86,7 @@ class NodeSpec:
     shutdown_on_exit: bool = False
     nice: int = 0
     role: str = ''                 # '' = by executable (DEFAULT_ROLES), else 'node'
+    container: str = ''            # '' = its own process, else the container process it runs in
 
     def __post_init__(self) -> None:
         self.role = self.role or DEFAULT_ROLES.get((self.package, self.executable), 'node')
@@ -238,6 +241,40 @@ def _role(raw: dict, where: str, path: Path) -> str:
     return role
 
 
+def _container(raw: dict, where: str, path: Path) -> str:
+    name = raw.get('container', '') or ''
+    if not isinstance(name, str) or (name and not _NAME.match(name)):
+        raise GraphError(f'{path}: {where}.container: expected a name like operator_unit (or ""), got {name!r}')
+    return name
+
+
+def containers(nodes: list[NodeSpec]) -> dict[str, list[NodeSpec]]:
+    """Container name -> its nodes, in graph order (nodes without a container are not listed)."""
+    out: dict[str, list[NodeSpec]] = {}
+    for n in nodes:
+        if n.container:
+            out.setdefault(n.container, []).append(n)
+    return out
+
+
+def check_containers(nodes: list[NodeSpec], path: Path) -> None:
+    """Nodes that share a process: upstream nodes only (a bridge and a recorder stop in their own order,
+    so they keep their own process), none respawned, one niceness and one environment."""
+    for name, group in containers(nodes).items():
+        for n in group:
+            if n.role != 'node':
+                raise GraphError(f'{path}: {n.fqn}: container {name!r}: a {n.role} runs in its own process '
+                                 f'(the launcher stops it after the upstream nodes); remove its container')
+            if n.respawn:
+                raise GraphError(f'{path}: {n.fqn}: container {name!r}: a node in a container cannot respawn '
+                                 f'alone; remove respawn or the container')
+        for key in ('nice', 'env'):
+            values = {repr(getattr(n, key)) for n in group}
+            if len(values) > 1:
+                raise GraphError(f'{path}: container {name!r}: its nodes differ in {key} '
+                                 f'({", ".join(f"{n.fqn}: {getattr(n, key)!r}" for n in group)}); one process has one')
+
+
 def _truthy(value: Any, where: str, path: Path) -> bool:
     if isinstance(value, bool):
         return value
@@ -321,6 +358,7 @@ def load_graph(path: str | Path, overrides: Mapping[str, object] | None = None,
             shutdown_on_exit=_truthy(raw.get('shutdown_on_exit', False), f'{where}.shutdown_on_exit', path),
             nice=_nice(raw.get('nice', 0), f'{where}.nice', path),
             role=_role(raw, where, path),
+            container=_container(raw, where, path),
         )
         if spec.role == 'recorder' and spec.respawn:
             raise GraphError(f'{path}: {where}: a recorder cannot respawn (its exit stops the graph: a demo is '
@@ -357,4 +395,6 @@ def load_graph(path: str | Path, overrides: Mapping[str, object] | None = None,
             nodes.append(spec)
     if not nodes:
         raise GraphError(f'{path}: every node is disabled')
+    if _depth == 0:
+        check_containers(nodes, path)
     return Graph(path=path, nodes=nodes, args=args, description=str(data.get('description', '')))

@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import TextIO
 
 from anyteleop_core import executables, process
-from anyteleop_bringup.graph import Graph, NodeSpec
+from anyteleop_bringup.graph import Graph, NodeSpec, containers
 
 LAST_LINES = 20
 #: seconds the bridges get to brake to a stop after the upstream nodes stopped (a bridge holds once its
@@ -51,9 +51,17 @@ def _describe_exit(code: int) -> str:
 
 
 class ManagedNode:
-    """One node process of the graph, with its output reader."""
+    """One process of the graph, with its output reader: a node, or a container of several nodes
+    (graph ``container:``; :mod:`anyteleop_ros.container`), supervised as one node of role ``node``."""
 
-    def __init__(self, spec: NodeSpec, params_dir: Path, out: TextIO, lock: threading.Lock) -> None:
+    def __init__(self, spec: NodeSpec | list[NodeSpec], params_dir: Path, out: TextIO,
+                 lock: threading.Lock) -> None:
+        specs = spec if isinstance(spec, list) else [spec]
+        self.members = specs
+        if specs[0].container:
+            spec = NodeSpec(name=specs[0].container, package='anyteleop_ros', executable='container',
+                            env=specs[0].env, nice=specs[0].nice, role='node',
+                            shutdown_on_exit=any(s.shutdown_on_exit for s in specs))
         self.spec = spec
         self.out = out
         self.lock = lock
@@ -62,12 +70,23 @@ class ManagedNode:
         self.reader: threading.Thread | None = None
         self.restarts = 0
         self.respawn_at: float | None = None
-        self.inline_params: Path | None = None
-        if spec.parameters:
-            self.inline_params = params_dir / f'{spec.fqn.strip("/").replace("/", "__")}.yaml'
-            self.inline_params.write_text(spec.ros_params_yaml())
-        self.argv = (executables.resolve(spec.package, spec.executable) + spec.arguments
-                     + spec.ros_args(self.inline_params))
+        if specs[0].container:
+            self.argv = [sys.executable, '-m', 'anyteleop_ros.container']
+            for s in specs:
+                self.argv += (['--node', executables.entry_point(s.package, s.executable), s.executable]
+                              + s.arguments + s.ros_args(self._inline_params(s, params_dir)))
+        else:
+            self.argv = (executables.resolve(spec.package, spec.executable) + spec.arguments
+                         + spec.ros_args(self._inline_params(spec, params_dir)))
+
+    @staticmethod
+    def _inline_params(spec: NodeSpec, params_dir: Path) -> Path | None:
+        """The node's inline parameters as a params file (None when it has none)."""
+        if not spec.parameters:
+            return None
+        path = params_dir / f'{spec.fqn.strip("/").replace("/", "__")}.yaml'
+        path.write_text(spec.ros_params_yaml())
+        return path
 
     @property
     def label(self) -> str:
@@ -111,8 +130,15 @@ class Launcher:
         self.out = out or sys.stdout
         self.lock = threading.Lock()
         self._tmp = tempfile.TemporaryDirectory(prefix='anyteleop-launch-')
-        # resolve every executable before starting anything
-        self.nodes = [ManagedNode(s, Path(self._tmp.name), self.out, self.lock) for s in graph.nodes]
+        # resolve every executable before starting anything; one process per node or per container
+        groups = containers(graph.nodes)
+        units: list[NodeSpec | list[NodeSpec]] = []
+        for s in graph.nodes:
+            if not s.container:
+                units.append(s)
+            elif groups[s.container][0] is s:
+                units.append(groups[s.container])
+        self.nodes = [ManagedNode(u, Path(self._tmp.name), self.out, self.lock) for u in units]
         self._stop_requested: str | None = None
         self.result = 0
 

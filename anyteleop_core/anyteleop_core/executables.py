@@ -51,3 +51,13 @@ def resolve(package: str, executable: str) -> list[str]:
                                  f'lib/{package}, no Python distribution of that name)')
     raise ExecutableNotFound(f'package {package!r} has no executable {executable!r}; '
                              f'it has: {", ".join(available_executables(package)) or "none"}')
+
+
+def entry_point(package: str, executable: str) -> str:
+    """``module:function`` of the executable's Python entry point (what a container process imports);
+    raises ExecutableNotFound when the package has no such Python entry point."""
+    eps = _entry_points(package)
+    if executable not in eps:
+        raise ExecutableNotFound(f'{package} {executable}: not a Python entry point of an installed '
+                                 f'distribution {package!r}, so it cannot run in a container')
+    return eps[executable]

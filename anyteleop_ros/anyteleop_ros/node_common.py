@@ -11,6 +11,7 @@ import signal
 import sys
 import time
 import traceback
+from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
@@ -106,6 +107,12 @@ class AnyteleopNode(Node):
     """
 
     _table: ParameterTable | None = None
+
+    def __init__(self, node_name: str, **kwargs) -> None:
+        if _composed_args is not None:      # built by a container: its own command line, not the process's
+            kwargs.setdefault('cli_args', list(_composed_args))
+            kwargs.setdefault('use_global_arguments', False)
+        super().__init__(node_name, **kwargs)
 
     def declare_table(self, table: ParameterTable) -> dict:
         """Declare every parameter of ``table``; their values (checked, converted) by name."""
@@ -308,6 +315,37 @@ class _StopSignals:
         self.requested = True
 
 
+@dataclass
+class ComposedNode:
+    """One node of a container process: what its main passed to :func:`run_node`, and its own
+    command line (``--ros-args`` remappings, params files) in place of the process's."""
+    factory: Callable[[], Node]
+    args: list[str]
+    executor_factory: Callable | None = None
+
+
+#: set by :func:`collect_composed` while a container calls the nodes' mains: run_node then records
+#: the node instead of running it
+_collecting: list[ComposedNode] | None = None
+#: the command line of the node being built in a container (read by AnyteleopNode.__init__)
+_composed_args: list[str] | None = None
+
+
+def collect_composed(main: Callable[..., object], args: Sequence[str]) -> ComposedNode:
+    """What ``main(args)`` would run, without running it: the node main's environment set-up runs (e.g. its
+    Fast DDS profile), its :func:`run_node` call is recorded and returned."""
+    global _collecting
+    _collecting = []
+    try:
+        main(list(args))
+        if len(_collecting) != 1:
+            raise RuntimeError(f'{getattr(main, "__module__", main)}: its main does not run one node with '
+                               'run_node, so it cannot be composed')
+        return _collecting[0]
+    finally:
+        _collecting = None
+
+
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
              executor_factory: Callable | None = None) -> int:
     """The standard node main: init, build, spin, clean shutdown on Ctrl-C/SIGTERM.
@@ -315,28 +353,54 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
     A constructor error (bad parameter, missing file) is printed as one clear
     line and the process exits with code 2, without a traceback flood.
     ``executor_factory``: e.g. :func:`make_executor`; default rclpy's SingleThreadedExecutor.
+    Inside :func:`collect_composed` the node is recorded, not run.
     """
+    argv = list(args) if args is not None else list(sys.argv)
+    if _collecting is not None:
+        _collecting.append(ComposedNode(factory, argv, executor_factory))
+        return 0
+    return run_nodes([ComposedNode(factory, argv, executor_factory)], composed=False)
+
+
+def run_nodes(nodes: Sequence[ComposedNode], composed: bool = True) -> int:
+    """Init, build every node, spin them on one executor, clean shutdown (:func:`run_node` for one).
+
+    ``composed``: each node is built with its own ``args`` (a container process: rclpy is initialised
+    without arguments); else the one node's args are the process's. The executor is the first node's
+    choice (the EventsExecutor when any node asks for it). A constructor error is one ``[FATAL]`` line and
+    exit code 2 (the nodes built before it are destroyed); a node's exception while spinning stops them all
+    with exit code 1; Ctrl-C / SIGTERM stops them all cleanly, each node's ``on_shutdown`` in order.
+    """
+    global _composed_args
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
     stop = _StopSignals()
-    rclpy.init(args=list(args) if args is not None else sys.argv,
+    rclpy.init(args=[sys.argv[0]] if composed else nodes[0].args,
                signal_handler_options=SignalHandlerOptions.NO if stop.installed else SignalHandlerOptions.ALL)
-    node = None
+    built: list[Node] = []
     executor = None
     code = 0
     try:
         try:
-            node = factory()
+            for entry in nodes:
+                _composed_args = _ros_part(entry.args) if composed else None
+                try:
+                    built.append(entry.factory())
+                finally:
+                    _composed_args = None
         except (ValueError, FileNotFoundError, KeyError, RuntimeError) as e:
             print(f'[FATAL] {type(e).__name__}: {e}', file=sys.stderr, flush=True)
             code = 2
             return code
-        executor = executor_factory() if executor_factory is not None else SingleThreadedExecutor()
-        executor.add_node(node)
+        choice = next((n.executor_factory for n in nodes if n.executor_factory is make_executor),
+                      nodes[0].executor_factory)
+        executor = choice() if choice is not None else SingleThreadedExecutor()
+        for node in built:
+            executor.add_node(node)
         stop.spinning = True
         # short waits: a Python signal handler runs only when the wait returns to the interpreter;
         # and the EventsExecutor's own spin() would not return when the context is shut down
-        while node.context.ok() and not stop.requested:
+        while built[0].context.ok() and not stop.requested:
             executor.spin_once(timeout_sec=0.2)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -345,7 +409,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
         code = 1
     finally:
         stop.spinning = False
-        if node is not None:
+        for node in built:
             shutdown = getattr(node, 'on_shutdown', None)
             if callable(shutdown):
                 try:
@@ -353,12 +417,19 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None,
                 except Exception:  # noqa: BLE001
                     traceback.print_exc()
                     code = code or 1
-            if executor is not None:
-                try:
-                    executor.shutdown()
-                except Exception:  # noqa: BLE001 - already shutting down
-                    pass
+        if executor is not None:
+            try:
+                executor.shutdown()
+            except Exception:  # noqa: BLE001 - already shutting down
+                pass
+        for node in built:
             node.destroy_node()
         if rclpy.ok():
             rclpy.try_shutdown()
     return code
+
+
+def _ros_part(argv: Sequence[str]) -> list[str]:
+    """The ``--ros-args ...`` part of a node's command line (what rclpy reads as a node's cli_args)."""
+    argv = list(argv)
+    return argv[argv.index('--ros-args'):] if '--ros-args' in argv else []
