@@ -4,7 +4,8 @@ Routes (all served from this process, no CDN, nothing fetched from outside):
 
 =================================  ==========================================================
 ``/``                              3D view with the status panel of every operator beside it
-``/operator/<operator>``           3D view with that operator's status page beside it
+``/operator/<operator>``           3D view with that operator's status page beside it (a bimanual
+                                   operator's hand: ``/operator/operator0/left``)
 ``/viewer``                        3D view only (open as many windows as you like)
 ``/status``                        status page only (all operators)
 ``/operate``                       the browser operator: camera + hand tracking in the page
@@ -431,7 +432,7 @@ class WebServer:
             (r'/', _Page, {'server': self, 'page': 'index.html'}),
             (r'/viewer', _Page, {'server': self, 'page': 'viewer.html'}),
             (r'/status', _Page, {'server': self, 'page': 'status.html'}),
-            (r'/operator/([A-Za-z0-9_]+)', _Page, {'server': self, 'page': 'index.html'}),
+            (r'/operator/([A-Za-z0-9_]+(?:/[A-Za-z0-9_]+)*)', _Page, {'server': self, 'page': 'index.html'}),
             (r'/operate', _OperatePage, static),
             (r'/ws/operate', OperateSocket, static),
             (r'/api/operate', _OperateConfig, static),

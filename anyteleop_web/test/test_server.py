@@ -157,7 +157,7 @@ def get(srv, path, headers=None):
 
 def test_pages_assets_are_local_and_apis_answer(served):
     srv = served[0]
-    for page in ('/', '/viewer', '/status', '/operator/operator0'):
+    for page in ('/', '/viewer', '/status', '/operator/operator0', '/operator/operator0/left'):   # a bimanual hand
         html = get(srv, page).read().decode()
         srcs = re.findall(r'(?:src|href)="([^"]+)"', html)
         assert srcs and all(s.startswith('/') for s in srcs), srcs     # nothing from another origin

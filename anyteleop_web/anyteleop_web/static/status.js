@@ -6,7 +6,7 @@
   'use strict';
   const panel = document.getElementById('panel');
   if (!panel) { return; }
-  const m = location.pathname.match(/^\/operator\/([A-Za-z0-9_]+)/);
+  const m = location.pathname.match(/^\/operator\/([A-Za-z0-9_]+(?:\/[A-Za-z0-9_]+)*)/);   // operator0, operator0/left
   const onlyOperator = m ? m[1] : null;
   const ui = { operators: {}, previews: {}, status: null, polls: 0, failures: 0 };
   window.anyteleopStatus = ui;
