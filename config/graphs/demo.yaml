@@ -19,6 +19,8 @@ args:
   scene: relocate
   sim_nice: 0                   # niceness of the simulator and of the synthetic camera (stand-ins for
   camera_nice: 0                #   the robot's and the camera's own hardware)
+  operator_unit: ""              # composition: a container name for camera + detector + fusion ("" = own
+  robot_unit: ""                 #   processes), and for retargeting + motion (docs: README "Graphs")
   bag: "bags/demo_{stamp}"
   summary: results/demo_summary.json
   port: 7070
@@ -26,9 +28,11 @@ args:
 include:
   - file: config/graphs/parts/operator_synthetic.yaml
     args: {operator: /operator0, motion: "${arg:motion}", hand: "${arg:hand}", background: "${arg:background}",
-           depth: true, model: "${arg:model}", camera_nice: "${arg:camera_nice}"}
+           depth: true, model: "${arg:model}", camera_nice: "${arg:camera_nice}",
+           container: "${arg:operator_unit}"}
   - file: config/graphs/parts/robot.yaml
-    args: {robot_ns: /robot0, robot: "${arg:robot}", operator: /operator0, scene: "${arg:scene}"}
+    args: {robot_ns: /robot0, robot: "${arg:robot}", operator: /operator0, scene: "${arg:scene}",
+           container: "${arg:robot_unit}"}
   - file: config/graphs/parts/sim_scene.yaml
     args: {duration: "${arg:duration}", scene: "${arg:scene}", robots: ["robot0:${arg:robot}"], bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}", viewer_host: "${arg:viewer_host}",
            sim_nice: "${arg:sim_nice}",

@@ -15,11 +15,14 @@ args:
   hand_scale: 1.0
   model: full                    # MediaPipe hand model: full | lite (faster, less accurate)
   camera_nice: 0                 # niceness of the synthetic camera (it stands in for camera hardware)
+  container: ""                  # "" = camera, detector and fusion each in its own process; a name = all
+                                 #   three in one container process of that name
 nodes:
   - name: synthetic_camera
     package: anyteleop_detection
     executable: synthetic_camera
     namespace: "${arg:operator}"
+    container: "${arg:container}"
     params_files: [config/nodes/synthetic_camera.yaml]
     parameters: {cameras: [cam0], rig: "${arg:rig}", motion: "${arg:motion}", handedness: "${arg:hand}",
                  background: "${arg:background}", mode: cached, publish_depth: "${arg:depth}",
@@ -30,6 +33,7 @@ nodes:
     package: anyteleop_detection
     executable: hand_detector
     namespace: "${arg:operator}"
+    container: "${arg:container}"
     params_files: [config/nodes/hand_detector.yaml]
     parameters: {camera_id: cam0, hands: "${arg:hand}", use_depth: "${arg:depth}", image_queue_depth: 1,
                  model: "${arg:model}"}
@@ -37,6 +41,7 @@ nodes:
     package: anyteleop_fusion
     executable: fusion_node
     namespace: "${arg:operator}"
+    container: "${arg:container}"
     params_files: [config/nodes/fusion_node.yaml]
     parameters: {cameras: [cam0]}
     enabled: "${arg:fusion}"

@@ -7,11 +7,13 @@ args:
   workspace_scale: 1.0
   scene: ""                      # the scene the robot stands in (config/scenes/<name>.yaml, the sim's scene):
                                  #   its static geometry is motion's collision world; "" = self-collision only
+  container: ""                  # "" = retargeting and motion each in its own process; a name = both in one
 nodes:
   - name: retargeting
     package: anyteleop_retargeting
     executable: retargeting_node
     namespace: "${arg:robot_ns}"
+    container: "${arg:container}"
     params_files: [config/nodes/retargeting_node.yaml]
     parameters: {robot: "${arg:robot}", workspace_scale: "${arg:workspace_scale}"}
     remappings: {operator_hand: "${arg:operator}/operator_hand"}
@@ -19,5 +21,6 @@ nodes:
     package: anyteleop_motion
     executable: motion_node
     namespace: "${arg:robot_ns}"
+    container: "${arg:container}"
     params_files: [config/nodes/motion_node.yaml]
     parameters: {robot: "${arg:robot}", scene: "${arg:scene}"}
