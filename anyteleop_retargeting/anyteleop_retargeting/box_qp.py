@@ -21,39 +21,47 @@ def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def solve_box_qp(H: np.ndarray, g: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                  max_iter: int | None = None) -> tuple[np.ndarray, int]:
-    """Solve the box QP starting from the feasible point ``clip(0, lo, hi)``.
+    """Solve the box QP; any ``lo <= hi`` works.
 
-    Returns ``(x, iterations)``. ``lo <= 0 <= hi`` is the common case (a step
-    from a feasible point); any ``lo <= hi`` works.
+    Returns ``(x, iterations)``. The unconstrained minimiser ``-H^-1 g`` is
+    computed first: inside the box, it is the answer (one iteration, the
+    common case of a Newton step well inside the joint limits and the trust
+    region). Otherwise the active-set iterations start from its projection
+    onto the box, with the bounds it was clipped to as the working set (a
+    feasible start that is usually one or two iterations from the optimum).
     """
     n = g.shape[0]
-    x = np.minimum(np.maximum(0.0, lo), hi)
-    grad = H @ x + g
-    # start with the bounds that the gradient pushes against
-    active_lo = (x <= lo) & (grad > 0)
-    active_hi = (x >= hi) & (grad < 0)
+    x_free = _solve(H, -g)
+    below, above = x_free < lo, x_free > hi
+    if not (below.any() or above.any()):
+        return x_free, 1
+    x = np.where(below, lo, np.where(above, hi, x_free))
+    active_lo = below.copy()
+    active_hi = above.copy()
     max_iter = max_iter or 3 * n + 5
+    eye = np.eye(n)
     for it in range(1, max_iter + 1):
-        free = ~(active_lo | active_hi)
-        target = x.copy()
-        target[active_lo] = lo[active_lo]
-        target[active_hi] = hi[active_hi]
-        if free.all():
-            target = _solve(H, -g)
+        active = active_lo | active_hi
+        free = ~active
+        # the minimiser on the free variables with the working set at its bounds (x holds them there):
+        # one full-size solve with the working set's rows and columns replaced by the identity
+        if not active.any():
+            target = x_free
         elif free.any():
-            fi = np.flatnonzero(free)
-            ci = np.flatnonzero(~free)
-            rhs = -g[fi] - H[fi[:, None], ci] @ target[ci]
-            target[fi] = _solve(H[fi[:, None], fi], rhs)
-        # ratio test: move from x towards the subspace minimiser, stop at the first bound
+            target = _solve(np.where(free[:, None] & free[None, :], H, eye),
+                            np.where(free, -g - H @ np.where(active, x, 0.0), x))
+        else:
+            target = x.copy()
+        # ratio test (only when the subspace minimiser leaves the box): move from x towards it, stop at
+        # the first bound
         d = target - x
-        t = np.full(n, np.inf)
-        neg = free & (d < 0)
-        pos = free & (d > 0)
-        t[neg] = (lo[neg] - x[neg]) / d[neg]
-        t[pos] = (hi[pos] - x[pos]) / d[pos]
-        blocking = int(np.argmin(t))
-        if t[blocking] < 1.0:
+        if ((target < lo) | (target > hi)).any():
+            t = np.full(n, np.inf)
+            neg = free & (d < 0)
+            pos = free & (d > 0)
+            t[neg] = (lo[neg] - x[neg]) / d[neg]
+            t[pos] = (hi[pos] - x[pos]) / d[pos]
+            blocking = int(np.argmin(t))          # t[blocking] < 1: a free target is outside the box
             x = x + max(float(t[blocking]), 0.0) * d
             if pos[blocking]:
                 x[blocking] = hi[blocking]
@@ -67,10 +75,10 @@ def solve_box_qp(H: np.ndarray, g: np.ndarray, lo: np.ndarray, hi: np.ndarray,
             return x, it
         # subspace optimum reached: check the multipliers of the active bounds
         grad = H @ x + g
-        viol = np.where(active_lo, -grad, 0.0) + np.where(active_hi, grad, 0.0)
+        viol = np.where(active_lo, -grad, np.where(active_hi, grad, 0.0))
         worst = int(np.argmax(viol))
         if viol[worst] <= 1e-12:
-            return np.minimum(np.maximum(x, lo), hi), it
+            return x, it                         # inside the box: the target passed the bound test
         active_lo[worst] = False
         active_hi[worst] = False
     return np.minimum(np.maximum(x, lo), hi), max_iter

@@ -22,8 +22,8 @@ This project's format (``config/retargeting/<hand>.yaml``)::
       has_joint_limits: true
       ignore_mimic_joint: false
       add_dummy_free_joint: false
-    solver: {max_iterations: 30, cost_tolerance: 1.0e-10, step_tolerance: 1.0e-6, trust_radius: 0.2,
-             curvature: newton}    # newton | gauss_newton | irls (solver.SolverOptions)
+    solver: {max_iterations: 30, cost_tolerance: 1.0e-10, step_tolerance: 1.0e-6, gradient_tolerance: 1.0e-5,
+             trust_radius: 0.2, curvature: newton}    # newton | gauss_newton | irls (solver.SolverOptions)
     filter: {low_pass_alpha: 1.0}    # y += alpha (x - y); 1 = no filter
     input: {min_palm_length_m: 0.03, max_palm_length_m: 0.25, max_extent_m: 0.45}
 
@@ -190,6 +190,7 @@ def parse_config(data: dict, source: str = '<dict>', base_dir: Path | None = Non
     cfg.solver = {'max_iterations': solver.integer('max_iterations', d.max_iterations, minimum=1),
                   'cost_tolerance': solver.number('cost_tolerance', d.cost_tolerance, minimum=0.0),
                   'step_tolerance': solver.number('step_tolerance', d.step_tolerance, minimum=0.0),
+                  'gradient_tolerance': solver.number('gradient_tolerance', d.gradient_tolerance, minimum=0.0),
                   'trust_radius': solver.number('trust_radius', d.trust_radius, positive=True),
                   'curvature': solver.string('curvature', d.curvature, choices=CURVATURES)}
     solver.finish()

@@ -228,6 +228,13 @@ class JointMap:
         return 0.5 * (lo + hi)
 
 
+#: lam (k, 3) @ _NEG_SKEW -> the rows of -[lam]x (k, 9): -[lam]x v = v x lam
+_NEG_SKEW = np.zeros((3, 9))
+for _i, _j, _k, _sign in ((0, 1, 2, 1.0), (0, 2, 1, -1.0), (1, 0, 2, -1.0), (1, 2, 0, 1.0), (2, 0, 1, 1.0),
+                          (2, 1, 0, -1.0)):
+    _NEG_SKEW[_k, 3 * _i + _j] = _sign
+
+
 class LinkKinematics:
     """Positions and Jacobians (w.r.t. x) of a fixed list of links, in the root frame."""
 
@@ -238,6 +245,22 @@ class LinkKinematics:
         self.frame_ids = [hand.frame_id(n) for n in self.links]
         self._model, self._data = hand.model, hand.data
         self._A = joint_map.A
+        nq, nx = joint_map.A.shape
+        #: q = x (no mimic or fixed joints): the chain rule through A is skipped
+        self._identity = nq == nx and bool(np.array_equal(joint_map.A, np.eye(nq)))
+        self._upper = np.triu(np.ones((nq, nq)))
+        self._strict_upper = np.triu(np.ones((nq, nq)), 1)
+        # columns of the joints that move each link (the support of its parent joint): a link's Jacobian is
+        # the world Jacobian of those joints, shifted to the link's origin
+        m = hand.model
+        mask = np.zeros((len(self.frame_ids), m.nv))
+        for i, f in enumerate(self.frame_ids):
+            for j in m.supports[m.frames[f].parentJoint]:
+                if j > 0:
+                    mask[i, m.joints[j].idx_v:m.joints[j].idx_v + m.joints[j].nv] = 1.0
+        self._mask = mask[:, None, :]
+        self._cached_x: np.ndarray | None = None
+        self._cached = None
 
     def evaluate(self, x: np.ndarray):
         """``(q, P (k, 3), Jx (k, 3, nx), second_order)`` at variables ``x``.
@@ -246,26 +269,40 @@ class LinkKinematics:
         ``sum_k lam_k . d2 p_k / dx2`` (the kinematic curvature a Newton step
         needs): for joints j <= k supporting a link, d/dq_j of the Jacobian
         column k is ``w_j x Jv_k`` (w the joint axis in the root frame).
+
+        The last result is kept: a call at the same ``x`` returns it without
+        computing again (a solve of the next frame starts where the last one
+        ended). The returned arrays are not to be modified.
         """
+        if self._cached_x is not None and np.array_equal(x, self._cached_x):
+            return self._cached
         q = self.map.q_of(x)
         m, d = self._model, self._data
         pin.computeJointJacobians(m, d, q)
         pin.updateFramePlacements(m, d)
         P = np.array([d.oMf[f].translation for f in self.frame_ids])
-        J6 = np.array([pin.getFrameJacobian(m, d, f, pin.LOCAL_WORLD_ALIGNED) for f in self.frame_ids])
-        Jv, Jw = J6[:, :3], J6[:, 3:]
+        # the LOCAL_WORLD_ALIGNED frame Jacobians from the world Jacobian of all joints (one array, not one
+        # pinocchio call per link): angular part w_j, linear part v_j + w_j x p (p the link's origin)
+        Jworld = d.J
+        Jw_all = Jworld[3:]
+        Jw = self._mask * Jw_all
+        Jv = self._mask * (Jworld[:3] + (P @ _NEG_SKEW).reshape(-1, 3, 3) @ Jw_all)
         A = self._A
+        upper, strict = self._upper, self._strict_upper
+        identity = self._identity
+        nq = Jv.shape[2]
+        Jw_t = Jw.reshape(-1, nq).T
 
         def second_order(lam: np.ndarray) -> np.ndarray:
-            a0, a1, a2 = Jv[:, 0], Jv[:, 1], Jv[:, 2]                      # (k, nq)
-            l0, l1, l2 = lam[:, 0:1], lam[:, 1:2], lam[:, 2:3]
-            C = np.stack([a1 * l2 - a2 * l1, a2 * l0 - a0 * l2, a0 * l1 - a1 * l0], axis=1)   # Jv_col x lam
-            nq = Jv.shape[2]
-            M = Jw.reshape(-1, nq).T @ C.reshape(-1, nq)                   # M[j, l] = w_j . (Jv_l x lam)
-            T = np.triu(M) + np.triu(M, 1).T
-            return A.T @ T @ A
+            # Jv_l x lam = -[lam]x Jv_l: one batched product with the skew matrices of lam
+            K = (lam @ _NEG_SKEW).reshape(-1, 3, 3)
+            M = Jw_t @ (K @ Jv).reshape(-1, nq)                            # M[j, l] = w_j . (Jv_l x lam)
+            T = M * upper + (M * strict).T
+            return T if identity else A.T @ T @ A
 
-        return q, P, Jv @ A, second_order
+        self._cached_x = np.array(x, dtype=float)
+        self._cached = (q, P, (Jv if identity else Jv @ A), second_order)
+        return self._cached
 
     def positions(self, x: np.ndarray) -> np.ndarray:
         q = self.map.q_of(x)

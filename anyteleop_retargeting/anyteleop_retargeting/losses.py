@@ -59,10 +59,10 @@ class HuberLoss(Loss):
     def terms(self, s):
         d = self.delta
         quad = s < d
-        rho = np.where(quad, 0.5 * s * s / d, s - 0.5 * d)
-        drho = np.where(quad, s / d, 1.0)
-        a = np.where(quad, 1.0 / d, 0.0)
-        b = np.where(quad, 1.0 / d, 1.0 / np.maximum(s, _TINY))
+        drho = np.minimum(s / d, 1.0)                       # s / d inside, 1 beyond
+        rho = np.where(quad, 0.5 * s * drho, s - 0.5 * d)
+        a = quad / d                                        # 1 / d inside, 0 beyond
+        b = np.where(quad, 1.0 / d, 1.0 / np.maximum(s, _TINY))   # rho' / s (its limit 1 / d at s = 0)
         return rho, drho, a, b
 
 

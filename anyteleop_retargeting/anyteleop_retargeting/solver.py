@@ -52,6 +52,10 @@ class SolverOptions:
     cost_tolerance: float = 1e-10
     #: stop when the largest joint step is below this (rad or m)
     step_tolerance: float = 1e-6
+    #: stop after an accepted step when the largest component of the projected gradient of E (the
+    #: gradient without the components that push a variable against the bound it sits on) is below this;
+    #: 0 disables the test
+    gradient_tolerance: float = 1e-5
     #: initial trust radius (largest joint step, rad or m) and its bounds
     trust_radius: float = 0.2
     min_trust_radius: float = 1e-7
@@ -121,7 +125,7 @@ class RobustGaussNewton:
             if actual > 0:
                 x, ev = x_new, ev_new
                 H = None
-                if actual < opt.cost_tolerance:
+                if actual < opt.cost_tolerance or projected_gradient_max(ev.g, x, lo, hi) < opt.gradient_tolerance:
                     converged = True
                     break
             elif radius < opt.min_trust_radius:
@@ -131,18 +135,14 @@ class RobustGaussNewton:
 
     def _model(self, ev: '_Evaluation', x, weights, beta, x_ref, eye2b, lo=None, hi=None):
         """Gradient and Hessian model of E at x (see the module docstring)."""
-        r, J = ev.r, ev.J
+        J, Ju, g = ev.J, ev.Ju, ev.g
         k, d, n = J.shape
         a = ev.b if self.options.curvature == 'irls' else ev.a
-        u = r / np.maximum(ev.s, 1e-12)[:, None]                    # (k, d)
-        Ju = (J * u[:, :, None]).sum(axis=1)                         # u^T J per block (k, n)
-        wd = weights * ev.drho
-        g = wd @ Ju + 2.0 * beta * (x - x_ref)
         Jf = J.reshape(k * d, n)
         # sum_i w_i J_i^T (a_i u u^T + b_i (I - u u^T)) J_i
-        H = Jf.T @ (np.repeat(weights * ev.b, d)[:, None] * Jf) + Ju.T @ ((weights * (a - ev.b))[:, None] * Ju) + eye2b
+        H = (Jf.T * np.repeat(weights * ev.b, d)) @ Jf + (Ju.T * (weights * (a - ev.b))) @ Ju + eye2b
         if ev.so is not None and self.options.curvature == 'newton':
-            Hn = H + ev.so(wd[:, None] * u)
+            Hn = H + ev.so(ev.wd[:, None] * ev.u)
             if _positive_definite(Hn):
                 return Hn, g
             if lo is not None:
@@ -160,6 +160,13 @@ class RobustGaussNewton:
         return H, g
 
 
+def projected_gradient_max(g: np.ndarray, x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
+    """Largest |component| of the gradient ``g`` at ``x`` after dropping the components that push a variable
+    at a bound against it (zero exactly at a KKT point of the box-constrained problem)."""
+    pg = np.where(((x <= lo) & (g > 0)) | ((x >= hi) & (g < 0)), 0.0, g)
+    return float(np.max(np.abs(pg))) if pg.size else 0.0
+
+
 def _positive_definite(M: np.ndarray) -> bool:
     try:
         np.linalg.cholesky(M)
@@ -169,9 +176,9 @@ def _positive_definite(M: np.ndarray) -> bool:
 
 
 class _Evaluation:
-    """Residuals, Jacobians and loss terms at one point (computed once, reused by the model)."""
+    """Residuals, Jacobians, loss terms and the gradient of E at one point (computed once, reused by the model)."""
 
-    __slots__ = ('r', 'J', 'so', 's', 'drho', 'a', 'b', 'cost')
+    __slots__ = ('r', 'J', 'so', 's', 'drho', 'a', 'b', 'cost', 'u', 'Ju', 'wd', 'g')
 
     def __init__(self, out, x, weights, loss: Loss, beta, x_ref) -> None:
         self.r, self.J, self.so = out
@@ -179,3 +186,7 @@ class _Evaluation:
         rho, self.drho, self.a, self.b = loss.terms(self.s)
         dx = x - x_ref
         self.cost = float(weights @ rho + beta * (dx @ dx))
+        self.u = self.r / np.maximum(self.s, 1e-12)[:, None]              # (k, d) unit residuals
+        self.Ju = np.einsum('kd,kdn->kn', self.u, self.J)                  # u^T J per block (k, n)
+        self.wd = weights * self.drho
+        self.g = self.wd @ self.Ju + 2.0 * beta * dx

@@ -113,6 +113,7 @@ DEX = ('retargeting: {type: position, urdf_path: erd://allegro_hand_description/
     # wrong types
     (DCLAW + VECTOR + 'solver: {max_iterations: many}\n', 'solver.max_iterations', 'expected an integer'),
     (DCLAW + VECTOR + 'solver: {curvature: exact}\n', 'solver.curvature', 'expected one of newton'),
+    (DCLAW + VECTOR + 'solver: {gradient_tolerance: -1.0e-5}\n', 'solver.gradient_tolerance', '>= 0'),
     ('hand: {urdf: project://robots/hands/dclaw.urdf, wrist_to_root_rpy: [0, 0]}\n' + VECTOR,
      'hand.wrist_to_root_rpy', 'expected 3 numbers'),
     (DCLAW + 'optimizer: {type: vector, has_joint_limits: "no", vectors: [{origin: base_link, task: f0_tip, '
@@ -159,3 +160,10 @@ def test_link_missing_in_urdf_names_both(tmp_path):
     with pytest.raises(ConfigError) as e:
         Retargeter(load_config(p))
     assert 'f9_tip' in str(e.value) and 'dclaw.urdf' in str(e.value)
+
+
+def test_solver_gradient_tolerance_is_read(tmp_path):
+    cfg = load_config(write(tmp_path, DCLAW + VECTOR + 'solver: {gradient_tolerance: 0.0}\n'))
+    assert cfg.solver['gradient_tolerance'] == 0.0
+    assert Retargeter(cfg).optimizer.solver.options.gradient_tolerance == 0.0
+    assert load_config(write(tmp_path, DCLAW + VECTOR)).solver['gradient_tolerance'] == 1e-5

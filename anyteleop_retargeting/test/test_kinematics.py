@@ -1,5 +1,6 @@
 """Jacobians, kinematic second-order terms and mimic joints of the hand models."""
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from anyteleop_core.robots import project_root
@@ -32,6 +33,43 @@ def test_jacobian_and_second_order_match_finite_differences(name):
         return np.einsum('kd,kdn->n', lam, kin.evaluate(xx)[2])
     Hn = np.stack([(grad(x + h * e) - grad(x - h * e)) / (2 * h) for e in np.eye(jm.nx)])
     assert np.allclose(so(lam), Hn, atol=1e-5)
+
+
+@pytest.mark.parametrize('path', sorted((project_root() / 'config' / 'retargeting').glob('*.yaml')),
+                         ids=lambda p: p.stem)
+def test_link_jacobians_equal_pinocchio_frame_jacobians(path):
+    """The Jacobians built from the joints' world Jacobian equal pinocchio's per-frame ones on every config."""
+    rt = Retargeter.from_file(path)
+    kin = rt.optimizer.kin
+    rng = np.random.default_rng(1)
+    jm = rt.joint_map
+    x = jm.x_lower + rng.uniform(0.1, 0.9, jm.nx) * (np.minimum(jm.x_upper, 3.0) - np.maximum(jm.x_lower, -3.0))
+    x = np.clip(x, jm.x_lower, jm.x_upper)
+    q, P, J, _ = kin.evaluate(x)
+    m, d = kin._model, kin._data
+    pin.computeJointJacobians(m, d, q)
+    pin.updateFramePlacements(m, d)
+    ref = np.array([pin.getFrameJacobian(m, d, f, pin.LOCAL_WORLD_ALIGNED)[:3] for f in kin.frame_ids]) @ jm.A
+    assert np.allclose(J, ref, atol=1e-12)
+    assert np.allclose(P, np.array([d.oMf[f].translation for f in kin.frame_ids]), atol=1e-12)
+
+
+def test_kinematics_cache_returns_the_values_of_the_requested_point():
+    hand = HandModel(HANDS / 'leap_right.urdf')
+    jm = JointMap(hand)
+    kin = LinkKinematics(hand, jm, tip_links(hand))
+    fresh = LinkKinematics(hand, jm, tip_links(hand))
+    x1 = 0.5 * (jm.x_lower + jm.x_upper)
+    x2 = x1 + 0.1
+    first = kin.evaluate(x1)
+    assert kin.evaluate(x1.copy()) is first                      # same point: the kept result
+    second = kin.evaluate(x2)
+    assert np.allclose(second[1], fresh.evaluate(x2)[1]) and not np.allclose(second[1], first[1])
+    x1[0] += 0.05                                                # the caller changes its array afterwards
+    again = kin.evaluate(0.5 * (jm.x_lower + jm.x_upper))
+    assert np.allclose(again[1], first[1]) and np.allclose(again[2], first[2])
+    moved = kin.evaluate(x1)
+    assert np.allclose(moved[1], fresh.evaluate(x1)[1])
 
 
 @pytest.mark.parametrize('name', ['inspire_right', 'parallel_gripper'])
