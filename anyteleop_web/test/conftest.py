@@ -4,9 +4,11 @@ Screenshots go to ``$ANYTELEOP_ARTIFACTS/web`` (default ``/tmp/artifacts/web``).
 """
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
+import types
 from pathlib import Path
 
 import pytest
@@ -49,6 +51,22 @@ def fake_camera(video: Path) -> list[str]:
             f'--use-file-for-fake-video-capture={video}']
 
 
+def page_state(page) -> dict:
+    """``window.operateState`` of an ``/operate`` page (role, frames processed / detected / sent, ...)."""
+    return json.loads(page.evaluate('JSON.stringify(window.operateState || {})'))
+
+
+def open_operate(ctx, viewer: 'Viewer', min_detected: int, timeout: float):
+    """``/operate`` of ``viewer`` in a new page of the Playwright context ``ctx`` (camera allowed), once it
+    has tracked the hand in ``min_detected`` frames."""
+    ctx.grant_permissions(['camera'], origin=viewer.url.rstrip('/'))
+    page = ctx.new_page()
+    page.goto(viewer.url + 'operate')
+    wait_for(lambda: page_state(page).get('detected', 0) >= min_detected, timeout, 'the page tracking the hand',
+             viewer.proc)
+    return page
+
+
 @pytest.fixture(scope='session')
 def chromium_args():
     """(executable, flags) of the tests' headless Chromium (skips where it is not installed)."""
@@ -59,9 +77,10 @@ def chromium_args():
 
 
 @pytest.fixture(scope='session')
-def fake_camera_flags():
-    """``fake_camera_flags(video)``: :func:`fake_camera`."""
-    return fake_camera
+def operate_page():
+    """The ``/operate`` helpers: ``.fake_camera(video)``, ``.open(ctx, viewer, min_detected, timeout)``,
+    ``.state(page)``."""
+    return types.SimpleNamespace(fake_camera=fake_camera, open=open_operate, state=page_state)
 
 
 class Viewer:

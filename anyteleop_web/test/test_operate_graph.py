@@ -35,13 +35,9 @@ def hand_y4m(tmp_path_factory):
     return out
 
 
-def page_state(page) -> dict:
-    return json.loads(page.evaluate('JSON.stringify(window.operateState || {})'))
-
-
-def test_browser_operator_drives_the_fingers(tmp_path, hand_y4m, chromium_args, fake_camera_flags, viewer_factory):
+def test_browser_operator_drives_the_fingers(tmp_path, hand_y4m, chromium_args, operate_page, viewer_factory):
     exe, args = chromium_args
-    args = args + fake_camera_flags(hand_y4m)
+    args = args + operate_page.fake_camera(hand_y4m)
     viewer = viewer_factory(tmp_path, {'operate_operator': 'operator0', 'robots': ['robot0:ur5_allegro'],
                                      'discover': False, 'nice': 0})
     fusion = NodeProcess('anyteleop_fusion', 'fusion_node', name='fusion',
@@ -57,15 +53,11 @@ def test_browser_operator_drives_the_fingers(tmp_path, hand_y4m, chromium_args, 
             browser = pw.chromium.launch(executable_path=exe, headless=True, args=args)
             try:
                 ctx = browser.new_context()
-                ctx.grant_permissions(['camera'], origin=viewer.url.rstrip('/'))
-                page = ctx.new_page()
-                page.goto(viewer.url + 'operate')
-                wait_for(lambda: page_state(page).get('detected', 0) >= 3, 60, 'the page tracking the hand',
-                         viewer.proc)
-                assert page_state(page)['role'] == 'driver'
+                page = operate_page.open(ctx, viewer, 3, 60)
+                assert operate_page.state(page)['role'] == 'driver'
                 watcher = ctx.new_page()                      # a second page watches, it does not drive
                 watcher.goto(viewer.url + 'operate')
-                wait_for(lambda: page_state(watcher).get('role') == 'watcher', 30, 'the second page watching',
+                wait_for(lambda: operate_page.state(watcher).get('role') == 'watcher', 30, 'the second page watching',
                          viewer.proc)
 
                 def tracked() -> list[HandDetection]:
@@ -76,7 +68,7 @@ def test_browser_operator_drives_the_fingers(tmp_path, hand_y4m, chromium_args, 
                 t_end = time.monotonic() + 8.0                # the video's fingers close and open again
                 while time.monotonic() < t_end:
                     time.sleep(0.5)
-                state = page_state(page)
+                state = operate_page.state(page)
                 watcher.close()
                 page.close()                                  # the page goes away: the hand is lost, robot holds
                 wait_for(lambda: probe.get(DETECTIONS)[-1].state == HandDetection.STATE_LOST, 15,

@@ -10,7 +10,9 @@ Hands for the browser (vendored npm ``@mediapipe/hands``, CPU inference) and
 streams its frames to a ``web_viewer`` process (default parameters but
 ``operate_operator: operator0`` and ``operate_model``), which publishes
 ``/operator0/browser/hand_detection``; a subscriber in this process takes them.
-Per model (``full``, ``lite``; ``--quick``: full only):
+Per variant (``full``, ``lite``: the model; ``full_webgl``: the full model with
+``operate_cpu_inference: false``, MediaPipe's WebGL inference on the software
+renderer; ``--quick``: full only):
 
 * ``browser_fps``: frames the page tracked per second over the window;
 * ``browser_to_server_ms``: the frame's capture time in the page (on the
@@ -48,7 +50,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import benchlib  # noqa: E402
 from anyteleop_core.stats import summarize_ms  # noqa: E402
-from anyteleop_ros.testing import SHARED_DATA, TopicProbe, video_to_y4m, wait_for  # noqa: E402
+from anyteleop_ros.testing import SHARED_DATA, TopicProbe, video_to_y4m  # noqa: E402
 
 _spec = importlib.util.spec_from_file_location('web_conftest', REPO / 'anyteleop_web' / 'test' / 'conftest.py')
 web_test = importlib.util.module_from_spec(_spec)
@@ -56,17 +58,17 @@ _spec.loader.exec_module(web_test)           # start_viewer, CHROMIUM, CHROMIUM_
 TOPIC = '/operator0/browser/hand_detection'
 
 
-def page_state(page) -> dict:
-    return json.loads(page.evaluate('JSON.stringify(window.operateState || {})'))
+VARIANTS = {'full': {'operate_model': 'full'}, 'lite': {'operate_model': 'lite'},
+            'full_webgl': {'operate_model': 'full', 'operate_cpu_inference': False}}
 
 
-def run_model(model: str, y4m: Path, window: float, tmp: Path) -> dict:
+def run_variant(params: dict, y4m: Path, window: float, tmp: Path) -> dict:
     from anyteleop_msgs.msg import HandDetection
     from playwright.sync_api import sync_playwright
 
     from anyteleop_ros.node_common import QOS_STREAM, stamp_to_ns
     load_start = os.getloadavg()
-    viewer = web_test.start_viewer(tmp, {'operate_operator': 'operator0', 'operate_model': model,
+    viewer = web_test.start_viewer(tmp, {'operate_operator': 'operator0', **params,
                                          'robots': ['robot0:ur5_allegro'], 'discover': False}, timeout=90)
     received: list[tuple[int, int, int]] = []            # (receipt ns, stamp ns, state)
     try:
@@ -77,17 +79,12 @@ def run_model(model: str, y4m: Path, window: float, tmp: Path) -> dict:
             browser = pw.chromium.launch(executable_path=web_test.CHROMIUM, headless=True,
                                          args=web_test.CHROMIUM_ARGS + web_test.fake_camera(y4m))
             try:
-                ctx = browser.new_context()
-                ctx.grant_permissions(['camera'], origin=viewer.url.rstrip('/'))
-                page = ctx.new_page()
-                page.goto(viewer.url + 'operate')
-                wait_for(lambda: page_state(page).get('detected', 0) >= 10, 120, 'the page tracking the hand',
-                         viewer.proc)
-                s0, n0, t0 = page_state(page), len(received), time.monotonic()
+                page = web_test.open_operate(browser.new_context(), viewer, 5, 180)
+                s0, n0, t0 = web_test.page_state(page), len(received), time.monotonic()
                 time.sleep(window)
-                s1, n1, t1 = page_state(page), len(received), time.monotonic()
+                s1, n1, t1 = web_test.page_state(page), len(received), time.monotonic()
                 api = json.loads(urllib.request.urlopen(viewer.url + 'api/operate', timeout=10).read())
-                s2 = page_state(page)                    # all the page sent (it stops when closed)
+                s2 = web_test.page_state(page)                    # all the page sent (it stops when closed)
                 page.close()
                 time.sleep(1.5)
             finally:
@@ -126,20 +123,21 @@ def main(argv=None) -> int:
     if not video.exists():
         print(f'{video} is absent: this benchmark needs the shared real hand video')
         return 2
-    models = ['full'] if args.quick else ['full', 'lite']
+    models = ['full'] if args.quick else list(VARIANTS)
     window = 10.0 if args.quick else args.window
-    result = {'machine': benchlib.machine(), 'models': models, 'window_s': window, 'per_model': {}}
+    result = {'machine': benchlib.machine(), 'variants': {m: VARIANTS[m] for m in models}, 'window_s': window,
+              'per_model': {}}
     with tempfile.TemporaryDirectory(prefix='bench_browser_') as tmp:
         y4m = Path(tmp) / 'hand.y4m'
         w, h, n = video_to_y4m(video, y4m, width=640)
         result['camera'] = {'width': w, 'height': h, 'frames': n, 'fps': 30}
         for model in models:
-            r = run_model(model, y4m, window, Path(tmp))
+            r = run_variant(VARIANTS[model], y4m, window, Path(tmp))
             result['per_model'][model] = r
             lat = r['browser_to_server_ms']
-            print(f'{model}: browser_fps {r["browser_fps"]:.1f}, browser_to_server_ms median {lat["median"]:.1f} '
-                  f'p99 {lat["p99"]:.1f}, frames_lost {r["frames_lost"]} of {r["frames_sent"]}, '
-                  f'page track {r["page_track_ms"]["median"]:.1f} ms, load {r["loadavg"]}')
+            print(f'{model}: browser_fps {r["browser_fps"]:.1f}, browser_to_server_ms median / p99 '
+                  f'{lat["median"]} / {lat["p99"]}, frames_lost {r["frames_lost"]} of {r["frames_sent"]}, '
+                  f'page track median {r["page_track_ms"]["median"]} ms, load {r["loadavg"]}')
     for key in ('browser_fps', 'browser_to_server_ms', 'frames_lost'):
         result[key] = {m: result['per_model'][m][key] for m in models}
     benchlib.write_json(args.json, result)
