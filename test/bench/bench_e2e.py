@@ -25,7 +25,9 @@ and a warm-up, one measurement window of ``--duration`` seconds records:
 Setups: ``one_operator`` (demo.yaml: MediaPipe's lite hand model), ``one_operator_full``
 (the same with the full model), ``one_operator_niced`` (the simulator and the synthetic
 camera, stand-ins for other hardware, at niceness 5), ``one_operator_single_executor``
-(every node on rclpy's SingleThreadedExecutor, ``ANYTELEOP_EXECUTOR=single``), ``two_operators``
+(every node on rclpy's SingleThreadedExecutor, ``ANYTELEOP_EXECUTOR=single``),
+``one_operator_composed`` (camera + detector + fusion in one container process, retargeting + motion
+in another), ``one_operator_operator_composed`` (only the operator unit composed), ``two_operators``
 (collaborative.yaml, full model), ``bimanual`` (bimanual.yaml: one operator's two hands, one detector with
 ``hands: both``, a fusion per hand, full model; ``e2e_latency_per_robot_ms`` is the latency per hand:
 robot_right follows the right hand, robot_left the left).
@@ -59,6 +61,10 @@ SETUPS = {
                            {'sim_nice': 5, 'camera_nice': 5}, {}),
     'one_operator_single_executor': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0'], {},
                                      {'ANYTELEOP_EXECUTOR': 'single'}),
+    'one_operator_composed': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0'],
+                              {'operator_unit': 'operator0_unit', 'robot_unit': 'robot0_unit'}, {}),
+    'one_operator_operator_composed': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0'],
+                                       {'operator_unit': 'operator0_unit'}, {}),
     'two_operators': ('config/graphs/collaborative.yaml', ['/robot0/motion', '/robot1/motion'],
                       ['/operator0', '/operator1'], {}, {}),
     'bimanual': ('config/graphs/bimanual.yaml', ['/robot_right/motion', '/robot_left/motion'],
@@ -78,7 +84,7 @@ def run_setup(name: str, graph_file: str, motion_nodes: list[str], operators: li
     from anyteleop_core.profiling import GraphProfile
     from anyteleop_ros.testing import TopicProbe, wait_for
 
-    graph = load_graph(benchlib.REPO / graph_file, {'bag': str(tmp / f'{name}_bag'),
+    graph = load_graph(benchlib.REPO / graph_file, {'bag': str(tmp / f'{name}_{time.monotonic_ns()}_bag'),
                                                     'summary': str(tmp / f'{name}_summary.json'), 'port': 0,
                                                     **graph_args},
                        executable_check=executables.resolve)
