@@ -22,3 +22,5 @@
     mesh_simplify_m: 0.003        # robot meshes merged on a 3 mm grid (123k -> 40k triangles for UR5 + Allegro); 0 = full
     nice: 10                      # the viewer yields the CPU to the control loop (0 = normal priority)
     show_workspaces: true         # robot config motion.workspace as a translucent box
+    operate_operator: ""          # the browser operator (/operate page, docs/web.md) drives this operator; "" = off
+    operate_hfov_deg: 60.0        # the browser camera's horizontal field of view (its RGB-only wrist pose)

@@ -11,6 +11,7 @@ args:
   summary: results/demo_summary.json
   port: 7070
   viewer_host: 127.0.0.1        # 0.0.0.0 only inside a container whose port is published on loopback
+  operate_operator: ""            # the viewer's /operate page drives this operator ("" = no /operate page)
   seed: 0
   duration: 0                     # s of demo once the pipeline is up (0 = until stopped); then the graph ends
   sim_nice: 0                     # niceness of the simulator (it stands in for the robot's own computer)
@@ -26,7 +27,8 @@ nodes:
     executable: web_viewer
     params_files: [config/nodes/web_viewer.yaml]
     parameters: {scene_file: "config/scenes/${arg:scene}.yaml", operators: "${arg:operators}",
-                 port: "${arg:port}", host: "${arg:viewer_host}", robots: "${arg:robots}"}
+                 port: "${arg:port}", host: "${arg:viewer_host}", robots: "${arg:robots}",
+                 operate_operator: "${arg:operate_operator}"}
   - name: recorder
     package: anyteleop_bringup
     executable: recorder
