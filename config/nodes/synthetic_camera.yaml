@@ -19,6 +19,7 @@
     rate: 30.0                   # Hz
     mode: cached                 # cached: render the motion once (progress bar), play back; live: render each frame
     cache_dir: ""                # "" = ~/.cache/anyteleop/synthetic/frames ($ANYTELEOP_CACHE)
+    decoded_playback: true       # cached: frames kept decoded (memory-mapped, 1.5 MB per RGB-D frame) after one loop
     pacing: realtime             # realtime | lockstep (next frame when every camera's hand_detection arrived)
     lockstep_timeout_s: 2.0
     lockstep_connect_s: 30.0

@@ -61,9 +61,13 @@ def cache_key(op: SyntheticOperator, fps: float) -> str:
 class FrameCache:
     """The rendered frames of one operator configuration at one frame rate."""
 
-    def __init__(self, op: SyntheticOperator, fps: float = 30.0, root: str | Path | None = None) -> None:
+    def __init__(self, op: SyntheticOperator, fps: float = 30.0, root: str | Path | None = None,
+                 decoded: bool = False) -> None:
+        """``decoded``: play back from decoded frames (:class:`DecodedFrames`) once a frame was decoded."""
         if fps <= 0:
             raise ValueError(f'fps must be positive, got {fps}')
+        self.decoded = decoded
+        self._decoded: dict[str, DecodedFrames] = {}
         self.op = op
         self.fps = float(fps)
         self.times = op.motion.times(self.fps)
@@ -115,10 +119,28 @@ class FrameCache:
         return seconds
 
     def load(self, index: int, camera_id: str) -> tuple[np.ndarray, np.ndarray]:
-        """Frame ``index`` of a camera: (rgb uint8 (H, W, 3), depth_mm uint16 (H, W))."""
-        import cv2
+        """Frame ``index`` of a camera: (rgb uint8 (H, W, 3), depth_mm uint16 (H, W)); from the decoded
+        frames when :attr:`decoded` holds them (arrays of a read-only memory map then: copy to modify)."""
         if not self.complete:
             raise RuntimeError(f'cache {self.dir} is not built')
+        frames = self._decoded.get(camera_id) if self.decoded else None
+        if frames is not None and frames.has(index):
+            return frames.get(index)
+        rgb, depth = self._decode(index, camera_id)
+        if self.decoded:
+            if frames is None:
+                frames = self._decoded[camera_id] = DecodedFrames(self.dir, camera_id, len(self.times),
+                                                                  rgb.shape, depth.shape)
+            frames.put(index, rgb, depth)
+        return rgb, depth
+
+    def close(self) -> None:
+        """Remove the unfinished decoded-frame files of this process (see :class:`DecodedFrames`)."""
+        for frames in self._decoded.values():
+            frames.discard()
+
+    def _decode(self, index: int, camera_id: str) -> tuple[np.ndarray, np.ndarray]:
+        import cv2
         jpg = np.frombuffer((self.dir / camera_id / f'rgb_{index:05d}.jpg').read_bytes(), np.uint8)
         png = np.frombuffer((self.dir / camera_id / f'depth_{index:05d}.png').read_bytes(), np.uint8)
         rgb = cv2.imdecode(jpg, cv2.IMREAD_COLOR)[:, :, ::-1]
@@ -126,3 +148,72 @@ class FrameCache:
         if rgb is None or depth is None:
             raise RuntimeError(f'cache {self.dir}: frame {index} of {camera_id} is unreadable')
         return np.ascontiguousarray(rgb), depth
+
+
+def _pid_alive(pid: str) -> bool:
+    try:
+        os.kill(int(pid), 0)
+    except (ValueError, ProcessLookupError):
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+class DecodedFrames:
+    """The decoded frames of one camera of a cache entry, memory-mapped from two ``.npy`` files beside it.
+
+    JPEG + 16-bit PNG decoding takes ~8 ms per 640x480 RGB-D frame, a quarter of a core at 30 Hz; a
+    decoded frame is a copy. The first playback decodes each frame once and writes it into a private
+    file (``decoded_<camera>_{rgb,depth}.npy.<pid>``); when every frame is in, the files are renamed to
+    their final names, and later playbacks (any process) map those read-only. 1.5 MB per 640x480 RGB-D
+    frame on disk (e.g. 1.3 GB for the 27.5 s demo motion); the page cache keeps it in memory.
+    A final file of another shape (a different cache layout) is ignored and rewritten.
+    """
+
+    def __init__(self, cache_dir: Path, camera_id: str, n: int, rgb_shape: tuple, depth_shape: tuple) -> None:
+        self.final = [cache_dir / f'decoded_{camera_id}_{kind}.npy' for kind in ('rgb', 'depth')]
+        shapes = [(n, *rgb_shape), (n, *depth_shape)]
+        dtypes = [np.uint8, np.uint16]
+        self.arrays = None
+        if all(f.exists() for f in self.final):
+            try:
+                arrays = [np.load(f, mmap_mode='r') for f in self.final]
+                if [a.shape for a in arrays] == shapes and [a.dtype for a in arrays] == [np.dtype(d) for d in dtypes]:
+                    self.arrays, self.ready, self.tmp = arrays, np.ones(n, bool), None
+            except (OSError, ValueError):
+                pass
+        if self.arrays is None:
+            for f in self.final:                 # private files of processes that ended unfinished
+                for stale in f.parent.glob(f'{f.name}.*'):
+                    if not _pid_alive(stale.suffix[1:]):
+                        stale.unlink(missing_ok=True)
+            self.tmp = [f.with_name(f'{f.name}.{os.getpid()}') for f in self.final]
+            self.arrays = [np.lib.format.open_memmap(t, mode='w+', dtype=d, shape=sh)
+                           for t, d, sh in zip(self.tmp, dtypes, shapes)]
+            self.ready = np.zeros(n, bool)
+
+    def has(self, index: int) -> bool:
+        return bool(self.ready[index])
+
+    def get(self, index: int) -> tuple[np.ndarray, np.ndarray]:
+        return self.arrays[0][index], self.arrays[1][index]
+
+    def put(self, index: int, rgb: np.ndarray, depth: np.ndarray) -> None:
+        if self.tmp is None or self.ready[index]:
+            return
+        self.arrays[0][index] = rgb
+        self.arrays[1][index] = depth
+        self.ready[index] = True
+        if self.ready.all():
+            for a in self.arrays:
+                a.flush()
+            for t, f in zip(self.tmp, self.final):      # depth first: the rgb file's arrival completes it
+                os.replace(t, f)
+            self.tmp = None
+
+    def discard(self) -> None:
+        """Remove an unfinished private file (the process ends before every frame was played)."""
+        for t in self.tmp or []:
+            t.unlink(missing_ok=True)
+        self.tmp = None

@@ -64,6 +64,8 @@ PARAMETERS = ParameterTable('synthetic_camera', [
     Param('mode', 'cached', '`live`: render every frame; `cached`: render the motion once into a disk cache '
           '(progress bar on stderr), then play it back', choices=MODES),
     Param('cache_dir', '', '"" = `~/.cache/anyteleop/synthetic/frames` (`$ANYTELEOP_CACHE`)'),
+    Param('decoded_playback', True, 'cached mode: keep each frame decoded after its first playback (memory-mapped '
+          'files in the cache entry, 1.5 MB per 640x480 RGB-D frame) instead of decoding JPEG + PNG every frame'),
     Param('pacing', 'realtime', '`realtime`: the motion runs on the wall clock (a slow renderer drops frames, like '
           'a real camera); `lockstep`: next frame when every camera\'s `<camera>/hand_detection` for the current '
           'stamp arrived (or after `lockstep_timeout_s`), for offline evaluation without drops', choices=PACINGS),
@@ -138,7 +140,7 @@ class SyntheticCameraNode(AnyteleopNode):
         self.cache = None
         if p['mode'] == 'cached':
             from anyteleop_detection.synthetic.cache import FrameCache
-            self.cache = FrameCache(self.op, p['rate'], p['cache_dir'] or None)
+            self.cache = FrameCache(self.op, p['rate'], p['cache_dir'] or None, decoded=bool(p['decoded_playback']))
             if not self.cache.complete:
                 self.get_logger().info(f'rendering {len(self.cache)} frames x {len(self.camera_ids)} cameras into '
                                        f'{self.cache.dir} (once)')
@@ -294,6 +296,8 @@ class SyntheticCameraNode(AnyteleopNode):
     def on_shutdown(self) -> None:
         self._stop.set()
         self._thread.join(timeout=5)
+        if self.cache is not None:
+            self.cache.close()
 
 
 def main(args=None) -> int:
