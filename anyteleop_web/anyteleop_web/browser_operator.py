@@ -38,6 +38,7 @@ reason                 input
 ``stamp_in_future``    captured after now by more than ``anyteleop_core.timing.FUTURE_TOLERANCE_S``
 ``out_of_order``       a capture stamp not newer than the last accepted one
 ``processing_error``   the detector's pipeline raised on the frame (kept running)
+``slow_pong``          a pong more than ``max_rtt_ms`` after its ping: no clock sample (a busy page)
 =====================  =======================================================================
 
 Accepted frames become :class:`anyteleop_detection.detector.HandResult` through
@@ -241,7 +242,7 @@ class ClockSync:
         return {'type': 'ping', 'id': i, 'server_ms': now_ms}
 
     def pong(self, msg: dict, now_ms: float) -> None:
-        """Take a pong; FrameRejected ``bad_message`` (no such ping), ``non_finite``, ``absurd_value`` (slow)."""
+        """Take a pong; FrameRejected ``bad_message`` (no such ping), ``non_finite``, ``slow_pong`` (not a sample)."""
         i = msg.get('id')
         if isinstance(i, bool) or not isinstance(i, int) or i not in self._pending:
             raise FrameRejected('bad_message', f'pong of an unknown ping {str(i)[:20]}')
@@ -249,7 +250,7 @@ class ClockSync:
         t0 = self._pending.pop(i)
         rtt = now_ms - t0
         if not 0.0 <= rtt <= self.max_rtt_ms:
-            raise FrameRejected('absurd_value', f'ping round trip {rtt:.0f} ms')
+            raise FrameRejected('slow_pong', f'ping round trip {rtt:.0f} ms > {self.max_rtt_ms:.0f} ms')
         self._samples.append((rtt, browser_ms - (t0 + now_ms) / 2.0))
 
     @property

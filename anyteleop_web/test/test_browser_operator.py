@@ -167,7 +167,7 @@ def test_a_pong_after_the_round_trip_limit_is_no_clock_sample():
     ping = clock.ping(0.0)
     with pytest.raises(FrameRejected) as e:
         clock.pong({'id': ping['id'], 'browser_ms': 1.0}, 2500.0)
-    assert e.value.reason == 'absurd_value' and not clock.known
+    assert e.value.reason == 'slow_pong' and not clock.known
 
 
 def test_token_bucket_allows_the_burst_then_the_rate():

@@ -25,6 +25,8 @@ pytestmark = [pytest.mark.graph, pytest.mark.browser, pytest.mark.slow]
 DETECTIONS = '/operator0/browser/hand_detection'
 HAND = '/operator0/operator_hand'
 TARGET = '/robot0/hand_target'
+INVALID = {'too_large', 'not_json', 'bad_message', 'not_driver', 'too_many_hands', 'wrong_length', 'non_finite',
+           'bad_image_size', 'absurd_value', 'bad_handedness', 'out_of_order', 'stamp_in_future', 'processing_error'}
 
 
 @pytest.fixture(scope='module')
@@ -93,9 +95,9 @@ def test_browser_operator_drives_the_fingers(tmp_path, hand_y4m, chromium_args, 
     assert all(np.all(np.isfinite(m.keypoints_wrist)) and len(m.keypoints_image) == 42 for m in dets)
     stamps = [stamp_to_ns(m.header.stamp) for m in dets]
     assert stamps == sorted(stamps) and len(set(stamps)) == len(stamps)
-    # nothing the page sent was rejected but for time: before the page's clock was known, or captured more than
-    # operate_max_age_s before it arrived (the page's first frame warms MediaPipe up; a loaded machine lags)
-    assert set(api['rejected']) <= {'no_clock', 'stamp_in_past'}, api
+    # nothing the page sent was rejected as malformed or implausible (time may reject frames on a loaded machine:
+    # before the page's clock is known, captured more than operate_max_age_s before arriving, late pongs, bursts)
+    assert not set(api['rejected']) & INVALID, api
     assert api['accepted'] >= len(dets) and state['sent'] >= api['accepted'], (api, state)
     # the fused hand tracked, and the robot's fingers followed the operator's (the video closes them twice)
     assert any(m.state != OperatorHand.STATE_LOST for m in probe.get(HAND))

@@ -184,6 +184,15 @@ ROWS: tuple[Row, ...] = (
         '{:.0%} / {:.0%}', (('>=', 0.9), ('>=', 0.9))),
     Row('teleop success: wall time of one 25 s relocate trial (median)', 'bench_teleop_success.json',
         ('trial_wall_s/relocate/median',), '{:.0f} s', (('<=', 60.0),)),
+    Row('browser operator: hand tracking in the `/operate` page, headless Chromium, software rendering, full / lite '
+        'model', 'bench_browser.json', ('browser_fps/full', 'browser_fps/lite'), '{:.1f} / {:.1f} fps'),
+    Row('browser operator: capture in the page -> HandDetection received over DDS, full model (median / p99)',
+        'bench_browser.json', _ms('browser_to_server_ms/full'), '{:.0f} / {:.0f} ms'),
+    Row('browser operator: capture in the page -> HandDetection received over DDS, lite model (median / p99)',
+        'bench_browser.json', _ms('browser_to_server_ms/lite'), '{:.0f} / {:.0f} ms'),
+    Row('browser operator: frames the page sent that were not published, full / lite model',
+        'bench_browser.json', ('frames_lost/full', 'per_model/full/frames_sent', 'frames_lost/lite',
+                               'per_model/lite/frames_sent'), '{} of {} / {} of {}'),
 )
 
 
