@@ -5,8 +5,10 @@ the real launcher; then its bag is checked, replayed onto another robot, and exp
 Asserted: detections flow; the robot in the sim moves with the operator's hand (its hand-root
 trajectory correlates with the ground-truth wrist motion mapped into the robot base frame);
 no joint command outside the position and velocity limits; the bag holds every recorded topic;
-replay and export work on that bag; every node stops cleanly at the end. (The first run
-renders the synthetic operator's frames: about 1-2 minutes.)"""
+replay and export work on that bag; its exports load in lerobot and robomimic (their own venv,
+scripts/setup_learning.sh), which deliver the bag's joint states at their own stamps and the command in
+the same joint order; every node stops cleanly at the end. (The first run renders the synthetic
+operator's frames: about 1-2 minutes.)"""
 import os
 import subprocess
 import sys
@@ -14,6 +16,7 @@ import sys
 import h5py
 import numpy as np
 import pinocchio as pin
+import pyarrow.parquet as pq
 import pytest
 import yaml
 
@@ -22,6 +25,7 @@ from anyteleop_core.bag import read_bag
 from anyteleop_bringup.replay import replay
 from anyteleop_core.robots import composed_urdf_path, load_robot_config
 from anyteleop_core.transforms import rpy_to_matrix
+from learning_env import learning_python, load
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -168,14 +172,68 @@ def test_replay_and_export_of_the_demo_bag(demo_run, tmp_path):
     assert st.accepted > 100
     out = read_bag(tmp_path / 'xarm7')
     assert len(out['/robot0/joint_command']) == st.cycles
-    r = subprocess.run([sys.executable, '-m', 'anyteleop_bringup.cli', 'export', str(bag), '--out',
-                        str(tmp_path / 'demo.h5')], capture_output=True, text=True, timeout=300)
+    export = [sys.executable, '-m', 'anyteleop_bringup.cli', 'export', str(bag)]
+    # the demo starts no episode: an error unless the whole bag is asked for
+    r = subprocess.run(export + ['--out', str(tmp_path / 'demo.h5')], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and 'no episode' in r.stderr, r.stderr
+    r = subprocess.run(export + ['--whole-bag', '--out', str(tmp_path / 'demo.h5')], capture_output=True, text=True,
+                       timeout=300)
     assert r.returncode == 0, r.stderr
     with h5py.File(tmp_path / 'demo.h5') as f:
-        ep = f[sorted(f)[0]]
-        assert ep['joint_positions'].shape[1] == 22 and ep['operator_keypoints'].shape[1:] == (21, 3)
-        assert ep.attrs['task'] == 'relocate'
-    r = subprocess.run([sys.executable, '-m', 'anyteleop_bringup.cli', 'export', str(bag), '--format', 'lerobot',
-                        '--out', str(tmp_path / 'lerobot')], capture_output=True, text=True, timeout=300)
+        ep = f['data/demo_0']
+        assert ep['obs/joint_positions'].shape[1] == 22 and ep['obs/operator_keypoints'].shape[1] == 63
+        assert ep['actions'].shape[1] == 22 and ep.attrs['task'] == 'relocate'
+    r = subprocess.run(export + ['--whole-bag', '--format', 'lerobot', '--out', str(tmp_path / 'lerobot')],
+                       capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     assert (tmp_path / 'lerobot' / 'meta' / 'info.json').exists()
+
+
+def _joint_rows(msgs, names, get_names, get_values) -> tuple[np.ndarray, np.ndarray]:
+    """(header stamps, values in ``names`` order) of joint messages, sorted by stamp."""
+    t = np.array([_stamp(m) for _, m in msgs])
+    q = np.array([[dict(zip(get_names(m), get_values(m)))[n] for n in names] for _, m in msgs])
+    order = np.argsort(t, kind='stable')
+    return t[order], q[order]
+
+
+def test_exports_of_the_demo_bag_load_in_lerobot_and_robomimic(demo_run, tmp_path):
+    """The bag's exports (CLI, --whole-bag) load and batch in lerobot and robomimic; the joint positions they
+    deliver are the bag's /robot0/joint_states at their own stamps (linear between the two around each frame)
+    within 0.01 rad on every frame, and the action is the last joint command, in the same joint order."""
+    _code, _out, bag, _ = demo_run
+    python = learning_python()
+    export = [sys.executable, '-m', 'anyteleop_bringup.cli', 'export', str(bag), '--whole-bag', '--out']
+    for fmt, out in (('lerobot', tmp_path / 'lerobot'), ('hdf5', tmp_path / 'demo.h5')):
+        r = subprocess.run(export + [str(out), '--format', fmt], capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr
+    lr, lr_got = load(python, 'lerobot', tmp_path / 'lerobot', tmp_path)
+    rm, rm_got = load(python, 'robomimic', tmp_path / 'demo.h5', tmp_path)
+    msgs = read_bag(bag)
+    js = msgs['/robot0/joint_states']
+    names = list(js[0][1].name)
+    assert lr['robot_type'] == 'ur5_allegro' and lr['episodes'] == 1 and lr['frames'] > 1000
+    assert lr['names']['observation.state'] == lr['names']['action'] == names
+    assert rm['demos'] == 1 and rm['samples'] == lr['frames'] and rm['env_meta']['env_kwargs']['robot'] == 'ur5_allegro'
+    (episode,) = pq.read_table(tmp_path / 'lerobot' / 'meta' / 'episodes').to_pylist()
+    stamps = episode['start_stamp'] + lr_got['timestamp'].astype(float)
+    t_js, q_js = _joint_rows(js, names, lambda m: m.name, lambda m: m.position)
+    assert t_js[0] <= stamps[0] and stamps[-1] <= t_js[-1]          # no frame outside the joint states
+    truth = np.stack([np.interp(stamps, t_js, q_js[:, j]) for j in range(len(names))], 1)
+    dev_lr = np.abs(lr_got['state'] - truth).max()
+    dev_rm = np.abs(rm_got['state'] - truth).max()
+    receive = np.array([ts * 1e-9 for ts, _ in js])
+    order = np.argsort(receive, kind='stable')
+    by_receive = np.stack([np.interp(stamps, receive[order], np.asarray([m.position for _, m in js])[order][:, j])
+                           for j in range(len(names))], 1)
+    print(f'max |exported - joint_states at the stamps|: lerobot {dev_lr:.2e} rad, robomimic {dev_rm:.2e} rad '
+          f'over {len(stamps)} frames; on the receive-time clock it would be '
+          f'{np.abs(by_receive - truth).max():.3f} rad')
+    assert dev_lr < 0.01 and dev_rm < 0.01
+    # action: the last command at or before each frame's stamp, its joints by name in the state's order
+    t_cmd, q_cmd = _joint_rows(msgs['/robot0/joint_command'], names, lambda m: m.joint_names,
+                               lambda m: m.points[0].positions)
+    held = q_cmd[np.searchsorted(t_cmd, stamps, side='right') - 1]
+    assert t_cmd[0] <= stamps[0]                                     # no frame before the first command
+    np.testing.assert_allclose(lr_got['action'], held, atol=1e-5)
+    np.testing.assert_allclose(rm_got['action'], held, atol=1e-9)

@@ -3,8 +3,12 @@
     anyteleop launch GRAPH.yaml [name:=value ...] [--duration S] [--shutdown-timeout S] [--bridge-grace S]
     anyteleop check  GRAPH.yaml [name:=value ...]    validate, print the node commands, start nothing
     anyteleop list                                   graph files, robots, hands
-    anyteleop export BAG [BAG ...] --out PATH [--format hdf5|lerobot] [--rate HZ]
-                                                     recorded demos -> a learning dataset
+    anyteleop export BAG [BAG ...] --out PATH [--format hdf5|lerobot] [--rate HZ] [--whole-bag]
+                     [--robot NAME] [--scene NAME] [--seed N] [--lerobot-version v3.0|v2.1]
+                     [--chunks-size N] [--file-size-mb MB]
+                                                     recorded demos -> a robomimic HDF5 file or a LeRobot
+                                                     (v3.0 or v2.1) dataset; no episode in a bag -> error
+                                                     (exit 2) unless --whole-bag
     anyteleop replay BAG --robot NAME --out BAG2     re-target a recorded operator hand onto another robot
     anyteleop bag recover BAG                        finalise a bag whose recorder was killed (the damaged
                                                      original is kept as BAG.damaged)
@@ -58,8 +62,21 @@ def main(argv: list[str] | None = None) -> int:
     p_export = sub.add_parser('export', help='convert recorded bags to a learning dataset')
     p_export.add_argument('bags', nargs='+', type=Path)
     p_export.add_argument('--out', type=Path, required=True, help='output .h5 file or LeRobot folder')
-    p_export.add_argument('--format', choices=('hdf5', 'lerobot'), default='hdf5')
-    p_export.add_argument('--rate', type=float, default=30.0, help='resampling rate (Hz)')
+    p_export.add_argument('--format', choices=('hdf5', 'robomimic', 'lerobot'), default='hdf5',
+                          help='hdf5 = robomimic: the robomimic HDF5 layout; lerobot: LeRobot codebase v3.0')
+    p_export.add_argument('--rate', type=float, default=30.0, help='frame rate (Hz; an integer for lerobot)')
+    p_export.add_argument('--whole-bag', action='store_true',
+                          help='a bag without an episode is exported as one (unsuccessful) episode, not an error')
+    p_export.add_argument('--robot', default=None, help='the robot model (config/robots name); default: the '
+                          "scene's robot in the --robot-ns slot")
+    p_export.add_argument('--scene', default=None, help="the scene (config/scenes name); default: the bag's task "
+                          'name when a scene has it')
+    p_export.add_argument('--seed', type=int, default=None, help="the sim's seed (recorded in env_args)")
+    p_export.add_argument('--lerobot-version', choices=('v3.0', 'v2.1'), default='v3.0',
+                          help='LeRobot codebase: v3.0 (lerobot 0.4.x) or v2.1 (lerobot 0.3.x)')
+    p_export.add_argument('--chunks-size', type=int, default=1000,
+                          help='LeRobot: data files (v2.1: episodes) per chunk folder')
+    p_export.add_argument('--file-size-mb', type=float, default=100.0, help='LeRobot: size of one data file (MB)')
     p_export.add_argument('--robot-ns', default='/robot0')
     p_export.add_argument('--operator-ns', default='/operator0')
     p_replay = sub.add_parser('replay', help='re-target a recorded demo onto another robot (offline)')
@@ -111,9 +128,22 @@ def main(argv: list[str] | None = None) -> int:
             if not (b / 'metadata.yaml').exists():
                 print(f'anyteleop: error: {b} is not a rosbag2 folder (no metadata.yaml)', file=sys.stderr)
                 return 2
-        fn = demos.export_hdf5 if ns.format == 'hdf5' else demos.export_lerobot
-        n = fn(ns.bags, ns.out, ns.robot_ns, ns.operator_ns, ns.rate)
-        print(f'wrote {n} episode(s) to {ns.out}')
+        try:
+            ex = demos.prepare_export(ns.bags, ns.robot_ns, ns.operator_ns, ns.rate, whole_bag=ns.whole_bag,
+                                      robot=ns.robot, scene=ns.scene, seed=ns.seed, progress=True)
+            if ns.format == 'lerobot':
+                n = demos.export_lerobot(ex, ns.out, chunks_size=ns.chunks_size,
+                                         data_files_size_in_mb=ns.file_size_mb, codebase=ns.lerobot_version)
+            else:
+                n = demos.export_robomimic(ex, ns.out)
+        except demos.ExportError as e:
+            print(f'anyteleop: error: {e}', file=sys.stderr)
+            return 2
+        for w in ex.warnings:
+            print(f'anyteleop: warning: {w}', file=sys.stderr)
+        frames = sum(len(e.frames) for e in ex.episodes)
+        print(f'wrote {n} episode(s), {frames} frames at {ns.rate:g} Hz ({ex.robot}, joints in the order of '
+              f'{ns.robot_ns}/joint_states) to {ns.out}')
         return 0
 
     if ns.cmd == 'list':

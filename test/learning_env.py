@@ -1,0 +1,39 @@
+"""The learning libraries for the export tests: their venv (scripts/setup_learning.sh) and the loader
+(test/learning_load.py) run in it as a subprocess."""
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+NO_TORCH_CPU = 3        # scripts/setup_learning.sh's exit code when no torch CPU wheel is on this machine
+
+
+def learning_python() -> str:
+    """The python of .venv-learn, installed first if needed (a stamp makes a second call instant)."""
+    r = subprocess.run(['bash', str(ROOT / 'scripts' / 'setup_learning.sh')], capture_output=True, text=True,
+                       timeout=1800)
+    if r.returncode == NO_TORCH_CPU:
+        pytest.skip(f'the learning libraries cannot be installed here: {r.stderr.strip()[-500:]}')
+    assert r.returncode == 0, f'scripts/setup_learning.sh failed:\n{r.stdout[-2000:]}\n{r.stderr[-3000:]}'
+    return r.stdout.strip().splitlines()[-1]
+
+
+def load(python: str, kind: str, path: Path, tmp: Path) -> tuple[dict, dict[str, np.ndarray]]:
+    """Load an export with the real library and iterate it in batches: (the loader's JSON summary, what the
+    library delivered per frame). ``kind``: lerobot (0.4.x, codebase v3.0), lerobot-0.3 (0.3.3, v2.1: the
+    venv's lerobot-0.3 folder ahead on the path) or robomimic."""
+    out = tmp / f'{kind}_loaded.npz'
+    env = {'PATH': '/usr/bin:/bin', 'HOME': str(tmp), 'HF_HUB_OFFLINE': '1', 'HF_DATASETS_OFFLINE': '1',
+           'HF_HOME': str(tmp / 'hf')}
+    if kind == 'lerobot-0.3':
+        env['PYTHONPATH'] = str(Path(python).parent.parent / 'lerobot-0.3')
+    r = subprocess.run([python, str(ROOT / 'test' / 'learning_load.py'), kind.split('-')[0], str(path), str(out)],
+                       capture_output=True, text=True, timeout=600, cwd=tmp, env=env)
+    assert r.returncode == 0, f'{kind} failed to load {path}:\n{r.stdout[-3000:]}\n{r.stderr[-5000:]}'
+    with np.load(out) as z:
+        return json.loads(r.stdout.strip().splitlines()[-1]), dict(z)
