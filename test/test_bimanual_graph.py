@@ -104,14 +104,16 @@ def test_both_hands_are_detected_and_tracked_separately(bimanual_run):
     for d in dets:
         by_frame.setdefault(_stamp(d), []).append(d)
     assert len(by_frame) > 30
-    # one detection per hand per frame, with the frame's stamp
-    assert all(sorted(d.handedness for d in f) == ['left', 'right'] for f in by_frame.values()), \
-        Counter(tuple(sorted(d.handedness for d in f)) for f in by_frame.values())
+    # one detection per hand per frame, with the frame's stamp (but the first frame: the recorder may have
+    # subscribed between its two messages)
+    frames = [by_frame[t] for t in sorted(by_frame)[1:]]
+    assert all(sorted(d.handedness for d in f) == ['left', 'right'] for f in frames), \
+        Counter(tuple(sorted(d.handedness for d in f)) for f in frames)
     for side in ('right', 'left'):
         tracked = [d for d in dets if d.handedness == side and d.state != STATE_LOST]
         assert len(tracked) > 0.8 * len(by_frame), f'{side}: {len(tracked)} of {len(by_frame)} frames'
     # each where its hand is: the right hand on the image's left (the camera faces the operator), apart
-    both = [f for f in by_frame.values() if all(d.state != STATE_LOST for d in f)]
+    both = [f for f in frames if all(d.state != STATE_LOST for d in f)]
     gap = [next(d for d in f if d.handedness == 'left').wrist_pose.position.x
            - next(d for d in f if d.handedness == 'right').wrist_pose.position.x for f in both]
     assert np.percentile(gap, 5) > 0.15, np.percentile(gap, [5, 50])    # the hands stand 0.3 m apart
