@@ -21,6 +21,16 @@ solution: error = mean over the vectors of |robot vector - 1.6 human vector|
 (m); objective = the common cost (mean Huber + 4e-3 |q - q_prev|^2, q_prev
 each library's own previous solution).
 
+Besides the recorded sequence, the vector case runs on fast-changing input
+(``sequences`` in the JSON): the project's parametric hand moving between open,
+fist, pinch, point and power grasp (``gesture_sequence``; seed 0 is the tuned
+sequence the solver's termination was chosen on, seed 1 held out) and the
+recorded keypoints cut into chunks played in random order (``recorded_jumps``,
+held out), all with 3 mm Gaussian noise per coordinate. Per frame, ours
+"converged at least as well" when its objective is at most the peer's +
+``OBJECTIVE_TOL`` (each with its own previous solution); ``same_start`` solves
+each frame from the peer's previous solution instead.
+
 The peer is optional: install it with
     .venv/bin/pip install --no-deps -r requirements-peer.txt
 Without it the benchmark reports ours only and says so.
@@ -47,12 +57,67 @@ import benchlib  # noqa: E402
 
 from anyteleop_core.robots import example_robot_data_dir, load_urdf_tree  # noqa: E402
 from anyteleop_core.stats import summarize_ms  # noqa: E402
+from anyteleop_detection.synthetic import hand_model as hm  # noqa: E402
+from anyteleop_detection.synthetic.motion import min_jerk  # noqa: E402
 from anyteleop_retargeting.config import load_config  # noqa: E402
 from anyteleop_retargeting.retargeter import Retargeter  # noqa: E402
+from anyteleop_retargeting.solver import RobustGaussNewton, SolverOptions  # noqa: E402
 
 DATA = Path(os.environ.get('ANYTELEOP_SHARED_DATA', REPO.parent / 'shared' / 'data')) / 'human_joint_right.npz'
 PEER_INSTALL = '.venv/bin/pip install --no-deps -r requirements-peer.txt'
 TIPS = ['link_15.0_tip', 'link_3.0_tip', 'link_7.0_tip', 'link_11.0_tip']
+#: "converged at least as well as the peer" on a frame: our objective <= the peer's + this (the objective, the
+#: common cost below, is 0.01-0.1 on these inputs; 1e-6 is below what either solver's tolerance resolves)
+OBJECTIVE_TOL = 1e-6
+
+
+#: the gestures of the fast-changing sequences (hand_model presets)
+GESTURES = ('open', 'fist', 'pinch', 'point', 'power_grasp')
+NOISE_M = 0.003                   # keypoint noise, standard deviation per coordinate (m)
+#: the sequences the solver is measured on besides the recorded one: the tuned one (the solver's
+#: parameters were chosen on it) and two held out (never used to choose anything)
+SEQUENCES = {'gestures_tuned': ('gestures', 0), 'gestures_held_out': ('gestures', 1),
+             'recorded_jumps_held_out': ('recorded_jumps', 2)}
+
+
+def gesture_sequence(seed: int, frames: int = 600, fps: float = 30.0, noise_m: float = NOISE_M) -> np.ndarray:
+    """Keypoints (frames, 21, 3) of the project's parametric hand (``synthetic.hand_model``) moving between
+    open, fist, pinch, point and power grasp: each move goes to another gesture (every joint jittered by up to
+    +-8 deg) in 0.2-0.5 s (minimum jerk) and holds 0-0.4 s; hand scale 0.85-1.15 per sequence; i.i.d.
+    Gaussian noise of ``noise_m`` on every coordinate of every keypoint."""
+    rng = np.random.default_rng(seed)
+    model = hm.HandModel('right', scale=float(rng.uniform(0.85, 1.15)))
+    current, name = hm.preset('open'), 'open'
+    angles = []
+    while len(angles) < frames:
+        name = str(rng.choice([g for g in GESTURES if g != name]))
+        target = np.clip(hm.preset(name) + np.radians(rng.uniform(-8, 8, hm.NUM_JOINTS)), hm.LOWER, hm.UPPER)
+        move = max(int(round(rng.uniform(0.2, 0.5) * fps)), 1)
+        hold = int(round(rng.uniform(0.0, 0.4) * fps))
+        for i in range(1, move + 1):
+            angles.append(current + min_jerk(i / move) * (target - current))
+        angles.extend([target] * hold)
+        current = target
+    kp = np.array([model.keypoints(a) for a in angles[:frames]])
+    return kp + rng.normal(0.0, noise_m, kp.shape)
+
+
+def recorded_jumps(kp: np.ndarray, seed: int, noise_m: float = NOISE_M) -> np.ndarray:
+    """The recorded keypoints cut into chunks of 5-30 frames and played in random order (a jump at every cut,
+    as when tracking resumes on a changed hand), with i.i.d. Gaussian noise of ``noise_m`` per coordinate."""
+    rng = np.random.default_rng(seed)
+    cuts, i = [], 0
+    while i < len(kp):
+        n = int(rng.integers(5, 31))
+        cuts.append(kp[i:i + n])
+        i += n
+    out = np.concatenate([cuts[j] for j in rng.permutation(len(cuts))])
+    return out + rng.normal(0.0, noise_m, out.shape)
+
+
+def sequence(name: str, recorded: np.ndarray) -> np.ndarray:
+    kind, seed = SEQUENCES[name]
+    return gesture_sequence(seed) if kind == 'gestures' else recorded_jumps(recorded, seed)
 
 
 def allegro_with_wrist(tmp: Path) -> Path:
@@ -137,6 +202,9 @@ def compare(kind: str, urdf: Path, kp: np.ndarray, with_peer: bool) -> dict:
     t_o, cpu_o, s_o, iters = run_ours(ours, kp)
     e_o, c_o = score(kind, urdf, kp, s_o, x0)
     res = {'ours': {**_side(t_o, e_o, c_o), 'cpu_time_ms': summarize_ms(cpu_o), 'iterations': summarize_ms(iters)}}
+    if kind == 'vector':
+        gap_o = optimality_gap(urdf, kp, s_o, x0)
+        res['ours']['optimality_gap'] = summarize_ms(gap_o)
     if not with_peer:
         return res
     peer = peer_allegro(urdf, kind)
@@ -152,12 +220,59 @@ def compare(kind: str, urdf: Path, kp: np.ndarray, with_peer: bool) -> dict:
     res['frames_ours_not_worse_within_1um_pct'] = float(np.mean(e_o <= e_p + 1e-6) * 100)
     res['frames_ours_not_worse_within_10um_pct'] = float(np.mean(e_o <= e_p + 1e-5) * 100)
     res['frames_ours_lower_objective_pct'] = float(np.mean(np.array(c_o) <= np.array(c_p)) * 100)
+    res['frames_ours_converged_as_well_pct'] = float(np.mean(np.array(c_o) <= np.array(c_p) + OBJECTIVE_TOL) * 100)
+    res['objective_tolerance'] = OBJECTIVE_TOL
     res['error_difference_m'] = {'max_ours_worse': float(np.max(e_o - e_p)),
                                  'max_ours_better': float(np.max(e_p - e_o)),
                                  'mean_ours_minus_peer': float(np.mean(e_o - e_p))}
     res['speedup_median'] = res['peer']['median_ms'] / res['ours']['median_ms']
+    res['cpu_speedup_median'] = res['peer']['cpu_time_ms']['median'] / res['ours']['cpu_time_ms']['median']
     res['same_start'] = same_start(kind, urdf, kp, s_p, x0)
+    if kind == 'vector':
+        res['peer_from_ours'] = peer_from_ours(urdf, kp, s_o, c_o, x0)
+        gap_p = optimality_gap(urdf, kp, s_p, x0)
+        res['peer']['optimality_gap'] = summarize_ms(gap_p)
+        res['frames_ours_gap_not_larger_pct'] = float(np.mean(np.array(gap_o) <= np.array(gap_p) + OBJECTIVE_TOL)
+                                                      * 100)
     return res
+
+
+def optimality_gap(urdf: Path, kp: np.ndarray, sols: list, x0: np.ndarray) -> list:
+    """Per frame, how far a solution is from the optimum of its own problem (its library's previous solution as
+    q_prev): its objective minus that of our solver run to 1e-16 from it."""
+    rt = ours_allegro(urdf, 'vector')
+    opt = rt.optimizer
+    tight = RobustGaussNewton(SolverOptions(max_iterations=200, cost_tolerance=1e-16, step_tolerance=1e-12,
+                                            gradient_tolerance=0.0))
+    gaps = []
+    x_prev = x0
+    for frame, x in zip(kp, sols):
+        kr = rt.to_root_frame(frame)
+        targets, weights = opt.prepare(kr)
+        best = tight.solve(opt.residual_fn(targets), np.asarray(x, dtype=float), opt.map.x_lower, opt.map.x_upper,
+                           weights, opt.loss, opt.beta, x_prev)
+        gaps.append(opt.evaluate(kr, x, x_prev)[0] - best.cost)
+        x_prev = x
+    return gaps
+
+
+def peer_from_ours(urdf: Path, kp: np.ndarray, s_o: list, c_o: list, x0: np.ndarray) -> dict:
+    """The converse of ``same_start``: per frame, the peer starts from our previous solution (its warm start and
+    q_prev) and its solution is scored against ours with that same q_prev: both solve the same problem."""
+    peer = peer_allegro(urdf, 'vector')
+    judge = ours_allegro(urdf, 'vector').optimizer
+    idx = peer.optimizer.target_link_human_indices
+    not_worse, gaps = [], []
+    x_prev = x0
+    for frame, x_o, c in zip(kp, s_o, c_o):
+        peer.last_qpos = np.asarray(x_prev, dtype=float).copy()
+        peer.retarget(frame[idx[1]] - frame[idx[0]])
+        c_p, _ = judge.evaluate(frame, np.asarray(peer.last_qpos, dtype=float), x_prev)
+        not_worse.append(c <= c_p + OBJECTIVE_TOL)
+        gaps.append(c_p - c)
+        x_prev = x_o
+    return {'ours_converged_as_well_pct': float(np.mean(not_worse) * 100),
+            'objective_gap_peer_minus_ours': summarize_ms(gaps)}
 
 
 def same_start(kind: str, urdf: Path, kp: np.ndarray, s_p: list, x0: np.ndarray) -> dict:
@@ -288,6 +403,8 @@ def main() -> int:
         urdf = allegro_with_wrist(Path(tmp))
         vector = compare('vector', urdf, kp, with_peer)
         dexpilot = compare('dexpilot', urdf, kp, with_peer)
+        sequences = {name: {'frames': len(seq), 'noise_m': NOISE_M, **compare('vector', urdf, seq, with_peer)}
+                     for name, seq in ((n, sequence(n, kp)) for n in SEQUENCES)}
     hands = per_hand(kp)
     node = node_overhead(kp)
     result = {
@@ -295,8 +412,9 @@ def main() -> int:
         'case': 'allegro_right vector (same URDF, input, scaling 1.6, huber 0.02, smoothness 4e-3)',
         'ours': vector['ours'], 'peer': vector.get('peer'),
         'frames_ours_not_worse_pct': vector.get('frames_ours_not_worse_pct'),
-        'vector': vector, 'dexpilot': dexpilot, 'per_hand': hands, 'node': node,
-        'targets': {'median_ms_max': 1.0, 'p99_ms_max': 3.0, 'frames_ours_not_worse_pct_min': 95.0},
+        'vector': vector, 'dexpilot': dexpilot, 'sequences': sequences, 'per_hand': hands, 'node': node,
+        'targets': {'median_ms_max': 1.0, 'p99_ms_max': 3.0, 'frames_ours_not_worse_pct_min': 95.0,
+                    'sequences_cpu_median_ms_max': 1.0, 'sequences_converged_as_well_pct_min': 95.0},
         'peer_note': peer_note,
         'machine': {'processor': platform.processor(), 'machine': platform.machine(), 'cpu_count': os.cpu_count(),
                     'load_avg_1min': os.getloadavg()[0]},
@@ -326,6 +444,25 @@ def print_table(r: dict) -> None:
             print(f"{case:<10} ours not worse on {c['frames_ours_not_worse_pct']:.1f} % of frames "
                   f"({c['frames_ours_not_worse_within_10um_pct']:.1f} % within 10 um), lower objective on "
                   f"{c['frames_ours_lower_objective_pct']:.1f} %, median speed-up {c['speedup_median']:.1f}x")
+    print(f"\nAllegro right, vector, fast-changing sequences ({', '.join(GESTURES)}; noise {NOISE_M * 1e3:.0f} mm)")
+    print(f"{'sequence':<26} {'who':<6} {'cpu med':>8} {'cpu p99':>8} {'mean err m':>11} {'objective':>10} "
+          f"{'iters':>6}")
+    for name, c in r['sequences'].items():
+        for who in ('ours', 'peer'):
+            s = c.get(who)
+            if s:
+                it = f"{s['iterations']['median']:>6.0f}" if 'iterations' in s else ''
+                print(f"{name:<26} {who:<6} {s['cpu_time_ms']['median']:>8.3f} {s['cpu_time_ms']['p99']:>8.3f} "
+                      f"{s['mean_error_m']:>11.5f} {s['mean_objective']:>10.6f} {it}")
+        if c.get('peer'):
+            print(f"{name:<26} cpu speed-up {c['cpu_speedup_median']:.1f}x; objective not worse than the peer's "
+                  f"(+{c['objective_tolerance']:g}) on {c['frames_ours_converged_as_well_pct']:.1f} % of frames "
+                  f"(each with its own previous solution); both from the peer's previous solution on "
+                  f"{c['same_start']['ours_lower_objective_pct']:.1f} %, both from ours on "
+                  f"{c['peer_from_ours']['ours_converged_as_well_pct']:.1f} %")
+            print(f"{name:<26} distance from the own problem's optimum: ours p99 "
+                  f"{c['ours']['optimality_gap']['p99']:.1e}, peer p99 {c['peer']['optimality_gap']['p99']:.1e}; "
+                  f"ours not farther on {c['frames_ours_gap_not_larger_pct']:.1f} % of frames")
     if r['peer_note']:
         print(f"peer: {r['peer_note']}")
     n = r['node']
