@@ -8,7 +8,6 @@ import json
 import os
 import re
 import shutil
-import types
 from pathlib import Path
 
 import pytest
@@ -65,22 +64,6 @@ def open_operate(ctx, viewer: 'Viewer', min_detected: int, timeout: float):
     wait_for(lambda: page_state(page).get('detected', 0) >= min_detected, timeout, 'the page tracking the hand',
              viewer.proc)
     return page
-
-
-@pytest.fixture(scope='session')
-def chromium_args():
-    """(executable, flags) of the tests' headless Chromium (skips where it is not installed)."""
-    exe = CHROMIUM if Path(CHROMIUM).exists() else shutil.which('chromium')
-    if not exe:
-        pytest.skip(f'chromium not installed ({CHROMIUM}); scripts/setup.sh installs it')
-    return exe, list(CHROMIUM_ARGS)
-
-
-@pytest.fixture(scope='session')
-def operate_page():
-    """The ``/operate`` helpers: ``.fake_camera(video)``, ``.open(ctx, viewer, min_detected, timeout)``,
-    ``.state(page)``."""
-    return types.SimpleNamespace(fake_camera=fake_camera, open=open_operate, state=page_state)
 
 
 class Viewer:
