@@ -124,7 +124,8 @@ class BrowserFrame:
 
 # --------------------------------------------------------------------------- parsing
 
-def _no_constants(name: str) -> None:
+def no_json_constants(name: str) -> None:
+    """``json.loads(..., parse_constant=no_json_constants)``: NaN / Infinity literals are not JSON."""
     raise ValueError(f'{name} is not JSON')
 
 
@@ -133,7 +134,7 @@ def decode_message(text: str | bytes) -> dict:
     if len(text) > MAX_MESSAGE_BYTES:
         raise FrameRejected('too_large', f'{len(text)} bytes > {MAX_MESSAGE_BYTES}')
     try:
-        msg = json.loads(text, parse_constant=_no_constants)
+        msg = json.loads(text, parse_constant=no_json_constants)
     except (ValueError, UnicodeDecodeError) as e:
         raise FrameRejected('not_json', str(e)[:80]) from None
     if not isinstance(msg, dict):

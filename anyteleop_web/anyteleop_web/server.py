@@ -59,7 +59,7 @@ import tornado.websocket
 
 from anyteleop_core.stats import RateMeter, RollingStats
 from anyteleop_web import meshcat_codec
-from anyteleop_web.browser_operator import BrowserOperator
+from anyteleop_web.browser_operator import BrowserOperator, no_json_constants
 from anyteleop_web.scene_model import SceneModel
 from anyteleop_web.status import PreviewStore
 
@@ -74,10 +74,6 @@ WRITE_TIMEOUT_S = 20.0
 MAX_UNACKED = 2
 #: the largest update latency (ms) a browser can report; larger, negative or non-finite values are rejected
 MAX_CLIENT_LATENCY_MS = 60_000.0
-
-
-def _no_constants(name: str) -> None:
-    raise ValueError(f'{name} is not JSON')
 
 
 def client_latency(value: Any) -> float | None:
@@ -603,7 +599,7 @@ class WebServer:
 
     def _client_message(self, c: _Client, message: str | bytes) -> None:
         try:
-            msg = json.loads(message, parse_constant=_no_constants)
+            msg = json.loads(message, parse_constant=no_json_constants)
             kind = msg.get('type')
             if kind == 'ack':
                 c.flow = True
