@@ -129,7 +129,7 @@ PARAMETERS = ParameterTable('web_viewer', [
     Param('operate_hands', 'right', 'which hand drives, as the detector\'s `hands`', choices=HAND_SELECTIONS),
     Param('operate_model', 'full', 'MediaPipe model the page runs', choices=('full', 'lite')),
     Param('operate_cpu_inference', True, 'the page runs the models on the CPU (WebAssembly SIMD); false: WebGL '
-          '(on a software renderer about 20x slower per frame, docs/web.md)'),
+          '(on a software renderer about 30x slower per frame, docs/web.md)'),
     Param('operate_width', 640, 'camera width the page asks for (px)', minimum=16, maximum=4096),
     Param('operate_height', 480, 'camera height the page asks for (px)', minimum=16, maximum=4096),
     Param('operate_max_rate_hz', 60.0, 'frames per second a page may send; more are rejected (`rate_limited`)',

@@ -50,7 +50,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import benchlib  # noqa: E402
 from anyteleop_core.stats import summarize_ms  # noqa: E402
-from anyteleop_ros.testing import SHARED_DATA, TopicProbe, video_to_y4m  # noqa: E402
+from anyteleop_ros.testing import SHARED_DATA, TopicProbe, video_to_y4m, wait_for  # noqa: E402
 
 _spec = importlib.util.spec_from_file_location('web_conftest', REPO / 'anyteleop_web' / 'test' / 'conftest.py')
 web_test = importlib.util.module_from_spec(_spec)
@@ -83,18 +83,22 @@ def run_variant(params: dict, y4m: Path, window: float, tmp: Path) -> dict:
                 s0, n0, t0 = web_test.page_state(page), len(received), time.monotonic()
                 time.sleep(window)
                 s1, n1, t1 = web_test.page_state(page), len(received), time.monotonic()
+                page.evaluate("window.operateState.role = 'stopped'")      # the page stops sending
+                time.sleep(0.5)
                 api = json.loads(urllib.request.urlopen(viewer.url + 'api/operate', timeout=10).read())
-                s2 = web_test.page_state(page)                    # all the page sent (it stops when closed)
+                s2 = web_test.page_state(page)                    # all the page sent
+                t_close = time.time_ns()
                 page.close()
-                time.sleep(1.5)
+                # the viewer's lost hand for the page going away: stamped after every frame the page captured
+                wait_for(lambda: any(s >= t_close for _, s, _ in received), 10, 'the lost hand of the closed page')
             finally:
                 browser.close()
     finally:
         viewer.proc.stop()
     in_window = received[n0:n1]
     lat = [(r - s) * 1e-6 for r, s, state in in_window if state != HandDetection.STATE_LOST]
-    # one message per accepted frame (hands: right), then the lost hand when the page went away
-    published = len(received) - (1 if received and received[-1][2] == HandDetection.STATE_LOST else 0)
+    # one message per accepted frame (hands: right), captured before the page closed
+    published = sum(1 for _, s, _ in received if s < t_close)
     track = sorted(s1.get('trackMs', []))
     return {
         'browser_fps': (s1['processed'] - s0['processed']) / (t1 - t0),
