@@ -37,3 +37,37 @@ def load(python: str, kind: str, path: Path, tmp: Path) -> tuple[dict, dict[str,
     assert r.returncode == 0, f'{kind} failed to load {path}:\n{r.stdout[-3000:]}\n{r.stderr[-5000:]}'
     with np.load(out) as z:
         return json.loads(r.stdout.strip().splitlines()[-1]), dict(z)
+
+
+def _stamp(m) -> float:
+    return m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+
+
+def _joint_rows(samples, names, get_names, get_values, receive: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """(times, values in ``names`` order) of joint messages, sorted by time: the header stamps, or with
+    ``receive`` the recorder's receive times."""
+    t = np.array([ts * 1e-9 if receive else _stamp(m) for ts, m in samples])
+    q = np.array([[dict(zip(get_names(m), get_values(m)))[n] for n in names] for _, m in samples])
+    order = np.argsort(t, kind='stable')
+    return t[order], q[order]
+
+
+def bag_reference(msgs: dict, stamps: np.ndarray, robot_ns: str = '/robot0') -> dict[str, np.ndarray | list]:
+    """What an export of ``msgs`` (read_bag) must hold at the frame ``stamps``, computed from the bag alone:
+    ``names`` (the joint-state order), ``state`` (joint_states interpolated linearly on their header stamps),
+    ``state_by_receive_time`` (the same on the recorder's receive times), ``action`` (the last joint command at
+    or before each stamp, by joint name in the ``names`` order); ``covered``: every stamp lies within the
+    joint states and after the first command."""
+    js = msgs[f'{robot_ns}/joint_states']
+    names = list(js[0][1].name)
+    out: dict = {'names': names}
+    for key, receive in (('state', False), ('state_by_receive_time', True)):
+        t, q = _joint_rows(js, names, lambda m: m.name, lambda m: m.position, receive)
+        out[key] = np.stack([np.interp(stamps, t, q[:, j]) for j in range(len(names))], 1)
+        if not receive:
+            covered = t[0] <= stamps[0] and stamps[-1] <= t[-1]
+    t_cmd, q_cmd = _joint_rows(msgs[f'{robot_ns}/joint_command'], names, lambda m: m.joint_names,
+                               lambda m: m.points[0].positions)
+    out['action'] = q_cmd[np.clip(np.searchsorted(t_cmd, stamps, side='right') - 1, 0, None)]
+    out['covered'] = bool(covered and t_cmd[0] <= stamps[0])
+    return out

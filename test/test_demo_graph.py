@@ -25,7 +25,7 @@ from anyteleop_core.bag import read_bag
 from anyteleop_bringup.replay import replay
 from anyteleop_core.robots import composed_urdf_path, load_robot_config
 from anyteleop_core.transforms import rpy_to_matrix
-from learning_env import learning_python, load
+from learning_env import bag_reference, learning_python, load
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -189,14 +189,6 @@ def test_replay_and_export_of_the_demo_bag(demo_run, tmp_path):
     assert (tmp_path / 'lerobot' / 'meta' / 'info.json').exists()
 
 
-def _joint_rows(msgs, names, get_names, get_values) -> tuple[np.ndarray, np.ndarray]:
-    """(header stamps, values in ``names`` order) of joint messages, sorted by stamp."""
-    t = np.array([_stamp(m) for _, m in msgs])
-    q = np.array([[dict(zip(get_names(m), get_values(m)))[n] for n in names] for _, m in msgs])
-    order = np.argsort(t, kind='stable')
-    return t[order], q[order]
-
-
 def test_exports_of_the_demo_bag_load_in_lerobot_and_robomimic(demo_run, tmp_path):
     """The bag's exports (CLI, --whole-bag) load and batch in lerobot and robomimic; the joint positions they
     deliver are the bag's /robot0/joint_states at their own stamps (linear between the two around each frame)
@@ -210,30 +202,19 @@ def test_exports_of_the_demo_bag_load_in_lerobot_and_robomimic(demo_run, tmp_pat
     lr, lr_got = load(python, 'lerobot', tmp_path / 'lerobot', tmp_path)
     rm, rm_got = load(python, 'robomimic', tmp_path / 'demo.h5', tmp_path)
     msgs = read_bag(bag)
-    js = msgs['/robot0/joint_states']
-    names = list(js[0][1].name)
-    assert lr['robot_type'] == 'ur5_allegro' and lr['episodes'] == 1 and lr['frames'] > 1000
-    assert lr['names']['observation.state'] == lr['names']['action'] == names
-    assert rm['demos'] == 1 and rm['samples'] == lr['frames'] and rm['env_meta']['env_kwargs']['robot'] == 'ur5_allegro'
     (episode,) = pq.read_table(tmp_path / 'lerobot' / 'meta' / 'episodes').to_pylist()
     stamps = episode['start_stamp'] + lr_got['timestamp'].astype(float)
-    t_js, q_js = _joint_rows(js, names, lambda m: m.name, lambda m: m.position)
-    assert t_js[0] <= stamps[0] and stamps[-1] <= t_js[-1]          # no frame outside the joint states
-    truth = np.stack([np.interp(stamps, t_js, q_js[:, j]) for j in range(len(names))], 1)
-    dev_lr = np.abs(lr_got['state'] - truth).max()
-    dev_rm = np.abs(rm_got['state'] - truth).max()
-    receive = np.array([ts * 1e-9 for ts, _ in js])
-    order = np.argsort(receive, kind='stable')
-    by_receive = np.stack([np.interp(stamps, receive[order], np.asarray([m.position for _, m in js])[order][:, j])
-                           for j in range(len(names))], 1)
+    ref = bag_reference(msgs, stamps)
+    assert lr['robot_type'] == 'ur5_allegro' and lr['episodes'] == 1 and lr['frames'] > 1000
+    assert lr['names']['observation.state'] == lr['names']['action'] == ref['names']
+    assert rm['demos'] == 1 and rm['samples'] == lr['frames'] and rm['env_meta']['env_kwargs']['robot'] == 'ur5_allegro'
+    assert ref['covered']           # no frame outside the joint states or before the first command
+    dev_lr = np.abs(lr_got['state'] - ref['state']).max()
+    dev_rm = np.abs(rm_got['state'] - ref['state']).max()
     print(f'max |exported - joint_states at the stamps|: lerobot {dev_lr:.2e} rad, robomimic {dev_rm:.2e} rad '
           f'over {len(stamps)} frames; on the receive-time clock it would be '
-          f'{np.abs(by_receive - truth).max():.3f} rad')
+          f'{np.abs(ref["state_by_receive_time"] - ref["state"]).max():.3f} rad')
     assert dev_lr < 0.01 and dev_rm < 0.01
     # action: the last command at or before each frame's stamp, its joints by name in the state's order
-    t_cmd, q_cmd = _joint_rows(msgs['/robot0/joint_command'], names, lambda m: m.joint_names,
-                               lambda m: m.points[0].positions)
-    held = q_cmd[np.searchsorted(t_cmd, stamps, side='right') - 1]
-    assert t_cmd[0] <= stamps[0]                                     # no frame before the first command
-    np.testing.assert_allclose(lr_got['action'], held, atol=1e-5)
-    np.testing.assert_allclose(rm_got['action'], held, atol=1e-9)
+    np.testing.assert_allclose(lr_got['action'], ref['action'], atol=1e-5)
+    np.testing.assert_allclose(rm_got['action'], ref['action'], atol=1e-9)

@@ -210,6 +210,16 @@ ROWS: tuple[Row, ...] = (
         '{:.0%} / {:.0%}', (('>=', 0.9), ('>=', 0.9))),
     Row('teleop success: wall time of one 25 s relocate trial (median)', 'bench_teleop_success.json',
         ('trial_wall_s/relocate/median',), '{:.0f} s', (('<=', 60.0),)),
+    Row('export: demo-graph bag -> LeRobot v3.0 / v2.1 / robomimic, loaded by lerobot 0.4.4 / 0.3.3 / robomimic '
+        '0.3.0: max |delivered joint positions - /robot0/joint_states at the frame stamps|', 'bench_export.json',
+        ('joint_position_error_rad/lerobot', 'joint_position_error_rad/lerobot-0.3',
+         'joint_position_error_rad/robomimic'),
+        '{:.1e} / {:.1e} / {:.1e} rad', (('<=', 0.01), ('<=', 0.01), ('<=', 0.01))),
+    Row('export: the same frames on the recorder\'s receive-time clock (the exporter\'s clock before the stamps)',
+        'bench_export.json', ('receive_clock_error_rad',), '{:.2f} rad'),
+    Row('export: max |delivered action - last /robot0/joint_command by joint name|, lerobot 0.4.4 / robomimic',
+        'bench_export.json', ('action_error_rad/lerobot', 'action_error_rad/robomimic'), '{:.1e} / {:.1e} rad',
+        (('<=', 1e-5), ('<=', 1e-5))),
     Row('browser operator: hand tracking in the `/operate` page, headless Chromium, software rendering, full / lite '
         'model', 'bench_browser.json', ('browser_fps/full', 'browser_fps/lite'), '{:.1f} / {:.1f} fps'),
     Row('browser operator: capture in the page -> HandDetection received over DDS, full model (median / p99)',
