@@ -42,23 +42,25 @@ def load_times(cache, n: int) -> list[float]:
 def node_cpu(cache_dir: Path, decoded: bool, seconds: float) -> dict:
     from sensor_msgs.msg import Image
 
+    from anyteleop_msgs.msg import HandGroundTruth
     from anyteleop_ros.testing import NodeProcess, TopicProbe, wait_for
     ros_args = ['-r', '__ns:=/bench', '--params-file', str(benchlib.REPO / 'config/nodes/synthetic_camera.yaml'),
                 '-p', f'cache_dir:={cache_dir}', '-p', f'decoded_playback:={str(decoded).lower()}']
     probe = TopicProbe('bench_playback')
     probe.subscribe('/bench/cam0/color/image_raw', Image, keep=2)
     probe.subscribe('/bench/cam0/aligned_depth_to_color/image_raw', Image, keep=2)
+    probe.subscribe('/bench/cam0/ground_truth', HandGroundTruth)            # one per frame: the count
     with NodeProcess('anyteleop_detection', 'synthetic_camera', ros_args=ros_args) as node:
         try:
-            wait_for(lambda: probe.count('/bench/cam0/color/image_raw') > 30, 300, 'frames', node)
+            wait_for(lambda: probe.count('/bench/cam0/ground_truth') > 30, 300, 'frames', node)
             if decoded:          # one loop of the motion (27.5 s) fills the decoded files, then every run maps them
                 time.sleep(30.0)
             proc = psutil.Process(node.proc.pid)
-            n0, c0, t0 = probe.count('/bench/cam0/color/image_raw'), sum(proc.cpu_times()[:2]), time.monotonic()
+            n0, c0, t0 = probe.count('/bench/cam0/ground_truth'), sum(proc.cpu_times()[:2]), time.monotonic()
             time.sleep(seconds)
             dt = time.monotonic() - t0
             cpu = 100.0 * (sum(proc.cpu_times()[:2]) - c0) / dt
-            rate = (probe.count('/bench/cam0/color/image_raw') - n0) / dt
+            rate = (probe.count('/bench/cam0/ground_truth') - n0) / dt
         finally:
             probe.close()
     return {'cpu_percent': cpu, 'rate_hz': rate, 'loadavg': os.getloadavg()[0]}
@@ -71,6 +73,8 @@ def main() -> int:
     args = ap.parse_args()
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(100, 200)))
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    from anyteleop_detection import image_transport
+    image_transport.configure_fastdds()          # this process subscribes to images, as a detector does
     from anyteleop_detection.synthetic.cache import FrameCache
     from anyteleop_detection.synthetic.scene import SyntheticOperator
     result = {'machine': benchlib.machine(), 'loadavg_start': os.getloadavg()}
