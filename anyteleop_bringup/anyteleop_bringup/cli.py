@@ -169,7 +169,8 @@ def main(argv: list[str] | None = None) -> int:
         from anyteleop_bringup.launcher import ManagedNode  # noqa: F401 (import check)
         for spec in graph.nodes:
             argv = executables.resolve(spec.package, spec.executable) + spec.arguments + spec.ros_args(None)
-            print(f'{spec.fqn}: {" ".join(argv)}')
+            where = f' (in container {spec.container})' if spec.container else ''
+            print(f'{spec.fqn}{where}: {" ".join(argv)}')
             if spec.parameters:
                 print('    parameters: ' + ', '.join(f'{k}={v!r}' for k, v in spec.parameters.items()))
         print(f'{graph.path}: {len(graph.nodes)} node(s), ok')
