@@ -145,9 +145,9 @@ class CollisionModel:
         self.n_pairs = len(self.pairs)
         self.pair_bound = self._pair_bounds()
         self.is_scene = np.array([p.scene for p in self.pairs], dtype=bool)
-        #: the minimum distance of each pair (margin, or finger_margin between fingers)
-        self.pair_margin = np.array([self.config.finger_margin if p.fingers else self.config.margin
-                                     for p in self.pairs], dtype=float)
+        #: the minimum distance of each pair (margin; finger_margin between fingers; hand_obstacle_margin
+        #: between a hand link and a scene obstacle)
+        self.pair_margin = np.array([self._margin_of(p) for p in self.pairs], dtype=float)
         self._g1 = np.array([p.g1 for p in self.pairs], dtype=int)
         self._g2 = np.array([p.g2 for p in self.pairs], dtype=int)
         self._d_last: np.ndarray | None = None
@@ -235,12 +235,20 @@ class CollisionModel:
             d = self.distances_at(self.robot.home, candidates)
             keep = []
             for p, di in zip(candidates, d):
-                if di < (cfg.finger_margin if p.fingers else cfg.margin):
+                if di < self._margin_of(p):
                     self.auto_allowed.append((p.link1, p.link2))
                 else:
                     keep.append(p)
             candidates = keep
         self.pairs = candidates
+
+    def _margin_of(self, p: Pair) -> float:
+        cfg = self.config
+        if p.fingers:
+            return cfg.finger_margin
+        if p.scene and cfg.hand_obstacle_margin is not None and p.link1 in self._hand_links:
+            return cfg.hand_obstacle_margin
+        return cfg.margin
 
     def distances_at(self, q: np.ndarray, pairs: list[Pair]) -> np.ndarray:
         """Distances of arbitrary pairs at q (one-off; used while building)."""

@@ -38,6 +38,7 @@ schema, with the defaults:
         self_collision: true
         finger_collision: false    # also check pairs between links of two different fingers
         finger_margin: 0.003       # the margin of those finger-finger pairs
+        hand_obstacle_margin: null # the margin of the hand's links against scene obstacles (null: margin)
         auto_allow_home: true      # allow pairs closer than the margin at robot.home
         allowed_pairs: [[palm_link, "link_13.0"]]   # link-name fnmatch patterns (SRDF-like)
         ignore_links: []           # link-name patterns without collision checks
@@ -116,6 +117,9 @@ class CollisionConfig:
     self_collision: bool = True
     finger_collision: bool = False
     finger_margin: float = 0.003
+    #: the margin of pairs between a hand link and a scene obstacle (None: ``margin``): a hand that picks an
+    #: object from a table comes closer to the table than the arm should
+    hand_obstacle_margin: float | None = None
     auto_allow_home: bool = True
     allowed_pairs: list[tuple[str, str]] = field(default_factory=list)
     ignore_links: list[str] = field(default_factory=list)
@@ -216,6 +220,7 @@ def parse_motion_config(section: dict | None, path: str | Path) -> MotionConfig:
     col.self_collision = cr.flag('self_collision', col.self_collision)
     col.finger_collision = cr.flag('finger_collision', col.finger_collision)
     col.finger_margin = cr.number('finger_margin', col.finger_margin, minimum=0.0)
+    col.hand_obstacle_margin = cr.number('hand_obstacle_margin', None, minimum=0.0, allow_none=True)
     col.auto_allow_home = cr.flag('auto_allow_home', col.auto_allow_home)
     col.allowed_pairs = _pairs(cr, 'allowed_pairs')
     col.ignore_links = cr.strings('ignore_links', [])

@@ -29,6 +29,9 @@ def test_every_robot_config_is_valid_with_a_workspace_and_home(name):
 def test_defaults():
     mc = parse_motion_config(None, 'x.yaml')
     assert mc.rate_hz == 120 and mc.collision.margin == 0.01 and mc.safety.target_timeout_s == 0.2
+    assert mc.collision.hand_obstacle_margin is None                     # the hand keeps ``margin`` too
+    assert parse_motion_config({'collision': {'hand_obstacle_margin': 0.004}}, 'x.yaml').collision \
+        .hand_obstacle_margin == 0.004
     assert mc.limits.for_joint('j', False, 3.0) == (1.5, 6.0, 60.0)
     assert mc.limits.for_joint('j', False, 1.0) == (0.6, 6.0, 60.0)      # URDF velocity * velocity_scale
 
@@ -52,6 +55,7 @@ def test_joint_overrides_by_pattern():
     ({'collision': {'allowed_pairs': [['a']]}}, 'motion.collision.allowed_pairs[0]'),
     ({'collision': {'allowed_pairs': 'a'}}, 'motion.collision.allowed_pairs'),
     ({'collision': {'ignore_links': [1]}}, 'motion.collision.ignore_links'),
+    ({'collision': {'hand_obstacle_margin': -0.001}}, 'motion.collision.hand_obstacle_margin'),
     ({'workspace': {'min': [0, 0, 1], 'max': [1, 1, 0]}}, 'motion.workspace'),
     ({'safety': {'target_timeout_s': 0}}, 'motion.safety.target_timeout_s'),
     ({'ik': {'horizon': 1}}, "unknown key(s) ['horizon']"),

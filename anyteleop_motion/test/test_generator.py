@@ -71,30 +71,35 @@ def check_limits(run: Run) -> None:
     assert np.all(np.abs(np.diff(Q, 3, axis=0)) / dt ** 3 <= r.j_max * (1 + 1e-6) + 1e-3), 'jerk (f.d.)'
 
 
-def hull_min_distances(gen: MotionGenerator, Q: np.ndarray) -> np.ndarray:
+def hull_min_clearance(gen: MotionGenerator, Q: np.ndarray) -> np.ndarray:
+    """Per command, the smallest hull distance minus that pair's margin (< 0: a margin is violated)."""
     out = np.empty(len(Q))
     for k, q in enumerate(Q):
         gen.collision.update(q)
-        out[k] = gen.collision.distances().min()
+        out[k] = (gen.collision.distances() - gen.collision.pair_margin).min()
     return out
 
 
 def check_collisions(run: Run, every: int = 6, closest: int = 25) -> None:
+    """Every pair keeps its own margin (``margin``; ``hand_obstacle_margin`` for hand links vs the scene)."""
     g = run.g
     Q, _, _ = run.arrays()
-    margin = g.motion.collision.margin
-    hull = hull_min_distances(g, Q)
-    assert hull.min() >= margin, f'hull distance {hull.min():.5f} < margin {margin}'
+    hull = hull_min_clearance(g, Q)
+    assert hull.min() >= 0.0, f'hull distance {hull.min():.5f} below a pair margin'
     # independent full-mesh check: every `every`-th command and the closest ones
     pick = sorted(set(range(0, len(Q), every)) | set(np.argsort(hull)[:closest].tolist()))
-    links = sorted(set(g.collision.pair_names()))
+    margin_of: dict[tuple[str, str], float] = {}
+    for names, m in zip(g.collision.pair_names(), g.collision.pair_margin):
+        margin_of[names] = min(margin_of.get(names, np.inf), float(m))
+    links = sorted(margin_of)
+    margins = np.array([margin_of[x] for x in links])
     chk = MeshCollisionChecker(g.robot.urdf_path, g.collision.obstacles, g.robot.cfg.base_link)
     try:
         worst = np.inf
         for k in pick:
-            d = chk.distances(dict(zip(g.robot.joint_names, Q[k])), links, exact_below=margin + 0.005)
-            worst = min(worst, float(d.min()))
-        assert worst >= margin, f'full-mesh distance {worst:.5f} < margin {margin}'
+            d = chk.distances(dict(zip(g.robot.joint_names, Q[k])), links, exact_below=margins.max() + 0.005)
+            worst = min(worst, float((d - margins).min()))
+        assert worst >= 0.0, f'full-mesh distance {worst:.5f} below a pair margin'
     finally:
         chk.close()
 
@@ -321,7 +326,8 @@ def test_unreachable_targets_go_to_the_closest_feasible_pose(make_generator):
     d = gen.collision.distances()
     table = np.array([p.link2 == 'table' for p in gen.collision.pairs])
     c = gen.motion.collision
-    assert c.margin <= d[table].min() <= c.margin + c.qp_buffer + 0.01
+    clearance = d[table] - gen.collision.pair_margin[table]      # the hand's links: hand_obstacle_margin
+    assert 0.0 <= clearance.min() <= c.qp_buffer + 0.01
     # far outside the workspace: clamped into the box, the hand ends at the closest box point it reaches
     far = T0.copy()
     far[:3, 3] = [5.0, 0.0, 0.3]
@@ -448,3 +454,41 @@ def test_stale_joint_states_brake_to_a_hold_and_resume_from_the_measured_state(m
         run.step()
     assert run.modes[-1] == TRACKING
     check_limits(run)                                               # across stop, hold and resume
+
+
+def test_the_ur5_allegro_reaches_the_scripted_lateral_grasp_of_the_relocate_can(make_generator):
+    """The hand's links keep ``hand_obstacle_margin`` from the table (the ring finger is 7 mm above it at the
+    sim's scripted grasp) and the thumb may close next to wrist_3_link (a pair that cannot collide): the
+    generator brings the palm to the scripted grasp pose and the hand into the power grasp."""
+    from anyteleop_core.grasps import LATERAL, lateral_pick
+    gen = make_generator('ur5_allegro')
+    c = gen.motion.collision
+    assert c.hand_obstacle_margin == 0.003 < c.margin
+    hand_table = np.array([p.scene and p.link1.startswith(('link_', 'palm')) for p in gen.collision.pairs])
+    assert hand_table.any() and np.all(gen.collision.pair_margin[hand_table] == c.hand_obstacle_margin)
+    assert np.all(gen.collision.pair_margin[~hand_table] >= c.finger_margin)
+    assert ('wrist_3_link', 'link_13.0') not in gen.collision.pair_names()
+    ways = {w.name: w for w in lateral_pick(np.array([0.5, 0.0, 0.06]), 0.03, LATERAL, np.array([0.0, 1.0, 0.0]))}
+    r = gen.robot
+    names = [r.joint_names[i] for i in r.hand_idx]
+    power = {'joint_12.0': 1.4, 'joint_13.0': 0.3, 'joint_14.0': 1.0, 'joint_15.0': 1.0}   # the sim's 'power'
+    for k in (1, 2, 3, 5, 6, 7, 9, 10, 11):
+        power[f'joint_{k}.0'] = (1.2, 1.0, 1.0)[(k - 1) % 4]
+    run = Run(gen)
+    for name, seconds, posture in (('above', 3.0, {}), ('pregrasp', 1.5, {}), ('reach', 1.5, {}),
+                                   ('close', 2.0, power)):
+        w = ways[name]
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = w.rotation, w.position
+        for k in range(int(seconds / gen.dt)):
+            if k % 4 == 0:
+                run.wrist(T)
+                run.hand(np.array([posture.get(n, 0.0) for n in names]))
+            run.step()
+    check_limits(run)
+    check_collisions(run, every=20)
+    q = run.Q[-1]
+    ee = gen.robot.ee_pose(q)
+    assert np.linalg.norm(ee[:3, 3] - T[:3, 3]) < 0.008
+    got = dict(zip(names, q[r.hand_idx]))
+    assert abs(got['joint_12.0'] - 1.4) < 0.05 and abs(got['joint_13.0'] - 0.3) < 0.05

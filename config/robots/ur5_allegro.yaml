@@ -23,4 +23,12 @@ motion:
     damper_gain: 0.5
     self_collision: true
     finger_collision: false
+    # the hand picks objects off the table: at the sim's scripted lateral grasp of the relocate can the
+    # ring finger is 7 mm above the table, so the hand's links keep 3 mm (+ qp_buffer) from the scene's
+    # obstacles instead of the arm's 10 mm
+    hand_obstacle_margin: 0.003
+    # the thumb base and proximal links cannot reach the arm's last link (wrist_3_link is rigid to the
+    # palm; over the thumb's whole joint range they stay >= 5.1 / 10.2 mm apart), but closing the thumb
+    # comes within the 10 mm margin + buffer, which blocked the power grasp's thumb
+    allowed_pairs: [[wrist_3_link, "link_13.0"], [wrist_3_link, "link_14.0"]]
   workspace: {min: [0.1, -0.6, 0.03], max: [0.8, 0.6, 0.75]}

@@ -165,26 +165,34 @@ def limit_violations(rec: Recorder) -> int:
 
 
 def margin_check(rec: Recorder, every: int) -> dict:
+    """Hull and full-mesh distances against each pair's own margin (``hand_obstacle_margin`` for the hand's
+    links vs the scene, ``margin`` for the rest)."""
     g = rec.g
-    margin = g.motion.collision.margin
     Q = np.array(rec.Q)
     hull = np.empty(len(Q))
+    clearance = np.empty(len(Q))
     for k, q in enumerate(Q):
         g.collision.update(q)
-        hull[k] = g.collision.distances().min()
-    pick = sorted(set(range(0, len(Q), every)) | set(np.argsort(hull)[:25].tolist()))
-    links = sorted(set(g.collision.pair_names()))
+        d = g.collision.distances()
+        hull[k], clearance[k] = d.min(), (d - g.collision.pair_margin).min()
+    pick = sorted(set(range(0, len(Q), every)) | set(np.argsort(clearance)[:25].tolist()))
+    margin_of: dict[tuple[str, str], float] = {}
+    for names, m in zip(g.collision.pair_names(), g.collision.pair_margin):
+        margin_of[names] = min(margin_of.get(names, np.inf), float(m))
+    links = sorted(margin_of)
+    margins = np.array([margin_of[x] for x in links])
     chk = MeshCollisionChecker(g.robot.urdf_path, g.collision.obstacles, g.robot.cfg.base_link)
-    mesh = []
+    mesh, mesh_clear = [], []
     try:
         for k in pick:
-            mesh.append(float(chk.distances(dict(zip(g.robot.joint_names, Q[k])), links,
-                                            exact_below=margin + 0.005).min()))
+            d = chk.distances(dict(zip(g.robot.joint_names, Q[k])), links, exact_below=margins.max() + 0.005)
+            mesh.append(float(d.min()))
+            mesh_clear.append(float((d - margins).min()))
     finally:
         chk.close()
     mesh = np.array(mesh)
-    return {'hull_checked': len(Q), 'hull_violations': int(np.sum(hull < margin)), 'hull_min_m': float(hull.min()),
-            'mesh_checked': len(pick), 'mesh_violations': int(np.sum(mesh < margin)),
+    return {'hull_checked': len(Q), 'hull_violations': int(np.sum(clearance < 0)), 'hull_min_m': float(hull.min()),
+            'mesh_checked': len(pick), 'mesh_violations': int(np.sum(np.array(mesh_clear) < 0)),
             'mesh_min_m': float(mesh.min())}
 
 
