@@ -31,7 +31,7 @@ from std_msgs.msg import Header
 
 from anyteleop_core.scenes import load_scene
 from anyteleop_core.transforms import (invert_transform, make_transform, matrix_to_quat, quat_to_matrix,
-                                      rotation_angle_deg)
+                                      rotation_angle_deg, so3_exp)
 from anyteleop_detection.detector import DetectorConfig, HandDetector
 from anyteleop_detection.messages import to_msg
 from anyteleop_detection.synthetic import hand_model as hm
@@ -70,10 +70,25 @@ class TrialConfig:
     #: (the fingers point up in the image: the wrist stays far enough below the top edge for them)
     limits: HumanLimits = field(default_factory=lambda: HumanLimits(reach_min=(-0.22, -0.07, 0.5),
                                                                     reach_max=(0.22, 0.2, 0.95)))
-    start_xyz: tuple = (0.0, 0.05, 0.33)   # the operator's hand at the start (world of the rig, m)
+    #: the operator's hand at the start (world of the rig, m): low enough in the view that it can raise the
+    #: robot hand to the highest targets inside the reach box (from 0.33 m it stopped 6 cm short)
+    start_xyz: tuple = (0.0, 0.05, 0.28)
+    #: the operator's hand turned about the vertical by this much from palm-to-the-camera. Closing the hand
+    #: turns the detector's wrist estimate (RGB-D, open -> fist, at the start pose): 23 deg at 0, 2 deg at -45
+    #: (but 3-6 deg frame-to-frame noise in motion), 5 deg at 180 (the back of the hand to the camera; at the
+    #: relocate grasp pose, 19 deg pitched and 12 cm lower, 33 deg with the 25 deg palm gate, 7 deg without)
+    start_yaw_deg: float = 180.0
+    #: the detector's palm fit gate (DetectorConfig.palm_gate_deg, 25 by default): with the back of the hand
+    #: to the camera the palm landmarks stay visible as the hand closes, and for the fist the all-keypoint
+    #: estimate is 33 deg off while the palm fit is within 7 deg (at the relocate grasp pose), so a 25 deg
+    #: gate would throw the right estimate away
+    palm_gate_deg: float = 90.0
     grasp_posture: str = 'fist'            # how hard the operator closes for the robot's power grasp
     press_m: float = 0.0                   # the operator presses the palm this far into the object
     reach_tolerance_m: float = 0.015       # a phase's pose is reached within this distance
+    #: the grasp point above the can's centre: the motion generator keeps the hand's links 13 mm
+    #: (hand_obstacle_margin + qp_buffer) above the table, the ring finger is 7 mm above it at the scripted grasp
+    grasp_height_m: float = 0.008
 
 
 @dataclass
@@ -111,7 +126,7 @@ def make_plan(sim: Simulation, cfg: TrialConfig):
     if task.name == 'relocate':
         return RelocatePlan(task.object, float(sim.objects[task.object].spec.params.get('radius', 0.03)),
                             tol=Tolerance(position_m=cfg.reach_tolerance_m), grasp_posture=cfg.grasp_posture,
-                            press_m=cfg.press_m)
+                            press_m=cfg.press_m, height=cfg.grasp_height_m)
     raise KeyError(f'no operator task plan for task {task.name!r} (have: relocate)')
 
 
@@ -131,6 +146,7 @@ class Trial:
         sr = self.sim.robots[self.robot]
         self.gen = MotionGenerator(sr.cfg, scene=self.sim.spec, scene_robot=self.robot)
         self.sim_index = [sr.joint_names.index(n) for n in self.gen.joint_names]
+        self.finger_index = np.flatnonzero(sr.groups == 'hand')        # the robot hand's joints (sim order)
         self.T_base_world = invert_transform(make_transform(quat_to_matrix(sr.base_quat), sr.base_xyz))
         self.pipe = HandPipeline.for_robot(sr.cfg.name, config=cfg.optimizer_config)
         self.gen.start(self.measured_q())
@@ -143,11 +159,13 @@ class Trial:
         self._own_renderer = renderer is None
         self.renderer = renderer or Renderer()
         self._own_detector = detector is None
-        self.detector = detector or HandDetector(DetectorConfig(model=cfg.model, hands='right'))
+        self.detector = detector or HandDetector(DetectorConfig(model=cfg.model, hands='right',
+                                                                palm_gate_deg=cfg.palm_gate_deg))
         self.intrinsics = detector_intrinsics(self.cam)
         self.fuser = Fuser([cfg.camera])
         # the operator's hand: where the camera looks, palm to it, fingers up
-        T_world_hand = make_transform(hand_orientation(), list(cfg.start_xyz))
+        T_world_hand = make_transform(so3_exp(np.radians([0.0, 0.0, cfg.start_yaw_deg])) @ hand_orientation(),
+                                      list(cfg.start_xyz))
         T_op0 = invert_transform(self.cam.T_world_camera) @ T_world_hand
         mc = self.pipe.mapper.cfg
         belief = WristMapper(WristMappingConfig(mode='relative', operator_to_base_rpy=mc.operator_to_base_rpy,
@@ -172,7 +190,8 @@ class Trial:
         objects = {}
         for name, (p, quat) in self.sim.object_poses().items():
             objects[name] = self.T_base_world @ make_transform(quat_to_matrix(quat), p)
-        return Observation(self.sim.time, hand, objects, self.sim.evaluate().success), hand
+        fingers = self.sim.robots[self.robot].state()[0][self.finger_index]
+        return Observation(self.sim.time, hand, objects, self.sim.evaluate().success, fingers=fingers), hand
 
     def _retarget(self, fused, stamp: float) -> HandTargets | None:
         out = self.pipe.process(HandInput(stamp, int(fused.state), fused.handedness or 'right',
@@ -207,8 +226,7 @@ class Trial:
                     break
             else:
                 success_since = None
-            cmd = self.operator.step(t - t_start, Observation(t - t_start, obs.hand, obs.objects, obs.success,
-                                                              tracked), dt)
+            cmd = self.operator.step(t - t_start, dataclasses.replace(obs, t=t - t_start, tracked=tracked), dt)
             T_world_wrist = self.cam.T_world_camera @ cmd.T_op_wrist
             res = self.renderer.render(self.cam, [HandInstance(self.hand_model, cmd.angles, T_world_wrist)],
                                        self.background)

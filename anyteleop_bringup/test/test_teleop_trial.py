@@ -1,5 +1,6 @@
 """One teleoperation trial in lockstep, the whole chain in one process: operator model -> live render ->
-MediaPipe detector -> fusion -> retargeting -> motion generator -> pybullet sim (real parts, no stand-ins)."""
+MediaPipe detector -> fusion -> retargeting -> motion generator -> pybullet sim (real parts, no stand-ins).
+The relocate trial runs about 25 s on this machine when it is quiet."""
 import numpy as np
 import pytest
 
@@ -9,26 +10,34 @@ from anyteleop_detection.synthetic.camera import rig as load_rig
 pytestmark = pytest.mark.slow
 
 
-def test_the_chain_sees_the_operator_and_the_robot_follows_its_plan():
-    trial = Trial(TrialConfig(seed=0, timeout_s=4.0))
+def test_the_operator_relocates_the_can_through_the_whole_chain():
+    """Seed 0 (a tuned seed, solved in 12.4 s of simulated time): the rendered operator hand is seen, the plan
+    goes through its phases on the measured robot hand, and the sim's own task test holds for 0.5 s."""
+    trial = Trial(TrialConfig(seed=0, timeout_s=16.0))
     trial.trace = []
     try:
         r = trial.run()
+        done = trial.sim.evaluate()
     finally:
         trial.close()
-    assert r.frames == len(trial.trace) == pytest.approx(4.0 * 15, abs=1)
+    assert r.success and done.success, f'not solved: {r.detail}, last phase {r.last_phase}'
+    assert r.time_to_success_s is not None and 5.0 < r.time_to_success_s < 16.0
+    assert r.frames == len(trial.trace)
     assert r.detected_frames >= 0.9 * r.frames               # the rendered operator hand is seen
-    assert not r.success and r.time_to_success_s is None       # 4 s is too short to relocate the can
     phases = [e['phase'] for e in trial.trace]
     assert phases[0] == ''                                     # nothing seen during the reaction delay
-    assert 'high' in phases and 'above' in phases              # the plan advanced on the measured hand
+    seen = [p for i, p in enumerate(phases) if p and (i == 0 or p != phases[i - 1])]
+    for name in ('high', 'above', 'pregrasp', 'reach', 'thumb_in', 'close', 'settle', 'lift', 'carry'):
+        assert name in seen, (name, seen)
     # the robot hand went where the operator aimed it: closer to the first goal than it started
     first = next(e for e in trial.trace if e['goal'] is not None)
     d0 = np.linalg.norm(np.subtract(first['goal'], first['hand']))
     hand_at = [e for e in trial.trace if e['phase'] == 'above'][0]
     assert np.linalg.norm(np.subtract(first['goal'], hand_at['hand'])) < 0.5 * d0
+    # the can left the table with the hand (the sim's success test is the can at the target)
+    assert max(e['objects']['can'][2] for e in trial.trace) > 0.15
     assert all(np.all(np.isfinite(e['hand'])) and np.all(np.isfinite(e['operator'])) for e in trial.trace)
-    assert np.isfinite(r.path_length_m) and r.path_length_m > 0.05
+    assert np.isfinite(r.path_length_m) and r.path_length_m > 0.2
 
 
 def test_a_scaled_camera_keeps_its_field_of_view():

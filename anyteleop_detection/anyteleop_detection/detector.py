@@ -97,6 +97,8 @@ class DetectorConfig:
     palm_template: tuple = ()
     #: estimate what is not known (palm length, palm shape) from the RGB-D frames (wrist_pose.HandSizeEstimator)
     estimate_hand_size: bool = True
+    #: RGB-D: the palm fit's rotation is kept within this of the all-keypoint fit (deg, wrist_pose.palm_refine)
+    palm_gate_deg: float = 25.0
     # temporal filter of wrist pose and keypoints (pose_filter.PoseFilter)
     filter_pose: bool = True
     # confidence
@@ -181,7 +183,8 @@ class HandDetector:
             image_mirrored=c.image_mirrored)
         self.rgbd = RgbdWristPose(lookup=DepthLookup(radius=c.depth_window_radius, min_depth=c.depth_min_m,
                                                      max_depth=c.depth_max_m, tolerance=c.depth_tolerance_m),
-                                  outlier_m=c.depth_outlier_m, min_inliers=c.depth_min_inliers)
+                                  outlier_m=c.depth_outlier_m, min_inliers=c.depth_min_inliers,
+                                  palm_gate_deg=c.palm_gate_deg)
         self.rgb = RgbWristPose(refine=c.pnp_refine)
         self.trackers = {h: HandTracker(c.tracker) for h in c.wanted}
         self.shapes = {h: ShapeReference(c.shape_sigma) for h in ('right', 'left')}

@@ -184,3 +184,114 @@ def test_an_untracked_hand_returns_to_the_centre_of_the_view():
         o.tracked = False
         op.step(i * DT, o, DT)
     assert away > 0.05 and np.linalg.norm(op.T[:3, 3] - T_OP0[:3, 3]) < 0.01
+
+
+def test_settle_waits_until_the_robot_fingers_stop_closing():
+    """The plan lifts only once the robot's measured fingers stopped moving (closed on the can), not after a
+    fixed time: fingers still closing hold it in ``settle``."""
+    plan = RelocatePlan('can', 0.03)
+    world = KinematicWorld()
+    t, f = 0.0, np.zeros(16)
+    phase = ''
+    objects = world.observe(0.0).objects
+    while phase != 'settle' and t < 30.0:
+        # a robot hand that is where the plan wants it
+        phase = plan.update(Observation(t, g_pose(plan) if plan._steps else world.hand, objects, fingers=f)).phase
+        t += DT
+    assert phase == 'settle'
+    t_settle = t
+    while t < t_settle + 3.0:                           # fingers keep closing at 0.5 rad/s: still settling
+        f = f + 0.5 * DT
+        g = plan.update(Observation(t, g_pose(plan), objects, fingers=f))
+        assert g.phase == 'settle'
+        t += DT
+    t_still = t
+    while g.phase == 'settle':                          # they stop: the lift follows after fingers_s
+        g = plan.update(Observation(t, g_pose(plan), objects, fingers=f))
+        t += DT
+    assert g.phase == 'lift' and plan.tol.fingers_s - DT / 2 <= t - t_still <= plan.tol.fingers_s + 3 * DT
+
+
+def g_pose(plan):
+    """The pose of the plan's current phase (a robot hand exactly there)."""
+    return plan._steps[plan._k][1].copy()
+
+
+def test_the_grasp_point_is_raised_by_height():
+    low, high = RelocatePlan('can', 0.03), RelocatePlan('can', 0.03, height=0.008)
+    o = KinematicWorld().observe(0.0)
+    low.update(o)
+    high.update(o)
+    for (n1, T1, _), (n2, T2, _) in zip(low._steps, high._steps):
+        assert n1 == n2 and np.allclose(T2[:3, 3] - T1[:3, 3], [0.0, 0.0, 0.008])
+
+
+def test_careful_near_the_object():
+    """Reaching in and closing the fingers (also with a robot hand that stops 5 mm above the grasp, as at a
+    table margin) the operator moves its hand at most ``careful_speed_m_s``."""
+    class Floor(KinematicWorld):
+        def step(self, cmd, phase):
+            super().step(cmd, phase)
+            floor = 0.080                                 # 5 mm above the grasp's palm height
+            self.hand[2, 3] = max(self.hand[2, 3], floor)
+
+    lim = HumanLimits()
+    world = Floor()
+    op = OperatorModel(RelocatePlan('can', 0.03), WristMapper(WristMappingConfig()), T_OP0, lim, seed=0)
+    t, log = 0.0, []
+    while t < 12.0:
+        cmd = op.step(t, world.observe(t), DT)
+        world.step(cmd, cmd.goal.phase if cmd.goal else '')
+        log.append((cmd.goal.phase if cmd.goal else '', op.T.copy()))
+        t += DT
+    careful = [T for ph, T in log if ph in ('reach', 'thumb_in', 'close', 'settle')]
+    v = np.linalg.norm(np.diff([T[:3, 3] for T in careful], axis=0), axis=1) / DT
+    assert len(careful) > 30 and v.max() <= lim.careful_speed_m_s + 1e-9
+    assert v.max() > 0.5 * lim.careful_speed_m_s           # it did move there
+    assert 'lift' in [ph for ph, _ in log]
+
+
+@pytest.mark.parametrize('off_m, moves', [(0.004, False), (0.02, True)])
+def test_an_error_inside_the_deadband_is_not_corrected(off_m, moves):
+    """A robot hand 4 mm from a goal it cannot reach is left there (no pushing on into a table margin);
+    20 mm away, the operator moves its hand by that much."""
+    from anyteleop_detection.synthetic.task_plans import Goal
+    goal = robot_home()
+
+    class Hold:
+        def update(self, obs):
+            return Goal(goal.copy(), 'open', 'hold')
+
+    op = OperatorModel(Hold(), WristMapper(WristMappingConfig()), T_OP0, seed=0)
+    seen = goal.copy()
+    seen[2, 3] += off_m                                 # the robot hand stays there, whatever the operator does
+    for i in range(90):
+        op.step(i * DT, Observation(i * DT, seen.copy()), DT)
+    moved = float(np.linalg.norm(op.T[:3, 3] - T_OP0[:3, 3]))
+    assert (moved > 0.01) if moves else (moved == 0.0)
+
+
+def test_the_wrist_turn_is_corrected_while_the_fingers_close():
+    """The hand estimate turns 15 deg as the fingers close (as MediaPipe's does): the operator, holding its
+    wrist's place, turns its hand back: the robot hand ends the close within the deadband of the grasp's turn."""
+    from anyteleop_detection.synthetic.task_plans import Tolerance
+    class Turning(KinematicWorld):
+        def step(self, cmd, phase):
+            if phase in ('close', 'settle', 'lift'):
+                cmd = type(cmd)(cmd.t, cmd.T_op_wrist.copy(), cmd.angles, cmd.goal)
+                cmd.T_op_wrist[:3, :3] = so3_exp(np.radians([0.0, 15.0, 0.0])) @ cmd.T_op_wrist[:3, :3]
+            super().step(cmd, phase)
+
+    world = Turning()
+    plan = RelocatePlan('can', 0.03, tol=Tolerance(posture_s=2.5))     # 2.5 s to close the fingers
+    op = OperatorModel(plan, WristMapper(WristMappingConfig()), T_OP0, seed=0)
+    t, err = 0.0, {}
+    while t < 25.0:
+        cmd = op.step(t, world.observe(t), DT)
+        phase = cmd.goal.phase if cmd.goal else ''
+        world.step(cmd, phase)
+        if phase == 'close':
+            err.setdefault(phase, []).append(rotation_angle_deg(world.hand[:3, :3], cmd.goal.pose[:3, :3]))
+        t += DT
+    assert max(err['close']) > 5.0                   # the turn showed on the robot hand
+    assert err['close'][-1] < op.limits.deadband_deg + 1.0

@@ -31,7 +31,7 @@ from anyteleop_bringup.teleop_trial import TrialConfig, run_trial  # noqa: E402
 from anyteleop_detection.synthetic.renderer import Renderer  # noqa: E402
 
 TASKS = ('relocate',)          # the tasks with an operator plan
-TUNED_SEEDS = (0, 1)
+TUNED_SEEDS = (0, 1, 2, 3, 4, 5)
 HELD_OUT_FROM = 100
 
 
@@ -72,20 +72,28 @@ def main(argv=None) -> int:
                   f'{f" in {r.time_to_success_s:.1f} s" if r.success else ""}; {r.detail}; last phase '
                   f'{r.last_phase}; re-grasps {r.regrasps}; detected {r.detected_frames}/{r.frames}; '
                   f'{time.perf_counter() - t0:.0f} s wall', flush=True)
-        ok = [x['success'] for x in rows]
-        tuned = [x['success'] for x in rows if not x['held_out']]
-        held = [x['success'] for x in rows if x['held_out']]
-        result['success_rate'][task] = float(np.mean(ok))
-        result['success_rate_tuned'][task] = float(np.mean(tuned)) if tuned else None
-        result['success_rate_held_out'][task] = float(np.mean(held)) if held else None
-        result['time_to_success_s'][task] = summary([x['time_to_success_s'] for x in rows if x['success']])
-        result['trials'][task] = rows
-        result['trial_wall_s'][task] = summary([x['wall_s'] for x in rows])
+            tally(result, task, rows)
+            benchlib.write_json(a.json, result)      # after every trial: a cut-short run keeps what it measured
+        ok, tuned, held = tally(result, task, rows)
         print(f'{task}: success {np.mean(ok):.0%} ({sum(ok)}/{len(ok)}; tuned {sum(tuned)}/{len(tuned)}, '
               f'held-out {sum(held)}/{len(held)})')
-    result['machine']['loadavg_end'] = list(os.getloadavg())
     benchlib.write_json(a.json, result)
     return 0
+
+
+def tally(result: dict, task: str, rows: list[dict]) -> tuple[list, list, list]:
+    """The task's figures in ``result`` from its trials so far; (all, tuned, held-out) successes."""
+    ok = [x['success'] for x in rows]
+    tuned = [x['success'] for x in rows if not x['held_out']]
+    held = [x['success'] for x in rows if x['held_out']]
+    result['success_rate'][task] = float(np.mean(ok))
+    result['success_rate_tuned'][task] = float(np.mean(tuned)) if tuned else None
+    result['success_rate_held_out'][task] = float(np.mean(held)) if held else None
+    result['time_to_success_s'][task] = summary([x['time_to_success_s'] for x in rows if x['success']])
+    result['trials'][task] = rows
+    result['trial_wall_s'][task] = summary([x['wall_s'] for x in rows])
+    result['machine']['loadavg_end'] = list(os.getloadavg())
+    return ok, tuned, held
 
 
 if __name__ == '__main__':

@@ -17,8 +17,11 @@ Each control step (:meth:`OperatorModel.step`) the operator
    tremor (an Ornstein-Uhlenbeck wobble of ``tremor_m`` / ``tremor_deg``), and blends its fingers
    towards the phase's posture (a ``hand_model`` preset) at ``finger_speed_rad_s``. The hand stays
    inside the reach box (``reach_min`` / ``reach_max``, operator frame) when one is given. In a
-   phase the plan marks ``steady`` (closing the fingers on an object) the wrist holds still; when
-   the robot hand stalls (``stall_s`` / ``stall_m``) the operator waits instead of pushing on.
+   phase the plan marks ``steady`` (closing the fingers on an object) the wrist holds its place and
+   only its turn is corrected; in a ``careful`` one (at the object) it moves at ``careful_gain`` and
+   at most ``careful_speed_m_s``; a robot hand error below ``deadband_m`` / ``deadband_deg`` is
+   left alone; when the robot hand stalls (``stall_s`` / ``stall_m``) the operator waits instead of
+   pushing on.
 
 The output (:class:`OperatorCommand`) is the operator's wrist pose in the operator frame (the frame
 the wrist mapping reads: the camera's, for one camera) and its 21 joint angles, which the synthetic
@@ -31,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from anyteleop_core.transforms import make_transform, so3_exp, so3_log
+from anyteleop_core.transforms import make_transform, rotation_angle_deg, so3_exp, so3_log
 from anyteleop_detection.synthetic import hand_model as hm
 from anyteleop_detection.synthetic.task_plans import Goal, Observation
 
@@ -46,6 +49,14 @@ class HumanLimits:
     tremor_deg: float = 0.3
     tremor_tau_s: float = 0.3
     finger_speed_rad_s: float = 3.0
+    #: at the object (``Goal.careful``: reaching in, closing the fingers) a person moves slower and with a
+    #: lower gain, so the loop through the reaction delay and the system's lag does not overshoot into it
+    careful_gain: float = 1.0
+    careful_speed_m_s: float = 0.15
+    #: errors of the robot hand below these are not corrected (a person does not chase what it can barely
+    #: see, nor push on when the robot hand stops a few millimetres short of an unreachable goal)
+    deadband_m: float = 0.006
+    deadband_deg: float = 3.0
     #: the robot hand moved less than ``stall_m`` in ``stall_s`` while more than 3 ``stall_m`` from its goal
     #: (blocked, or not following): the operator holds its hand instead of pushing on
     stall_s: float = 0.6
@@ -60,7 +71,10 @@ class HumanLimits:
         lo, hi = self.reaction_range_s
         if not 0.0 <= lo <= hi:
             raise ValueError(f'reaction_range_s must be 0 <= low <= high, got {self.reaction_range_s}')
-        for k in ('max_speed_m_s', 'max_turn_deg_s', 'gain', 'tremor_tau_s', 'finger_speed_rad_s'):
+        if self.deadband_m < 0 or self.deadband_deg < 0:
+            raise ValueError('deadband_m and deadband_deg must be >= 0')
+        for k in ('max_speed_m_s', 'max_turn_deg_s', 'gain', 'tremor_tau_s', 'finger_speed_rad_s', 'careful_gain',
+                  'careful_speed_m_s'):
             if not getattr(self, k) > 0:
                 raise ValueError(f'{k} must be > 0, got {getattr(self, k)}')
 
@@ -122,6 +136,15 @@ class OperatorModel:
         self.mapping.anchor(self.T, seen.hand)
         return self.mapping.inverse(goal.pose)
 
+    def _deadband(self, seen: Observation, T_goal: np.ndarray) -> np.ndarray:
+        """``T_goal`` with the position (rotation) of the hand as it is where the robot hand's error is small."""
+        lim = self.limits
+        far = float(np.linalg.norm(self.goal.pose[:3, 3] - seen.hand[:3, 3])) > lim.deadband_m
+        p = T_goal[:3, 3] if far else self.T[:3, 3]
+        R = (T_goal[:3, :3] if rotation_angle_deg(self.goal.pose[:3, :3], seen.hand[:3, :3]) > lim.deadband_deg
+             else self.T[:3, :3])
+        return make_transform(R, p)
+
     def step(self, t: float, obs: Observation | None, dt: float) -> OperatorCommand:
         """Advance to time ``t`` (s) by ``dt`` (s); ``obs`` is what the scene shows now (None: nothing new)."""
         if not dt > 0:
@@ -132,22 +155,27 @@ class OperatorModel:
         if seen is not None:
             if seen.tracked:
                 self.goal = self.plan.update(seen)
-                T_goal = self.target(seen, self.goal)
+                T_goal = self._deadband(seen, self.target(seen, self.goal))
                 if self.goal.steady:
-                    T_goal = self.T
-                elif self._stalled(seen):
+                    # the wrist holds its place while the fingers close; its turn is still corrected from the
+                    # robot hand as seen (the hand estimate turns as the fingers close)
+                    T_goal = make_transform(T_goal[:3, :3], self.T[:3, 3])
+                elif not self.goal.steady and self._stalled(seen):
                     T_goal = self.T
                     self.stalls += 1
                 if lim.reach_min is not None:
                     T_goal[:3, 3] = np.clip(T_goal[:3, 3], lim.reach_min, lim.reach_max)
             else:
                 T_goal = self.T_start
+            careful = seen.tracked and self.goal is not None and self.goal.careful
+            gain = lim.careful_gain if careful else lim.gain
+            speed = lim.careful_speed_m_s if careful else lim.max_speed_m_s
             dp = T_goal[:3, 3] - self.T[:3, 3]
-            step = dp * min(lim.gain * dt, 1.0)
+            step = dp * min(gain * dt, 1.0)
             n = float(np.linalg.norm(step))
-            if n > lim.max_speed_m_s * dt:
-                step *= lim.max_speed_m_s * dt / n
-            w = so3_log(T_goal[:3, :3] @ self.T[:3, :3].T) * min(lim.gain * dt, 1.0)
+            if n > speed * dt:
+                step *= speed * dt / n
+            w = so3_log(T_goal[:3, :3] @ self.T[:3, :3].T) * min(gain * dt, 1.0)
             a = float(np.linalg.norm(w))
             a_max = np.radians(lim.max_turn_deg_s) * dt
             if a > a_max:

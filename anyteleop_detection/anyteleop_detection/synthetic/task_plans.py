@@ -4,14 +4,16 @@ A plan reads an :class:`Observation` (object poses and task state as ``/scene/ob
 ``/scene/task_state`` give them, and the robot hand's *measured* pose, all in the robot's base
 frame) and returns a :class:`Goal`: the pose the robot hand root (``palm_link``) should reach, the
 operator's finger posture (a ``hand_model`` preset) and the phase's name. A phase ends when the
-measured hand is within tolerance of its pose and the posture had its time; the grasp geometry is
-the sim's scripted solvers' (:mod:`anyteleop_core.grasps`).
+measured hand is within tolerance of its pose and the posture had its time (``settle``: when the
+robot's measured fingers stopped closing); the grasp geometry is the sim's scripted solvers'
+(:mod:`anyteleop_core.grasps`).
 
 Postures of the phases: ``open`` (approach, release), ``pregrasp`` (pre-shape: the robot's
 ``thumb_in``), ``power_grasp`` (the robot's ``power``), ``pinch``.
 """
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -25,6 +27,8 @@ POSTURE_OF = {'open': 'open', 'thumb_in': 'pregrasp', 'power': 'power_grasp', 'p
 PHASE_POSTURES = ('open', 'pregrasp', 'power_grasp', 'pinch')
 #: the phases in which the operator holds its wrist still: closing the fingers on the object
 STEADY = ('thumb_in', 'close', 'settle')
+#: the phases at the object: the operator moves slowly and carefully there (``Goal.careful``)
+CAREFUL = ('reach', 'thumb_in', 'close', 'settle')
 #: the phases of a pick whose pose follows the object as it is seen (not once the hand is at the object:
 #: re-aiming at an object the hand pushes would chase it)
 PRE_CLOSE = ('high', 'above', 'pregrasp')
@@ -38,6 +42,7 @@ class Observation:
     objects: dict[str, np.ndarray] = field(default_factory=dict)   # name -> 4x4 (``target``: the goal)
     success: bool = False                                # the task's success test holds
     tracked: bool = True                                 # the system shows the operator's hand as tracked
+    fingers: np.ndarray | None = None                    # the robot hand's measured joint angles (rad), if seen
 
 
 @dataclass
@@ -47,6 +52,7 @@ class Goal:
     phase: str
     done: bool = False        # the plan has nothing left to do (holding)
     steady: bool = False      # the operator keeps its wrist still (while its fingers close on the object)
+    careful: bool = False     # at the object: the operator moves slowly (``HumanLimits.careful_*``)
 
 
 @dataclass
@@ -55,6 +61,10 @@ class Tolerance:
     rotation_deg: float = 12.0
     posture_s: float = 0.6            # a posture change gets this long before the phase may end
     phase_timeout_s: float = 6.0      # a phase not reached by then ends anyway
+    #: ``settle`` ends when the robot's fingers (``Observation.fingers``) moved less than ``fingers_rad`` in
+    #: ``fingers_s``: they have closed on the object (without finger observations it ends after ``posture_s``)
+    fingers_rad: float = 0.02
+    fingers_s: float = 0.3
 
 
 class RelocatePlan:
@@ -63,7 +73,9 @@ class RelocatePlan:
     Phases: ``high`` (``clearance`` above the approach point), then the sim's scripted pick
     (``above``, ``pregrasp``, ``reach``, ``thumb_in``, ``close``, ``settle``, ``lift``), then ``carry``.
     ``grasp_posture``: the operator's posture for the robot's power grasp (``power_grasp``; a person
-    who sees the robot's fingers close too little squeezes harder: ``fist``).
+    who sees the robot's fingers close too little squeezes harder: ``fist``). ``height``: the grasp point
+    this far above the object's centre along its axis (a grasp the motion generator's table margin lets
+    the hand reach).
 
     The carry aims from the object's observed position (the error between object and target moves the
     hand), so a can that slipped in the hand still arrives. When the object is no longer where the hand
@@ -73,8 +85,9 @@ class RelocatePlan:
 
     def __init__(self, obj: str, radius: float, tol: Tolerance | None = None, lift: float = 0.12,
                  lost_m: float = 0.05, approach=(0.0, 1.0, 0.0), clearance: float = 0.10,
-                 grasp_posture: str = 'power_grasp', press_m: float = 0.0) -> None:
+                 grasp_posture: str = 'power_grasp', press_m: float = 0.0, height: float = 0.0) -> None:
         self.press_m = float(press_m)
+        self.height = float(height)
         self.postures = {**POSTURE_OF, 'power': grasp_posture}
         self.obj, self.radius, self.lift, self.lost_m = obj, float(radius), float(lift), float(lost_m)
         self.clearance = float(clearance)
@@ -87,10 +100,11 @@ class RelocatePlan:
         self._t_phase: float | None = None
         self._posture = 'open'
         self._posture_t = 0.0
+        self._fingers: deque[tuple[float, np.ndarray]] = deque()    # (t, measured robot finger angles)
 
     # ---------------------------------------------------------------- plan
     def _pick(self, obs: Observation) -> None:
-        c = obs.objects[self.obj][:3, 3]
+        c = self._grasp_point(obs)
         steps = []
         posture = 'open'
         for w in lateral_pick(c, self.radius, self.R, self.approach, lift=self.lift):
@@ -109,7 +123,7 @@ class RelocatePlan:
 
     def _reaim(self, obs: Observation) -> None:
         """Until the hand goes in (``PRE_CLOSE``), the grasp follows the object where it is seen now."""
-        c = obs.objects[self.obj][:3, 3]
+        c = self._grasp_point(obs)
         fresh = {w.name: self._pressed(w) for w in lateral_pick(c, self.radius, self.R, self.approach, lift=self.lift)}
         fresh['high'] = fresh['above'].copy()
         fresh['high'][2, 3] += self.clearance
@@ -118,9 +132,25 @@ class RelocatePlan:
             if name in PRE_CLOSE:
                 self._steps[i] = (name, fresh[name], posture)
 
+    def _grasp_point(self, obs: Observation) -> np.ndarray:
+        T = obs.objects[self.obj]
+        return T[:3, 3] + self.height * T[:3, 2]
+
     def _holding(self, obs: Observation) -> bool:
         held = obs.hand[:3, :3] @ grasp_offset(self.radius) + obs.hand[:3, 3]
-        return float(np.linalg.norm(obs.objects[self.obj][:3, 3] - held)) <= self.lost_m
+        return float(np.linalg.norm(self._grasp_point(obs) - held)) <= self.lost_m
+
+    def _fingers_still(self, obs: Observation) -> bool:
+        """The robot's fingers stopped moving (``tol.fingers_rad`` in ``tol.fingers_s``); True when not seen."""
+        if obs.fingers is None:
+            return True
+        f = np.asarray(obs.fingers, dtype=float)
+        if not self._fingers or self._fingers[-1][0] < obs.t:
+            self._fingers.append((obs.t, f.copy()))
+        while len(self._fingers) > 1 and self._fingers[1][0] <= obs.t - self.tol.fingers_s:
+            self._fingers.popleft()
+        t0, f0 = self._fingers[0]
+        return obs.t - t0 >= self.tol.fingers_s - 1e-9 and float(np.abs(f - f0).max()) < self.tol.fingers_rad
 
     def _reached(self, obs: Observation, T: np.ndarray) -> bool:
         return (np.linalg.norm(obs.hand[:3, 3] - T[:3, 3]) <= self.tol.position_m
@@ -145,14 +175,17 @@ class RelocatePlan:
         if posture != self._posture:
             self._posture, self._posture_t = posture, obs.t
         settled = obs.t - self._posture_t >= self.tol.posture_s
+        if name == 'settle':
+            settled = self._fingers_still(obs) and settled
         timed_out = obs.t - self._t_phase >= self.tol.phase_timeout_s
         if (settled and (name in STEADY or self._reached(obs, T))) or timed_out:
             self._k += 1
             self._t_phase = obs.t
+            self._fingers.clear()
             name, T, posture = self._steps[self._k]
             if posture != self._posture:
                 self._posture, self._posture_t = posture, obs.t
-        return Goal(T.copy(), posture, name, steady=name in STEADY)
+        return Goal(T.copy(), posture, name, steady=name in STEADY, careful=name in CAREFUL)
 
 
 PLANS = {'relocate': RelocatePlan}
