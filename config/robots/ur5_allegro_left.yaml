@@ -23,4 +23,9 @@ motion:
     damper_gain: 0.5
     self_collision: true
     finger_collision: false
+    # as ur5_allegro.yaml (the left hand is its mirror image, mounted the same way): the hand's links keep
+    # 3 mm (+ qp_buffer) from the scene's obstacles, and the thumb base and proximal links, which cannot
+    # reach the arm's last link, are not checked against it
+    hand_obstacle_margin: 0.003
+    allowed_pairs: [[wrist_3_link, "link_13.0"], [wrist_3_link, "link_14.0"]]
   workspace: {min: [0.1, -0.6, 0.03], max: [0.8, 0.6, 0.75]}
