@@ -223,11 +223,11 @@ class WebViewerNode(AnyteleopNode):
         self._operate_frame = f'{op}/{cam}_optical_frame'
         self._operate_camera = cam
         self._operate_pub = self.create_publisher(HandDetection, f'{op}/{cam}/hand_detection', QOS_STREAM)
-        self._operate_hands = DetectorConfig(hands=p['operate_hands']).wanted
         config = OperateConfig(max_rate_hz=p['operate_max_rate_hz'], max_age_s=p['operate_max_age_s'],
                                hfov_deg=p['operate_hfov_deg'], require_token=not is_loopback(host))
         detector = HandDetector(DetectorConfig(model=p['operate_model'], hands=p['operate_hands']),
                                 landmarks_from_elsewhere=True)
+        self._operate_hands = detector.config.wanted
         self.get_logger().info(f'browser operator at /operate -> {op}/{cam}/hand_detection '
                                f'({p["operate_hfov_deg"]:.0f} deg field of view, hands {p["operate_hands"]})')
         return BrowserOperator(config, detector, self._publish_browser, self._browser_released, time.time)

@@ -160,7 +160,7 @@ class OperatorModel:
                     # the wrist holds its place while the fingers close; its turn is still corrected from the
                     # robot hand as seen (the hand estimate turns as the fingers close)
                     T_goal = make_transform(T_goal[:3, :3], self.T[:3, 3])
-                elif not self.goal.steady and self._stalled(seen):
+                elif self._stalled(seen):
                     T_goal = self.T
                     self.stalls += 1
                 if lim.reach_min is not None:
