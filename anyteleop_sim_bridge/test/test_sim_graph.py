@@ -99,11 +99,19 @@ def test_commands_are_executed_and_bad_ones_counted(relocate):
     assert node.alive()
 
 
+def _wait_for_fresh_poses(probe, node, n: int = 3):
+    """Wait until ``n`` object-pose messages arrived after this call: the pose read next was published after
+    a reset that has returned (on a loaded machine the last message held may still predate it)."""
+    n0 = probe.count('/scene/object_poses')
+    wait_for(lambda: probe.count('/scene/object_poses') >= n0 + n, 10, 'object poses after the reset', node)
+
+
 def test_episode_services_and_reset_restores_the_initial_state(relocate):
     node, probe = relocate
     # start from the scene's initial state (the module's earlier tests moved the arm, which can nudge the can)
     assert probe.call_trigger('/scene/reset').success
     wait_for(lambda: probe.last('/scene/task_state').episode_state == TaskState.EPISODE_IDLE, 5, 'idle')
+    _wait_for_fresh_poses(probe, node)
     time.sleep(0.5)
     initial_q = np.array(probe.last('/robot0/joint_states').position)
     initial_can = probe.last('/scene/object_poses').poses[0].position
@@ -125,6 +133,7 @@ def test_episode_services_and_reset_restores_the_initial_state(relocate):
     wait_for(lambda: probe.last('/scene/task_state').episode_state == TaskState.EPISODE_IDLE, 5, 'idle')
     wait_for(lambda: np.abs(np.array(probe.last('/robot0/joint_states').position) - initial_q).max() < 1e-3,
              5, 'the robot back at its initial state', node)
+    _wait_for_fresh_poses(probe, node)
     can = probe.last('/scene/object_poses').poses[0].position
     assert abs(can.x - initial_can.x) < 1e-3 and abs(can.y - initial_can.y) < 1e-3
 
