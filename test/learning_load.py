@@ -13,22 +13,13 @@ with the bag.
 """
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
 import torch
 
-
-def torchvision_without_ops() -> None:
-    """torchvision's PyPI wheels are CUDA builds: their C++ ops (``_C.so``) need libtorch_cuda, which the
-    CPU torch lacks, so torchvision imports without its ops. torchvision 0.28 then still registers fake
-    kernels for two of those ops (``nms``, ``qnms``) unconditionally, which fails when the op is not
-    defined. Defining the two schemas (no kernel) lets ``import torchvision`` finish; calling those ops
-    would still fail. Dataset loading does not use them."""
-    for op in ('nms', 'qnms'):
-        try:
-            torch.library.define(f'torchvision::{op}', '(Tensor dets, Tensor scores, float iou_threshold) -> Tensor')
-        except RuntimeError:        # a torchvision whose ops did load defines them itself
-            pass
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'anyteleop_bringup' / 'anyteleop_bringup' / 'learning'))
+from robomimic_side import torchvision_without_ops  # noqa: E402,F401 (the workaround; setup_learning.sh calls it)
 
 
 def load_lerobot(root: str, out: str) -> dict:

@@ -12,6 +12,14 @@
     anyteleop replay BAG --robot NAME --out BAG2     re-target a recorded operator hand onto another robot
     anyteleop bag recover BAG                        finalise a bag whose recorder was killed (the damaged
                                                      original is kept as BAG.damaged)
+    anyteleop collect --out DIR [--scene relocate] [--seeds A:B] [--want N]
+                                                     demonstrations through the teleoperation chain (the
+                                                     synthetic operator), one bag per successful trial
+    anyteleop train DEMOS ... --out DIR [--seed S] [--epochs E]
+                                                     export + robomimic behaviour cloning (learning venv)
+    anyteleop evaluate MODEL_DIR ... [--trials N] [--json PATH]
+                                                     trained policies in the pybullet scene: success rate
+                                                     per training seed (the paper's Table IV)
 """
 from __future__ import annotations
 
@@ -25,6 +33,11 @@ from anyteleop_bringup.graph import GraphError, load_graph
 from anyteleop_bringup.launcher import BRIDGE_GRACE_S, Launcher
 from anyteleop_core.paths import config_path, list_configs
 from anyteleop_core.robots import RobotConfigError, list_robots, load_registry
+
+
+LEARNING_HELP = {'collect': 'demonstrations through the teleoperation chain (learning.collect)',
+                 'train': 'robomimic behaviour cloning from demonstrations (learning.train)',
+                 'evaluate': 'trained policies in the sim: success rates (learning.evaluate)'}
 
 
 def _parse_overrides(items: list[str]) -> dict[str, str]:
@@ -89,11 +102,17 @@ def main(argv: list[str] | None = None) -> int:
     p_replay.add_argument('--scene', default='', help='the scene the robot is placed in (config/scenes/ name or '
                           'path): the static geometry motion avoids; default none (self-collision only)')
     p_replay.add_argument('--scene-robot', default='', help='the robot slot in --scene (default: --robot-ns)')
+    for name, text in LEARNING_HELP.items():
+        sub.add_parser(name, help=text)
     p_bag = sub.add_parser('bag', help='bag tools')
     bag_sub = p_bag.add_subparsers(dest='bag_cmd', required=True)
     p_recover = bag_sub.add_parser('recover', help='finalise a bag left by a killed recorder (no metadata.yaml)')
     p_recover.add_argument('bag', type=Path)
-    ns = parser.parse_args(argv)
+    args = sys.argv[1:] if argv is None else list(argv)
+    if args and args[0] in LEARNING_HELP:          # their own parsers (and --help)
+        from anyteleop_bringup.learning import collect, evaluate, train
+        return {'collect': collect, 'train': train, 'evaluate': evaluate}[args[0]].main(args[1:])
+    ns = parser.parse_args(args)
 
     if ns.cmd == 'bag':
         try:
@@ -170,7 +189,8 @@ def main(argv: list[str] | None = None) -> int:
         for spec in graph.nodes:
             argv = executables.resolve(spec.package, spec.executable) + spec.arguments + spec.ros_args(None)
             where = f' (in container {spec.container})' if spec.container else ''
-            print(f'{spec.fqn}{where}: {" ".join(argv)}')
+            sched = (f' [nice {spec.nice:+d}]' if spec.nice else '') + (f' [cpus {spec.cpus}]' if spec.cpus else '')
+            print(f'{spec.fqn}{where}{sched}: {" ".join(argv)}')
             if spec.parameters:
                 print('    parameters: ' + ', '.join(f'{k}={v!r}' for k, v in spec.parameters.items()))
         print(f'{graph.path}: {len(graph.nodes)} node(s), ok')

@@ -175,6 +175,7 @@ class Trial:
         self.delay = deque()
         self.delay_frames = int(round(cfg.latency_s * cfg.fps))
         self.trace: list[dict] | None = None          # per frame (set to [] to record)
+        self.bag = None          # a learning.episode_bag.EpisodeBag to record the episode into (the caller closes it)
 
     def close(self) -> None:
         if self._own_detector:
@@ -206,6 +207,8 @@ class Trial:
         steps = max(int(round(dt_motion / self.sim.dt)), 1)
         t0_wall = time.perf_counter()
         t_start = self.sim.time
+        if self.bag is not None:
+            self.bag.start(self.sim, self.robot)
         frames = detected = rejected = 0
         tracked = True
         success_since = None
@@ -254,6 +257,10 @@ class Trial:
                 fused = self.fuser.step({cfg.camera: cam_obs}, int(round(t_cap * 1e9)))
                 tracked = fused.state != 0
                 targets = self._retarget(fused, t_cap)
+                if self.bag is not None:
+                    self.bag.operator_hand(fused)
+                    if targets is not None:
+                        self.bag.targets(t_cap, self.pipe.joint_names, targets.q, targets.wrist)
                 if targets is None and fused.state != 0:
                     rejected += 1
             if targets is not None:
@@ -271,6 +278,9 @@ class Trial:
                 self.sim.command(self.robot, self.gen.joint_names,
                                  [TrajectoryPoint(dt_motion, c.state.q.tolist(), c.state.v.tolist())])
                 self.sim.step(steps)
+                if self.bag is not None:
+                    self.bag.command(now, self.gen.joint_names, c.state.q, c.state.v, c.state.a, dt_motion)
+                    self.bag.sim_state(self.sim, self.robot)
         st = self.sim.evaluate()
         return TrialResult(cfg.scene, cfg.seed, time_to_success is not None, time_to_success, path,
                            self.operator.path_m, getattr(self.plan, 'regrasps', 0), frames, detected, rejected,

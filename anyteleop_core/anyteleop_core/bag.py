@@ -31,7 +31,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import BinaryIO, Iterator
 
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+import numpy as np
+
+from rosbags.interfaces import Nodetype, Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.rosbag2.storage_mcap import McapWriter, decompress
@@ -174,6 +176,13 @@ class BagWriter:
         if time.monotonic() - self._last_flush >= self.flush_interval:
             self.flush()
 
+    def write_message(self, topic: str, msg, timestamp_ns: int) -> None:
+        """Write a message object (an rclpy message, or anything with its fields as attributes), CDR-serialised
+        by the bag's typestore (see :func:`to_typestore`)."""
+        typename = self.stats[topic].msgtype
+        self.write(topic, self.typestore.serialize_cdr(to_typestore(self.typestore, typename, msg), typename),
+                   timestamp_ns)
+
     def flush(self) -> None:
         """Put every message written so far where a SIGKILL of this process cannot lose it (the OS's
         file cache): mcap closes the pending chunk and flushes the file, sqlite3 commits."""
@@ -193,6 +202,29 @@ class BagWriter:
         if not self.closed:
             self.closed = True
             self._writer.close()
+
+
+_DTYPES = {'bool': np.bool_, 'byte': np.uint8, 'char': np.uint8}
+
+
+def to_typestore(typestore, typename: str, msg):
+    """A message object (attributes named as the fields: an rclpy message) -> the typestore's message of
+    ``typename``, field by field. (rclpy's own ``serialize_message`` gives a buffer 8 bytes too long
+    after an empty float64 sequence, which rosbags refuses as a size mismatch.)"""
+    _, fields = typestore.fielddefs[typename]
+    return typestore.types[typename](**{name: _field(typestore, kind, spec, getattr(msg, name))
+                                        for name, (kind, spec) in fields})
+
+
+def _field(typestore, kind, spec, value):
+    if kind == Nodetype.NAME:
+        return to_typestore(typestore, spec, value)
+    if kind == Nodetype.BASE:
+        return value
+    (sub_kind, sub_spec), _ = spec
+    if sub_kind == Nodetype.BASE and sub_spec[0] not in ('string', 'wstring'):
+        return np.asarray(value, dtype=_DTYPES.get(sub_spec[0], sub_spec[0]))
+    return [_field(typestore, sub_kind, sub_spec, v) for v in value]
 
 
 def read_bag(path: str | Path, deserialize: bool = True) -> dict[str, list]:

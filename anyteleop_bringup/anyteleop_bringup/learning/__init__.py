@@ -1,0 +1,1 @@
+"""Demonstrations for imitation learning: recorded through the teleoperation chain, trained, evaluated."""

@@ -1,0 +1,214 @@
+"""Run trained policies in the pybullet scene and report their success rate (``anyteleop evaluate``).
+
+    anyteleop evaluate runs/relocate_bc_s1 runs/relocate_bc_s2 runs/relocate_bc_s3 --trials 100 \\
+        --first-seed 5000 [--json results.json]
+
+Each model directory (``anyteleop train``'s output) holds robomimic's checkpoint and ``policy.json``.
+The policy runs in the learning venv (robomimic's own checkpoint loader,
+``robomimic_side.py serve``) and answers over a pipe; the scene runs here:
+:class:`~anyteleop_sim_bridge.simulation.Simulation` of the training data's scene, randomised by the
+trial's seed (``first_seed + i``: seeds no demonstration was collected on). Once per frame (the
+training rate, 30 Hz) the policy sees the measured joint positions and velocities and the object
+poses (the observations of the training file, standardised as there), and its action becomes the
+joint target ``q + action_scale * action``, sent through the sim's command validation as a
+one-point trajectory over the frame (interpolated from the previous target, as the graph's
+commands are). A trial succeeds when the task's own success test holds ``success_hold_s`` (the sim
+node's episode rule); it ends then or after ``timeout_s`` of simulated time. The table has the
+form of the paper's Table IV: per task and embodiment the success rate of each training seed and
+their mean and standard deviation.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from anyteleop_bringup.learning.episode_bag import canonical_quat
+from anyteleop_bringup.learning.train import SIDE, LearningError, learning_python, normalise
+from anyteleop_core.interfaces import EPISODE_RUNNING
+from anyteleop_core.robots import load_robot_config
+from anyteleop_core.scenes import load_scene
+from anyteleop_sim_bridge.episode import EpisodeTracker
+from anyteleop_sim_bridge.commands import Rejection, TrajectoryPoint
+from anyteleop_sim_bridge.simulation import Simulation
+
+FIRST_SEED = 5000
+
+
+class PolicyClient:
+    """robomimic's policy from a checkpoint, in the learning venv, one JSON line each way."""
+
+    def __init__(self, checkpoint: Path, log: Path) -> None:
+        self.log = log
+        with open(log, 'w') as err:         # robomimic's messages
+            self.proc = subprocess.Popen([learning_python(), str(SIDE), 'serve', str(checkpoint)],
+                                         stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=err, text=True,
+                                         bufsize=1)
+        if not self.proc.stdout.readline():
+            self.proc.wait()
+            raise LearningError(f'the policy server did not start: {log.read_text()[-3000:]}')
+
+    def _ask(self, req: dict) -> dict:
+        self.proc.stdin.write(json.dumps(req) + '\n')
+        line = self.proc.stdout.readline()
+        if not line:
+            raise LearningError(f'the policy server exited ({self.proc.wait()}): {self.log.read_text()[-3000:]}')
+        return json.loads(line)
+
+    def reset(self) -> None:
+        self._ask({'reset': True})
+
+    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        return np.asarray(self._ask({'obs': {k: v.tolist() for k, v in obs.items()}})['action'], dtype=float)
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.stdin.close()
+            try:
+                self.proc.wait(10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+
+
+@dataclass
+class Policy:
+    meta: dict
+    client: PolicyClient
+
+    @classmethod
+    def load(cls, model_dir: Path) -> 'Policy':
+        meta = json.loads((Path(model_dir) / 'policy.json').read_text())
+        return cls(meta, PolicyClient(Path(model_dir) / 'model.pth', Path(model_dir) / 'serve.log'))
+
+
+def observe(sim: Simulation, robot: str, meta: dict) -> dict[str, np.ndarray]:
+    """The training observations from the sim (joint_states order, object poses as ObjectPoses gives them)."""
+    q, dq, _ = sim.robots[robot].state()
+    poses = sim.object_poses()
+    rows = [np.r_[poses[n][0], canonical_quat(poses[n][1])] for n in meta['object_names']]
+    return {'joint_positions': np.asarray(q, float), 'joint_velocities': np.asarray(dq, float),
+            'object_poses': np.concatenate(rows)}
+
+
+@dataclass
+class EvalTrial:
+    seed: int
+    success: bool
+    time_to_success_s: float | None
+    frames: int
+    rejected: int
+    wall_s: float
+    detail: str
+
+
+def run_policy_trial(policy: Policy, scene: str, seed: int, timeout_s: float = 25.0,
+                     success_hold_s: float = 0.5) -> EvalTrial:
+    meta = policy.meta
+    t0 = time.perf_counter()
+    sim = Simulation(load_scene(scene), seed=seed)
+    try:
+        robot = next(iter(sim.robots))
+        names = list(sim.robots[robot].joint_names)
+        if names != meta['joint_names']:
+            raise LearningError(f'the scene\'s joints {names} are not the policy\'s {meta["joint_names"]}')
+        dt = 1.0 / meta['rate']
+        steps = max(int(round(dt / sim.dt)), 1)
+        scale = np.asarray(meta['action_scale'])
+        stats = meta['obs_stats']
+        episode = EpisodeTracker(success_hold_s)
+        t_start = sim.time
+        episode.start(t_start)
+        policy.client.reset()
+        frames = rejected = 0
+        while frames < int(round(timeout_s * meta['rate'])) and episode.state == EPISODE_RUNNING:
+            obs = observe(sim, robot, meta)
+            a = policy.client.act({k: normalise(obs[k], stats[k]) for k in meta['obs_keys']})
+            target = obs['joint_positions'] + scale * np.clip(a, -1.0, 1.0)
+            if isinstance(sim.command(robot, names, [TrajectoryPoint(dt, target.tolist())]), Rejection):
+                rejected += 1
+            sim.step(steps)
+            frames += 1
+            episode.update(sim.time, bool(sim.evaluate().success))
+        status = sim.evaluate()
+        ok = episode.state != EPISODE_RUNNING
+        tts = (episode.end_time - success_hold_s - t_start) if ok else None
+        return EvalTrial(seed, ok, tts, frames, rejected, time.perf_counter() - t0, status.detail)
+    finally:
+        sim.close()
+
+
+def evaluate_model(model_dir: Path, trials: int, first_seed: int = FIRST_SEED, timeout_s: float = 25.0,
+                   progress=None, policy: Policy | None = None) -> dict:
+    """``trials`` trials on seeds ``first_seed`` on; the policy (loaded from ``model_dir`` unless given) is
+    closed at the end."""
+    policy = policy or Policy.load(model_dir)
+    scene = policy.meta['env_args']['env_kwargs']['scene']
+    rows = []
+    try:
+        for i in range(trials):
+            r = run_policy_trial(policy, scene, first_seed + i, timeout_s)
+            rows.append(r.__dict__)
+            if progress:
+                progress(model_dir, r, rows)
+    finally:
+        policy.client.close()
+    n_ok = sum(r['success'] for r in rows)
+    return {'model': str(model_dir), 'scene': scene, 'robot': policy.meta['env_args']['env_kwargs']['robot'],
+            'train_seed': policy.meta.get('seed'), 'demos': policy.meta.get('demos'), 'trials': len(rows),
+            'successes': n_ok, 'success_rate': n_ok / max(len(rows), 1), 'first_seed': first_seed,
+            'timeout_s': timeout_s, 'rows': rows}
+
+
+def embodiment(scene: str) -> str:
+    """'floating hand' or 'arm-hand': the scene's first robot model has free floating joints or not."""
+    return 'floating hand' if load_robot_config(load_scene(scene).robots[0].robot).floating else 'arm-hand'
+
+
+def table(results: list[dict]) -> str:
+    """Markdown in the form of the paper's Table IV (per task and embodiment, success rate per seed)."""
+    groups: dict[tuple, list[dict]] = {}
+    for r in results:
+        groups.setdefault((r['scene'], r['robot']), []).append(r)
+    lines = ['| task | embodiment (robot) | demos | trials per seed | success per training seed | mean ± std |',
+             '|---|---|---|---|---|---|']
+    for (scene, robot), rs in groups.items():
+        rates = np.array([r['success_rate'] for r in rs]) * 100
+        lines.append(f'| {scene} | {embodiment(scene)} ({robot}) | {rs[0]["demos"]} | {rs[0]["trials"]} | '
+                     f'{" / ".join(f"{x:.0f} %" for x in rates)} | {rates.mean():.1f} ± {rates.std():.1f} % |')
+    return '\n'.join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog='anyteleop evaluate', description=__doc__.split('\n\n')[0])
+    ap.add_argument('models', nargs='+', type=Path, help='model directories of anyteleop train')
+    ap.add_argument('--trials', type=int, default=100)
+    ap.add_argument('--first-seed', type=int, default=FIRST_SEED, help='scene seeds first_seed .. + trials - 1')
+    ap.add_argument('--timeout', type=float, default=25.0, help='s of simulated time per trial')
+    ap.add_argument('--json', type=Path, default=None, help='write every trial and the summary here')
+    a = ap.parse_args(argv)
+    results = []
+
+    def progress(model, r, rows):
+        print(f'{model.name} seed {r.seed}: {"success" if r.success else "fail"} ({r.detail}); '
+              f'{sum(x["success"] for x in rows)} of {len(rows)}', flush=True)
+    try:
+        for m in a.models:
+            results.append(evaluate_model(m, a.trials, a.first_seed, a.timeout, progress))
+            if a.json:
+                a.json.write_text(json.dumps({'results': results, 'table': table(results)}, indent=1))
+    except LearningError as e:
+        print(f'anyteleop evaluate: {e}', file=sys.stderr)
+        return 1
+    print(table(results))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
