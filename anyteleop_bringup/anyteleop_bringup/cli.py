@@ -189,7 +189,8 @@ def main(argv: list[str] | None = None) -> int:
         for spec in graph.nodes:
             argv = executables.resolve(spec.package, spec.executable) + spec.arguments + spec.ros_args(None)
             where = f' (in container {spec.container})' if spec.container else ''
-            print(f'{spec.fqn}{where}: {" ".join(argv)}')
+            sched = (f' [nice {spec.nice:+d}]' if spec.nice else '') + (f' [cpus {spec.cpus}]' if spec.cpus else '')
+            print(f'{spec.fqn}{where}{sched}: {" ".join(argv)}')
             if spec.parameters:
                 print('    parameters: ' + ', '.join(f'{k}={v!r}' for k, v in spec.parameters.items()))
         print(f'{graph.path}: {len(graph.nodes)} node(s), ok')

@@ -17,7 +17,10 @@ one teleoperation setup::
         env: {FOO: bar}            # optional extra environment
         respawn: false             # optional: restart when it dies
         respawn_delay: 1.0         # optional, seconds
-        nice: 10                   # optional, 0-19: lower CPU priority (nodes off the critical path)
+        nice: 10                   # optional, -20..19, added to the launcher's niceness: > 0 lower CPU priority
+                                   #   (nodes off the critical path), < 0 higher (needs CAP_SYS_NICE)
+        cpus: [1]                  # optional: the CPUs the process may run on ([] or "" = all; from the
+                                   #   command line an arg takes cpus:=1 or cpus:=0,1)
         shutdown_on_exit: false    # optional: a clean exit (code 0) ends the graph
         role: node                 # optional: node, bridge or recorder (default: by executable, see ROLES)
         container: operator_unit   # optional: nodes with the same container run in one process ("" = own)
@@ -54,7 +57,7 @@ _NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
 _NAMESPACE = re.compile(r'^(/[A-Za-z][A-Za-z0-9_]*)*/?$')
 NODE_KEYS = {'name', 'package', 'executable', 'namespace', 'parameters', 'params_files', 'remappings',
              'arguments', 'env', 'respawn', 'respawn_delay', 'shutdown_on_exit', 'enabled', 'nice', 'role',
-             'container'}
+             'container', 'cpus'}
 #: A node's role decides the launcher's shutdown order and what its exit means: ``node`` (upstream: stopped
 #: first), ``bridge`` (drives a robot: stopped after the upstream nodes and a grace period in which it brakes
 #: the robot to a stop), ``recorder`` (stopped last, so the bag holds the stop; its exit while the graph runs
@@ -85,6 +88,7 @@ class NodeSpec:
     respawn_delay: float = 1.0
     shutdown_on_exit: bool = False
     nice: int = 0
+    cpus: list[int] = field(default_factory=list)   # [] = every CPU the launcher may use
     role: str = ''                 # '' = by executable (DEFAULT_ROLES), else 'node'
     container: str = ''            # '' = its own process, else the container process it runs in
 
@@ -229,9 +233,23 @@ def _typed(d: dict, key: str, types: tuple, where: str, path: Path, default: Any
 
 
 def _nice(value: Any, where: str, path: Path) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 19:
-        raise GraphError(f'{path}: {where}: expected an integer niceness 0-19, got {value!r}')
+    if isinstance(value, bool) or not isinstance(value, int) or not -20 <= value <= 19:
+        raise GraphError(f'{path}: {where}: expected an integer niceness -20..19, got {value!r}')
     return value
+
+
+def _cpus(value: Any, where: str, path: Path) -> list[int]:
+    if isinstance(value, str) and re.fullmatch(r'\s*\[?[\d\s,]*\]?\s*', value):
+        value = [int(c) for c in value.strip().strip('[]').split(',') if c.strip()]   # cpus:=0,1 / [0,1] / ""
+    elif isinstance(value, int) and not isinstance(value, bool):
+        value = [value]                                                                # cpus:=1
+    if value in (None, []):
+        return []
+    if not isinstance(value, list) or not all(isinstance(c, int) and not isinstance(c, bool) and c >= 0
+                                              for c in value):
+        raise GraphError(f'{path}: {where}: expected a list of CPU numbers like [0, 1] (or [] for all), '
+                         f'got {value!r}')
+    return sorted(set(value))
 
 
 def _role(raw: dict, where: str, path: Path) -> str:
@@ -259,7 +277,7 @@ def containers(nodes: list[NodeSpec]) -> dict[str, list[NodeSpec]]:
 
 def check_containers(nodes: list[NodeSpec], path: Path) -> None:
     """Nodes that share a process: upstream nodes only (a bridge and a recorder stop in their own order,
-    so they keep their own process), none respawned, one niceness and one environment."""
+    so they keep their own process), none respawned, one niceness, one CPU set and one environment."""
     for name, group in containers(nodes).items():
         for n in group:
             if n.role != 'node':
@@ -268,7 +286,7 @@ def check_containers(nodes: list[NodeSpec], path: Path) -> None:
             if n.respawn:
                 raise GraphError(f'{path}: {n.fqn}: container {name!r}: a node in a container cannot respawn '
                                  f'alone; remove respawn or the container')
-        for key in ('nice', 'env'):
+        for key in ('nice', 'cpus', 'env'):
             values = {repr(getattr(n, key)) for n in group}
             if len(values) > 1:
                 raise GraphError(f'{path}: container {name!r}: its nodes differ in {key} '
@@ -357,6 +375,7 @@ def load_graph(path: str | Path, overrides: Mapping[str, object] | None = None,
             respawn_delay=float(_typed(raw, 'respawn_delay', (int, float), where, path, 1.0)),
             shutdown_on_exit=_truthy(raw.get('shutdown_on_exit', False), f'{where}.shutdown_on_exit', path),
             nice=_nice(raw.get('nice', 0), f'{where}.nice', path),
+            cpus=_cpus(raw.get('cpus'), f'{where}.cpus', path),
             role=_role(raw, where, path),
             container=_container(raw, where, path),
         )

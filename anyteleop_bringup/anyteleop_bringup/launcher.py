@@ -60,7 +60,7 @@ class ManagedNode:
         self.members = specs
         if specs[0].container:
             spec = NodeSpec(name=specs[0].container, package='anyteleop_ros', executable='container',
-                            env=specs[0].env, nice=specs[0].nice, role='node',
+                            env=specs[0].env, nice=specs[0].nice, cpus=specs[0].cpus, role='node',
                             shutdown_on_exit=any(s.shutdown_on_exit for s in specs))
         self.spec = spec
         self.out = out
@@ -92,14 +92,17 @@ class ManagedNode:
     def label(self) -> str:
         return self.spec.fqn.lstrip('/')
 
-    def start(self) -> None:
+    def start(self) -> list[str]:
+        """Start the process; returns what of its ``nice`` / ``cpus`` the kernel refused (it runs anyway)."""
         env = dict(os.environ)
         env.setdefault('PYTHONUNBUFFERED', '1')
         env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
         env.update(self.spec.env)
-        self.proc = process.spawn(self.argv, env=env, nice=self.spec.nice)
+        self.proc = process.spawn(self.argv, env=env, nice=self.spec.nice, cpus=self.spec.cpus)
+        problems = process.check_scheduling(self.proc.pid, self.spec.nice, self.spec.cpus)
         self.reader = threading.Thread(target=self._read, args=(self.proc,), daemon=True)
         self.reader.start()
+        return problems
 
     def _read(self, proc: subprocess.Popen) -> None:
         assert proc.stdout is not None
@@ -147,6 +150,10 @@ class Launcher:
             self.out.write(f'[anyteleop] {text}\n')
             self.out.flush()
 
+    def _warn_scheduling(self, n: ManagedNode, problems: list[str]) -> None:
+        for p in problems:
+            self.say(f'WARNING: {n.label}: {p}; the node runs without it')
+
     def _on_signal(self, signum, _frame) -> None:
         self._stop_requested = signal.Signals(signum).name
 
@@ -161,8 +168,9 @@ class Launcher:
         try:
             self.say(f'starting {len(self.nodes)} node(s) of {self.graph.path}')
             for n in self.nodes:
-                n.start()
+                problems = n.start()
                 self.say(f'started {n.label} (pid {n.proc.pid}): {" ".join(n.argv)}')
+                self._warn_scheduling(n, problems)
             deadline = None if duration is None else time.monotonic() + duration
             while self._stop_requested is None:
                 if deadline is not None and time.monotonic() >= deadline:
@@ -185,8 +193,9 @@ class Launcher:
                 if now >= n.respawn_at:
                     n.respawn_at = None
                     n.restarts += 1
-                    n.start()
+                    problems = n.start()
                     self.say(f'respawned {n.label} (pid {n.proc.pid}, restart {n.restarts})')
+                    self._warn_scheduling(n, problems)
                 continue
             code = n.poll()
             if code is None:

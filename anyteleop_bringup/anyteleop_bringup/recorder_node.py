@@ -25,7 +25,7 @@ import threading
 import time
 
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
@@ -159,7 +159,9 @@ def main(args=None) -> int:
         print(f'[FATAL] recorder: {e}', file=sys.stderr, flush=True)
         rclpy.try_shutdown()
         return 2
-    executor = SingleThreadedExecutor()
+    # the EventsExecutor: rclpy's default executor rebuilds its wait set in Python for every message
+    # (about half of this node's CPU at the demo graph's message rates; docs/launcher.md "CPU per node")
+    executor = EventsExecutor()
     executor.add_node(node)
     try:
         while not stop.is_set():

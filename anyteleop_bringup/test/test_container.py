@@ -42,6 +42,7 @@ def test_container_groups_parse():
     ([publisher('a', '/a'), dict(publisher('b', '/b'), respawn=True)], 'cannot respawn'),
     ([publisher('a', '/a'), dict(publisher('b', '/b'), nice=5)], 'differ in nice'),
     ([publisher('a', '/a'), dict(publisher('b', '/b'), env={'X': '1'})], 'differ in env'),
+    ([publisher('a', '/a'), dict(publisher('b', '/b'), cpus=[1])], 'differ in cpus'),
     ([publisher('a', '/a', container='not a name')], 'container: expected a name'),
 ])
 def test_bad_container_groups_are_rejected(tmp_path, nodes, message):

@@ -127,10 +127,24 @@ def test_list_args_keep_their_type(tmp_path):
 
 
 def test_nice(tmp_path):
-    g = load_graph(write(tmp_path, {'nodes': [dict(NODE, nice=10)]}))
-    assert g.nodes[0].nice == 10
-    with pytest.raises(GraphError, match='niceness 0-19'):
-        load_graph(write(tmp_path, {'nodes': [dict(NODE, nice=-5)]}))
+    g = load_graph(write(tmp_path, {'nodes': [dict(NODE, nice=10), dict(NODE, name='urgent', nice=-5)]}))
+    assert [n.nice for n in g.nodes] == [10, -5]
+    for bad in (-21, 20, 1.5, True, 'high'):
+        with pytest.raises(GraphError, match=r'nice: expected an integer niceness -20\.\.19'):
+            load_graph(write(tmp_path, {'nodes': [dict(NODE, nice=bad)]}))
+
+
+def test_cpus(tmp_path):
+    g = load_graph(write(tmp_path, {'args': {'motion_cpus': [1], 'sim_cpus': []}, 'nodes': [
+        dict(NODE, cpus=[1, 0, 1]), dict(NODE, name='b', cpus='${arg:motion_cpus}'), dict(NODE, name='c', cpus=''),
+        dict(NODE, name='d'), dict(NODE, name='e', cpus='${arg:sim_cpus}')]}), {'sim_cpus': '0,1'})
+    assert [n.cpus for n in g.nodes] == [[0, 1], [1], [], [], [0, 1]]
+    for given, expect in (('1', [1]), ('[1, 0]', [0, 1]), ('', []), ('[]', [])):   # command-line overrides
+        g = load_graph(write(tmp_path, {'args': {'c': [0]}, 'nodes': [dict(NODE, cpus='${arg:c}')]}), {'c': given})
+        assert g.nodes[0].cpus == expect, given
+    for bad in ([-1], ['0'], [True], {'a': 1}, 'x', '-1', 1.5):
+        with pytest.raises(GraphError, match='cpus: expected a list of CPU numbers'):
+            load_graph(write(tmp_path, {'nodes': [dict(NODE, cpus=bad)]}))
 
 
 def test_roles_default_by_executable_and_a_graph_can_set_them(tmp_path):

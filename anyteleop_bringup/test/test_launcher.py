@@ -1,6 +1,7 @@
 """The launcher with real node processes: clean Ctrl-C, a dying node, respawn, no orphans
 after SIGKILL, bad graphs rejected before anything starts."""
 import os
+import resource
 import signal
 import subprocess
 import sys
@@ -111,6 +112,34 @@ def test_nice_lowers_a_nodes_priority(tmp_path):
     assert la.wait() == 0
 
 
+def test_scheduling_keys_reach_every_thread_and_a_refused_one_is_named(tmp_path):
+    """cpus and a negative nice are applied to the node process before it starts (so to all its threads);
+    a CPU this machine does not have is refused by the kernel: the launcher names it and the node runs."""
+    allowed = sorted(os.sched_getaffinity(0))
+    delta = -2 if os.geteuid() == 0 or resource.getrlimit(resource.RLIMIT_NICE)[0] > 20 - os.nice(0) + 2 else 3
+    g = graph_file(tmp_path, [
+        dict(PUB, name='pinned', nice=delta, cpus=[allowed[-1]],
+             parameters={'joint_states_count': 100000, 'wait_for_subscribers': 0}),
+        dict(PUB, name='nowhere', cpus=[4095], namespace='/other',
+             parameters={'joint_states_count': 100000, 'wait_for_subscribers': 0})])
+    la = LauncherProcess(g, '--duration', '30')
+    wait_for(lambda: la.text().count('publishing') >= 2, 30, 'both nodes up')
+    by_name = {}
+    for pid in node_pids(la):
+        cmd = ' '.join(psutil.Process(pid).cmdline())
+        if 'sequence_publisher' in cmd:
+            by_name['pinned' if '__node:=pinned' in cmd else 'nowhere'] = psutil.Process(pid)
+    pinned = by_name['pinned']
+    assert pinned.nice() == max(-20, min(19, os.nice(0) + delta))
+    threads = [t.id for t in pinned.threads()]
+    assert len(threads) > 1 and all(os.sched_getaffinity(t) == {allowed[-1]} for t in threads)
+    assert os.sched_getaffinity(by_name['nowhere'].pid) == set(allowed)
+    assert 'WARNING: other/nowhere: CPU affinity [4095] not applied' in la.text(), la.text()
+    assert 'WARNING: pinned' not in la.text()
+    la.proc.send_signal(signal.SIGINT)
+    assert la.wait() == 0, la.text()
+
+
 def test_sigkill_of_the_launcher_leaves_no_node_behind(tmp_path):
     g = graph_file(tmp_path, [
         dict(PUB, name=f'p{i}', parameters={'joint_states_count': 100000, 'wait_for_subscribers': 0})
@@ -138,11 +167,12 @@ def test_bad_graph_is_rejected_and_nothing_starts(tmp_path):
 
 
 def test_check_prints_commands(tmp_path):
-    g = graph_file(tmp_path, [dict(PUB, namespace='/operator0')])
+    g = graph_file(tmp_path, [dict(PUB, namespace='/operator0'), dict(PUB, name='low', nice=5, cpus=[0])])
     r = subprocess.run([sys.executable, '-m', 'anyteleop_bringup.cli', 'check', str(g)],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     assert '/operator0/pub:' in r.stdout and '__ns:=/operator0' in r.stdout
+    assert '/low [nice +5] [cpus [0]]:' in r.stdout
 
 
 def test_a_recorder_that_stops_is_a_failure_that_stops_the_graph(tmp_path):

@@ -24,6 +24,8 @@ PALM_RGBA = (0.85, 0.85, 0.85, 1.0)
 JOINT_RADIUS = 0.008
 BONE_RADIUS = 0.004
 MIN_BONE_LENGTH = 1e-4
+_PARENTS = [parent for parent, _ in BONES]
+_CHILDREN = [child for _, child in BONES]
 
 #: optical frame (x right, y down, z forward) -> world, camera looking along world +x
 DEFAULT_ANCHOR = np.array([[0.0, 0.0, 1.0, -0.3],
@@ -50,22 +52,35 @@ def joint_rgba(k: int) -> tuple[float, float, float, float]:
     return PALM_RGBA if k == 0 else FINGER_RGBA[finger_of(k)]
 
 
+def bone_transforms(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(n, 4, 4): per row of the (n, 3) points ``a``, ``b``, the 4x4 taking a unit cylinder along y centred at
+    the origin onto the segment a-b (all segments at once: one hand's 20 bones cost one numpy pass, not 20)."""
+    a = np.asarray(a, float).reshape(-1, 3)
+    b = np.asarray(b, float).reshape(-1, 3)
+    d = b - a
+    length = np.sqrt(np.einsum('ij,ij->i', d, d))
+    short = length < MIN_BONE_LENGTH
+    y = d / np.where(short, 1.0, length)[:, None]
+    helper = np.zeros_like(y)
+    near_x = np.abs(y[:, 0]) >= 0.9
+    helper[~near_x, 0] = 1.0
+    helper[near_x, 2] = 1.0
+    x = np.cross(y, helper)
+    x /= np.where(short, 1.0, np.sqrt(np.einsum('ij,ij->i', x, x)))[:, None]
+    z = np.cross(x, y)
+    T = np.zeros((len(a), 4, 4))
+    T[:, :3, 0] = x
+    T[:, :3, 1] = y * length[:, None]
+    T[:, :3, 2] = z
+    T[short, :3, :3] = np.diag([1.0, MIN_BONE_LENGTH, 1.0])
+    T[:, :3, 3] = (a + b) / 2
+    T[:, 3, 3] = 1.0
+    return T
+
+
 def bone_transform(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """4x4 taking a unit cylinder along y centred at the origin onto the segment a-b."""
-    d = np.asarray(b, float) - np.asarray(a, float)
-    length = float(np.linalg.norm(d))
-    T = np.eye(4)
-    T[:3, 3] = (np.asarray(a, float) + np.asarray(b, float)) / 2
-    if length < MIN_BONE_LENGTH:
-        T[:3, :3] = np.diag([1.0, MIN_BONE_LENGTH, 1.0])
-        return T
-    y = d / length
-    helper = np.array([1.0, 0.0, 0.0]) if abs(y[0]) < 0.9 else np.array([0.0, 0.0, 1.0])
-    x = np.cross(y, helper)
-    x /= np.linalg.norm(x)
-    z = np.cross(x, y)
-    T[:3, :3] = np.column_stack([x, y * length, z])
-    return T
+    return bone_transforms(a, b)[0]
 
 
 def keypoints_in_world(keypoints_wrist, wrist_in_operator: np.ndarray, operator_in_world: np.ndarray) -> np.ndarray:
@@ -80,11 +95,9 @@ def skeleton_transforms(points_world: np.ndarray) -> dict[str, np.ndarray]:
     P = np.asarray(points_world, float).reshape(NUM_KEYPOINTS, 3)
     if not np.all(np.isfinite(P)):
         raise ValueError('hand keypoints are not finite')
-    out: dict[str, np.ndarray] = {}
-    for k in range(NUM_KEYPOINTS):
-        T = np.eye(4)
-        T[:3, 3] = P[k]
-        out[f'joint_{k}'] = T
-    for parent, child in BONES:
-        out[f'bone_{child}'] = bone_transform(P[parent], P[child])
+    joints = np.broadcast_to(np.eye(4), (NUM_KEYPOINTS, 4, 4)).copy()
+    joints[:, :3, 3] = P
+    out: dict[str, np.ndarray] = {f'joint_{k}': joints[k] for k in range(NUM_KEYPOINTS)}
+    bones = bone_transforms(P[_PARENTS], P[_CHILDREN])
+    out.update((f'bone_{child}', T) for child, T in zip(_CHILDREN, bones))
     return out

@@ -45,7 +45,7 @@ from anyteleop_core.paths import project_root
 from anyteleop_core.interfaces import EPISODE_NAMES
 from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_ros.node_common import (AnyteleopNode, QOS_DIAGNOSTICS, QOS_LATCHED, QOS_PREVIEW, QOS_STREAM,
-                                           DiagnosticsReporter, all_finite, pose_to_matrix, run_node,
+                                           DiagnosticsReporter, all_finite, make_executor, pose_to_matrix, run_node,
                                            stamp_to_ns)
 from anyteleop_msgs.msg import HandDetection
 from std_msgs.msg import Header
@@ -516,7 +516,7 @@ class WebViewerNode(AnyteleopNode):
 
 
 def main(args=None) -> int:
-    return run_node(WebViewerNode, args)
+    return run_node(WebViewerNode, args, executor_factory=make_executor)
 
 
 if __name__ == '__main__':

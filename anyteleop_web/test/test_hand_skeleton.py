@@ -24,6 +24,28 @@ def test_degenerate_bone_is_finite():
     assert np.all(np.isfinite(T)) and T[1, 1] == hs.MIN_BONE_LENGTH
 
 
+def test_bone_transforms_poses_every_bone_of_a_batch_on_its_own():
+    """The batched form: a zero-length bone and a bone along x (the other helper axis) in the same batch as
+    ordinary ones; each row maps the unit cylinder onto its own segment, unscaled across it."""
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(6, 3))
+    b = rng.normal(size=(6, 3))
+    b[1] = a[1]                                   # degenerate
+    b[2] = a[2] + [0.2, 0.01, 0.0]                # along x: helper z
+    b[3] = a[3] + [0.5 * hs.MIN_BONE_LENGTH, 0, 0]
+    T = hs.bone_transforms(a, b)
+    assert T.shape == (6, 4, 4) and np.all(np.isfinite(T)) and np.all(T[:, 3] == [0, 0, 0, 1])
+    for i in (0, 2, 4, 5):
+        ends = [T[i] @ np.array([0, s, 0, 1.0]) for s in (-0.5, 0.5)]
+        assert np.allclose(ends[0][:3], a[i]) and np.allclose(ends[1][:3], b[i])
+        x, z = T[i, :3, 0], T[i, :3, 2]
+        assert np.isclose(np.linalg.norm(x), 1) and np.isclose(np.linalg.norm(z), 1)
+        assert abs(x @ z) < 1e-9 and abs(x @ (b[i] - a[i])) < 1e-9
+    for i in (1, 3):
+        assert np.allclose(T[i, :3, :3], np.diag([1.0, hs.MIN_BONE_LENGTH, 1.0]))
+        assert np.allclose(T[i, :3, 3], (a[i] + b[i]) / 2)
+
+
 def test_keypoints_in_world_composes_the_frames():
     kp = np.random.default_rng(1).normal(size=(21, 3)) * 0.05
     W = make_transform(rpy_to_matrix(0.1, 0.2, 0.3), [0.0, 0.1, 0.5])

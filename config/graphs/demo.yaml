@@ -19,6 +19,12 @@ args:
   scene: relocate
   sim_nice: 0                   # niceness of the simulator and of the synthetic camera (stand-ins for
   camera_nice: 0                #   the robot's and the camera's own hardware)
+  # scheduling (measured: docs/launcher.md "Scheduling"; what the kernel refuses is a launcher warning):
+  operator_cpus: [0]             # the operator unit (camera, detector, fusion) on CPU 0, the robot side
+  robot_cpus: [1]                #   (retargeting, motion, sim) on CPU 1, the rest anywhere; [] = all CPUs
+  teleop_nice: -5                # detector, fusion, retargeting, motion above the rest (needs CAP_SYS_NICE)
+  viewer_nice: 10                # the web viewer below them: added to its own renice (its `nice` parameter,
+                                 #   10), so it runs at 19, below the recorder and the monitor (10)
   operator_unit: ""              # composition: a container name for camera + detector + fusion ("" = own
   robot_unit: ""                 #   processes), and for retargeting + motion (docs: README "Graphs")
   bag: "bags/demo_{stamp}"
@@ -29,13 +35,13 @@ include:
   - file: config/graphs/parts/operator_synthetic.yaml
     args: {operator: /operator0, motion: "${arg:motion}", hand: "${arg:hand}", background: "${arg:background}",
            depth: true, model: "${arg:model}", camera_nice: "${arg:camera_nice}",
-           container: "${arg:operator_unit}"}
+           container: "${arg:operator_unit}", cpus: "${arg:operator_cpus}", nice: "${arg:teleop_nice}"}
   - file: config/graphs/parts/robot.yaml
     args: {robot_ns: /robot0, robot: "${arg:robot}", operator: /operator0, scene: "${arg:scene}",
-           container: "${arg:robot_unit}"}
+           container: "${arg:robot_unit}", cpus: "${arg:robot_cpus}", nice: "${arg:teleop_nice}"}
   - file: config/graphs/parts/sim_scene.yaml
     args: {duration: "${arg:duration}", scene: "${arg:scene}", robots: ["robot0:${arg:robot}"], bag: "${arg:bag}", summary: "${arg:summary}", port: "${arg:port}", viewer_host: "${arg:viewer_host}",
-           sim_nice: "${arg:sim_nice}",
+           sim_nice: "${arg:sim_nice}", sim_cpus: "${arg:robot_cpus}", viewer_nice: "${arg:viewer_nice}",
            record_topics: [/operator0/cam0/hand_detection, /operator0/cam0/ground_truth, /operator0/operator_hand,
                            /robot0/hand_target, /robot0/wrist_target, /robot0/joint_command, /robot0/joint_states,
                            /scene/object_poses, /scene/task_state, /diagnostics]}

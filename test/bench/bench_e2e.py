@@ -27,7 +27,13 @@ Setups: ``one_operator`` (demo.yaml: MediaPipe's lite hand model), ``one_operato
 camera, stand-ins for other hardware, at niceness 5), ``one_operator_single_executor``
 (every node on rclpy's SingleThreadedExecutor, ``ANYTELEOP_EXECUTOR=single``),
 ``one_operator_composed`` (camera + detector + fusion in one container process, retargeting + motion
-in another), ``one_operator_operator_composed`` (only the operator unit composed), ``two_operators``
+in another), ``one_operator_operator_composed`` (only the operator unit composed; a container has one
+niceness, so the composed setups put the camera at the teleop path's -5), the scheduling study on demo.yaml's
+args (docs/launcher.md "Scheduling"; its default: camera, detector, fusion on CPU 0, retargeting, motion, sim
+on CPU 1, detector, fusion, retargeting, motion at nice -5, the viewer +10 on its own 10): ``one_operator_unscheduled``
+(none of it: every node on every CPU, nice 0 but the recorder, the monitor and the viewer at 10),
+``one_operator_pinned_only`` (the affinity, no niceness), ``one_operator_niced_only`` (the niceness, every
+node on every CPU), ``two_operators``
 (collaborative.yaml, full model), ``bimanual`` (bimanual.yaml: one operator's two hands, one detector with
 ``hands: both``, a fusion per hand, full model; ``e2e_latency_per_robot_ms`` is the latency per hand:
 robot_right follows the right hand, robot_left the left).
@@ -53,6 +59,10 @@ import psutil
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import benchlib  # noqa: E402
 
+#: demo.yaml's scheduling args: none of its defaults (every node on every CPU, the teleop path and the viewer's
+#: process at nice 0), the affinity only, the niceness only
+UNPINNED = {'operator_cpus': [], 'robot_cpus': []}
+UNSCHEDULED = {**UNPINNED, 'teleop_nice': 0, 'viewer_nice': 0}
 #: name -> (graph file, motion nodes, operators, graph args, environment of the nodes)
 SETUPS = {
     'one_operator': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0'], {}, {}),
@@ -61,14 +71,20 @@ SETUPS = {
                            {'sim_nice': 5, 'camera_nice': 5}, {}),
     'one_operator_single_executor': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0'], {},
                                      {'ANYTELEOP_EXECUTOR': 'single'}),
+    # a container has one niceness: the camera joins the teleop path's
     'one_operator_composed': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0'],
-                              {'operator_unit': 'operator0_unit', 'robot_unit': 'robot0_unit'}, {}),
+                              {'operator_unit': 'operator0_unit', 'robot_unit': 'robot0_unit', 'camera_nice': -5},
+                              {}),
     'one_operator_operator_composed': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0'],
-                                       {'operator_unit': 'operator0_unit'}, {}),
+                                       {'operator_unit': 'operator0_unit', 'camera_nice': -5}, {}),
     'two_operators': ('config/graphs/collaborative.yaml', ['/robot0/motion', '/robot1/motion'],
                       ['/operator0', '/operator1'], {}, {}),
     'bimanual': ('config/graphs/bimanual.yaml', ['/robot_right/motion', '/robot_left/motion'],
                  ['/operator0/right', '/operator0/left'], {}, {}),
+    'one_operator_unscheduled': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0'], UNSCHEDULED, {}),
+    'one_operator_pinned_only': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0'],
+                                 {'teleop_nice': 0, 'viewer_nice': 0}, {}),
+    'one_operator_niced_only': ('config/graphs/demo.yaml', ['/robot0/motion'], ['/operator0'], UNPINNED, {}),
 }
 
 
@@ -178,7 +194,13 @@ def run_setup(name: str, graph_file: str, motion_nodes: list[str], operators: li
             'target_age_ms': next(iter(age.values()), {'median': None, 'p99': None}),
             'target_age_per_robot_ms': age, 'frames_processed_ratio': processed, 'modules': modules,
             'rates_hz': rates, 'cpu_percent': dict(cpu, total=total), 'window_s': dt, 'tracked_fraction': tracked,
-            'loadavg_end': os.getloadavg()}
+            'frames_processed_min': min(processed.values()) if processed else None,
+            'graph_args': graph_args, 'loadavg_end': os.getloadavg()}
+
+
+#: what ``--before`` keeps of the earlier run
+BEFORE_KEYS = ('e2e_latency_ms', 'target_age_ms', 'frames_processed_ratio', 'cpu_percent', 'rates_hz',
+               'loadavg_end', 'duration_s')
 
 
 def frames_processed(counts: dict[str, dict]) -> dict[str, float]:
@@ -202,7 +224,17 @@ def main() -> int:
     ap.add_argument('--warmup', type=float, default=10.0)
     ap.add_argument('--setups', nargs='*', default=['one_operator', 'two_operators'], choices=list(SETUPS))
     ap.add_argument('--json', default=None)
+    ap.add_argument('--before', default=None, help='an earlier bench_e2e JSON (e.g. the committed one, measured on '
+                    'the code before a change): its per-setup results are kept in this run\'s JSON under "before", '
+                    'for the before/after table of docs/benchmarks.md')
+    ap.add_argument('--before-label', default='', help='what the code of --before differs in')
     args = ap.parse_args()
+    before = None
+    if args.before:
+        import json
+        old = json.loads(Path(args.before).read_text())
+        before = {'label': args.before_label, 'recorded': old.get('recorded'),
+                  **{key: old[key] for key in BEFORE_KEYS if key in old}}
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(100, 200)))
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     import tempfile
@@ -212,12 +244,14 @@ def main() -> int:
         for name in args.setups:
             per[name] = run_setup(name, *SETUPS[name], args.duration, args.warmup, Path(tmp))
     for key in ('e2e_latency_ms', 'target_age_ms', 'frames_processed_ratio', 'modules', 'rates_hz', 'cpu_percent',
-                'tracked_fraction'):
+                'tracked_fraction', 'frames_processed_min', 'graph_args', 'loadavg_end'):
         result[key] = {name: r[key] for name, r in per.items()}
     result['e2e_latency_per_robot_ms'] = {name: r['e2e_latency_per_robot_ms'] for name, r in per.items()}
     result['targets'] = {'e2e_median_ms': 30, 'e2e_p99_ms': 60, 'target_age_median_ms': 45,
                          'frames_processed_ratio': 0.97, 'total_cpu_percent_one_operator': 120}
     result['loadavg'] = os.getloadavg()
+    if before is not None:
+        result['before'] = before
     benchlib.write_json(args.json, result)
     return 0
 

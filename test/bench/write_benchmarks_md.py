@@ -229,6 +229,16 @@ ROWS: tuple[Row, ...] = (
     Row('browser operator: frames the page sent that were not published, full / lite model',
         'bench_browser.json', ('frames_lost/full', 'per_model/full/frames_sent', 'frames_lost/lite',
                                'per_model/lite/frames_sent'), '{} of {} / {} of {}'),
+    Row('end to end, the `make demo` graph with everything running (one operator): capture -> first joint '
+        'command (median / p99)', 'bench_e2e.json', _ms('e2e_latency_ms/one_operator'), '{:.1f} / {:.1f} ms',
+        (('<=', 30.0), ('<=', 60.0))),
+    Row('end to end: age of the target the robot moves toward (capture time of the newest operator data behind '
+        'each joint command; median / p99)', 'bench_e2e.json', _ms('target_age_ms/one_operator'),
+        '{:.1f} / {:.1f} ms', (('<=', 45.0), None)),
+    Row('end to end: camera frames the detector processed', 'bench_e2e.json',
+        ('frames_processed_min/one_operator',), '{:.2f}', (('>=', 0.97),)),
+    Row('end to end: CPU of the whole graph (100 = one core)', 'bench_e2e.json', ('cpu_percent/one_operator/total',),
+        '{:.0f} %', (('<=', 120.0),)),
 )
 
 
@@ -308,8 +318,59 @@ def render(json_dir: Path = JSON_DIR, rows: tuple[Row, ...] = ROWS) -> str:
         command = rec['command']
         lines.append(f'| {cell(r.what)} | {cell(r.fmt.format(*values))} | {target} | {met} | `{cell(command)}` '
                      f'| {cell(source)} | {cell(conditions(rec))} |')
+    if 'bench_e2e.json' in data:
+        lines += ['', *e2e_table(data['bench_e2e.json'])]
     lines += ['', *NOT_REMEASURED, '']
     return '\n'.join(lines)
+
+
+def e2e_table(d: dict) -> list[str]:
+    """CPU per node of the demo graph (one operator) before a change and after it, beside the scheduling
+    setups of the same run, with the latency figures of each column (``bench_e2e.json``)."""
+    cols = [(name, d) for name in d['cpu_percent']]
+    before = d.get('before')
+    if before is not None:
+        cols.insert(0, ('one_operator', before))
+
+    def setup(name: str) -> str:
+        parts = [f'{k}:={v}' for k, v in d.get('graph_args', {}).get(name, {}).items()]
+        return name + (f" ({', '.join(parts)})" if parts else '')
+
+    heads = ([f"before: {before['label']}"] if before is not None else []) + [setup(n) for n in d['cpu_percent']]
+    nodes = list(dict.fromkeys(n for name, src in cols for n in src['cpu_percent'][name] if n != 'total'))
+
+    def num(value, fmt: str) -> str:
+        return '-' if value is None else fmt.format(value)
+
+    def row(label: str, get, fmt: str) -> str:
+        out = []
+        for name, src in cols:
+            try:
+                out.append(num(get(src, name), fmt))
+            except (KeyError, TypeError):
+                out.append('-')
+        return f'| {cell(label)} | ' + ' | '.join(out) + ' |'
+
+    rec = d['recorded']
+    lines = ['## End to end: CPU per node (% of one core), before / after, and scheduling', '',
+             f"`{cell(rec['command'])}`: one {d['duration_s']:g} s window per setup, in the order of the columns, "
+             f'{conditions(rec)}.'
+             + (f" The before column is an earlier run of the same benchmark ({conditions(before['recorded'])})."
+                if before is not None and before.get('recorded') else ''),
+             'CPU per node is CPU-seconds per wall second of the node\'s process (psutil, user + system): the robust',
+             'figure on a shared machine; the latency figures below it follow the load of the other work.', '',
+             '| node | ' + ' | '.join(cell(h) for h in heads) + ' |', '|---|' + '---|' * len(cols)]
+    for n in nodes:
+        lines.append(row(n, lambda src, name, n=n: src['cpu_percent'][name][n], '{:.1f}'))
+    lines.append(row('**total**', lambda src, name: src['cpu_percent'][name]['total'], '**{:.0f}**'))
+    lines.append(row('e2e median / p99 (ms)', lambda src, name: (src['e2e_latency_ms'][name]['median'],
+                                                                 src['e2e_latency_ms'][name]['p99']),
+                     '{0[0]:.1f} / {0[1]:.1f}'))
+    lines.append(row('target age median (ms)', lambda src, name: src['target_age_ms'][name]['median'], '{:.1f}'))
+    lines.append(row('frames processed', lambda src, name: min(src['frames_processed_ratio'][name].values()),
+                     '{:.2f}'))
+    lines.append(row('viewer scene updates (Hz)', lambda src, name: src['rates_hz'][name]['/web_viewer'], '{:.1f}'))
+    return lines
 
 
 NOT_REMEASURED = (
@@ -320,10 +381,9 @@ NOT_REMEASURED = (
     '',
     '| benchmark | what it measures | command |',
     '|---|---|---|',
-    '| end to end | capture -> first joint command latency (median, p99) of the `make demo` graph, one and two '
-    'operators; per module time per output, rate, input age and CPU (the paper\'s Table II form) '
-    '| `.venv/bin/python test/bench/bench_e2e.py --duration 60 --setups one_operator one_operator_full '
-    'two_operators` |',
+    '| end to end, other setups | the table above for the full model, two operators, bimanual, composition '
+    '(`--setups one_operator_full two_operators bimanual one_operator_composed`) '
+    '| `.venv/bin/python test/bench/bench_e2e.py --duration 60 --setups one_operator_full two_operators` |',
     '| camera configurations | wrist position / rotation error, frames with a fused hand, re-acquisitions and task '
     'success for 1 RGB, 1 RGB-D and 2 fused RGB-D cameras on the scripted `relocate` motion (the paper\'s Table V) '
     '| `.venv/bin/python test/bench/bench_camera_study.py --runs 3` |',

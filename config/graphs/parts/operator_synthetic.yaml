@@ -15,6 +15,8 @@ args:
   hand_scale: 1.0
   model: full                    # MediaPipe hand model: full | lite (faster, less accurate)
   camera_nice: 0                 # niceness of the synthetic camera (it stands in for camera hardware)
+  nice: 0                        # niceness of the detector and the fusion node (docs/launcher.md)
+  cpus: []                       # the CPUs camera, detector and fusion may run on ([] = all; docs/launcher.md)
   container: ""                  # "" = camera, detector and fusion each in its own process; a name = all
                                  #   three in one container process of that name
 nodes:
@@ -23,6 +25,7 @@ nodes:
     executable: synthetic_camera
     namespace: "${arg:operator}"
     container: "${arg:container}"
+    cpus: "${arg:cpus}"
     params_files: [config/nodes/synthetic_camera.yaml]
     parameters: {cameras: [cam0], rig: "${arg:rig}", motion: "${arg:motion}", handedness: "${arg:hand}",
                  background: "${arg:background}", mode: cached, publish_depth: "${arg:depth}",
@@ -34,6 +37,8 @@ nodes:
     executable: hand_detector
     namespace: "${arg:operator}"
     container: "${arg:container}"
+    cpus: "${arg:cpus}"
+    nice: "${arg:nice}"
     params_files: [config/nodes/hand_detector.yaml]
     parameters: {camera_id: cam0, hands: "${arg:hand}", use_depth: "${arg:depth}", image_queue_depth: 1,
                  model: "${arg:model}"}
@@ -42,6 +47,8 @@ nodes:
     executable: fusion_node
     namespace: "${arg:operator}"
     container: "${arg:container}"
+    cpus: "${arg:cpus}"
+    nice: "${arg:nice}"
     params_files: [config/nodes/fusion_node.yaml]
     parameters: {cameras: [cam0]}
     enabled: "${arg:fusion}"

@@ -15,6 +15,8 @@ args:
   seed: 0
   duration: 0                     # s of demo once the pipeline is up (0 = until stopped); then the graph ends
   sim_nice: 0                     # niceness of the simulator (it stands in for the robot's own computer)
+  sim_cpus: []                    # the CPUs the simulator may run on ([] = all; docs/launcher.md "Scheduling")
+  viewer_nice: 0                  # niceness of the web viewer's process (it adds its own `nice` parameter, 10)
 nodes:
   - name: sim
     package: anyteleop_sim_bridge
@@ -22,9 +24,11 @@ nodes:
     params_files: [config/nodes/sim_bridge.yaml]
     parameters: {scene: "${arg:scene}", seed: "${arg:seed}", robots: "${arg:robots}"}
     nice: "${arg:sim_nice}"
+    cpus: "${arg:sim_cpus}"
   - name: web_viewer
     package: anyteleop_web
     executable: web_viewer
+    nice: "${arg:viewer_nice}"
     params_files: [config/nodes/web_viewer.yaml]
     parameters: {scene_file: "config/scenes/${arg:scene}.yaml", operators: "${arg:operators}",
                  port: "${arg:port}", host: "${arg:viewer_host}", robots: "${arg:robots}",
