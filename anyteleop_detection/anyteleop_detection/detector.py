@@ -79,8 +79,12 @@ class DetectorConfig:
     hands: str = 'right'                   # 'right' | 'left' | 'both' | 'any'
     max_num_hands: int = 0                 # 0: 1 for one hand, 2 for 'both'
     min_detection_confidence: float = 0.5
-    min_tracking_confidence: float = 0.5
+    #: MediaPipe's landmark presence below which the tracking graph drops the hand (its default is 0.5: on
+    #: rendered hands it dropped hands this detector's own checks keep: tracker, shape score, depth inliers)
+    min_tracking_confidence: float = 0.2
     static_image_mode: bool = False
+    #: a frame where MediaPipe's tracking lost a hand goes through palm detection too (mediapipe_hands)
+    redetect_on_loss: bool = True
     image_mirrored: bool = False
     # RGB-D
     depth_window_radius: int = 2
@@ -180,7 +184,7 @@ class HandDetector:
         self.mediapipe = None if landmarks_from_elsewhere else mediapipe or MediaPipeHands(
             model=c.model, max_num_hands=c.num_hands, min_detection_confidence=c.min_detection_confidence,
             min_tracking_confidence=c.min_tracking_confidence, static_image_mode=c.static_image_mode,
-            image_mirrored=c.image_mirrored)
+            image_mirrored=c.image_mirrored, redetect_on_loss=c.redetect_on_loss)
         self.rgbd = RgbdWristPose(lookup=DepthLookup(radius=c.depth_window_radius, min_depth=c.depth_min_m,
                                                      max_depth=c.depth_max_m, tolerance=c.depth_tolerance_m),
                                   outlier_m=c.depth_outlier_m, min_inliers=c.depth_min_inliers,

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 from anyteleop_msgs.msg import HandDetection
@@ -33,6 +34,8 @@ from anyteleop_detection.capture_params import (SOURCE_PARAMETERS, capture_setup
 from anyteleop_detection.depth import depth_to_metres
 from anyteleop_detection.detector import DetectorConfig, HandDetector, HandResult
 from anyteleop_detection.frame_sync import ColorDepthSync, GapCounter
+from anyteleop_detection.hand_calibration import (HandCalibrationSaver, load_hand_calibration, save_hand_calibration,
+                                                  with_hand_calibration)
 from anyteleop_detection.messages import to_msg
 from anyteleop_detection.preview import draw_preview, encode_jpeg
 from anyteleop_detection.ros_convert import (MAX_IMAGE_PIXELS, FrameRejected, camera_info_to_intrinsics, check_sizes,
@@ -49,7 +52,10 @@ PARAMETERS = ParameterTable('hand_detector', [
     Param('max_num_hands', 0, '0 = 1 (2 for `both`); more makes MediaPipe run palm detection every frame',
           minimum=0),
     Param('min_detection_confidence', 0.5, 'MediaPipe\'s', minimum=0.0, maximum=1.0),
-    Param('min_tracking_confidence', 0.5, 'MediaPipe\'s', minimum=0.0, maximum=1.0),
+    Param('min_tracking_confidence', 0.2, 'MediaPipe\'s: landmark presence below which tracking drops the hand',
+          minimum=0.0, maximum=1.0),
+    Param('redetect_on_loss', True, 'a frame where MediaPipe\'s tracking lost a hand also goes through palm '
+          'detection'),
     Param('image_mirrored', False, 'the stream is selfie-mirrored (see *Handedness*)'),
     Param('use_depth', False, 'RGB-D: subscribe `<camera_id>/aligned_depth_to_color/image_raw`'),
     Param('depth_wait_s', 0.05, 'how long a colour frame waits for its depth frame', minimum=0.0),
@@ -64,6 +70,11 @@ PARAMETERS = ParameterTable('hand_detector', [
     Param('palm_template', [0.0], 'the operator\'s palm shape: 18 numbers, wrist, thumb CMC and the four MCPs '
           '(x, y, z in the wrist frame, m) for the palm fit of the rotation; [0.0] = not known'),
     Param('estimate_hand_size', True, 'estimate what is not known (palm length, palm shape) from the RGB-D frames'),
+    Param('hand_calibration_file', '', 'the operator\'s hand calibration (YAML, next to the fusion\'s '
+          '`calibration_file`; "" = none): read at start for what `palm_length_m` / `palm_template` leave unset, '
+          'and written when this detector\'s RGB-D estimate is new (docs/detection.md)'),
+    Param('load_hand_calibration', True, 'read `hand_calibration_file` at start if it exists'),
+    Param('save_hand_calibration', True, 'write `hand_calibration_file` when the RGB-D estimate is new'),
     Param('filter_pose', True, 'One Euro filter with velocity lead on wrist pose and keypoints (docs/detection.md)'),
     Param('max_image_speed', 40.0, 'tracking: faster image motion (palm lengths / s) is an implausible jump '
           '(re-acquired)', positive=True),
@@ -106,12 +117,22 @@ class HandDetectorNode(AnyteleopNode):
             model=str(p['model']), hands=str(p['hands']), max_num_hands=int(p['max_num_hands']),
             min_detection_confidence=float(p['min_detection_confidence']),
             min_tracking_confidence=float(p['min_tracking_confidence']), image_mirrored=bool(p['image_mirrored']),
+            redetect_on_loss=bool(p['redetect_on_loss']),
             depth_window_radius=int(p['depth_window_radius']), depth_min_m=float(p['depth_min_m']),
             depth_max_m=float(p['depth_max_m']), depth_tolerance_m=float(p['depth_tolerance_m']),
             depth_outlier_m=float(p['depth_outlier_m']), pnp_refine=bool(p['pnp_refine']), tracker=tracker,
             palm_length_m=float(p['palm_length_m']),
             palm_template=() if list(p['palm_template']) == [0.0] else tuple(float(v) for v in p['palm_template']),
             estimate_hand_size=bool(p['estimate_hand_size']), filter_pose=bool(p['filter_pose']))
+        self.hand_file = Path(p['hand_calibration_file']).expanduser() if p['hand_calibration_file'] else None
+        self.hand_saver = HandCalibrationSaver() if self.hand_file is not None and p['save_hand_calibration'] else None
+        if self.hand_file is not None and p['load_hand_calibration'] and self.hand_file.exists():
+            hand = load_hand_calibration(self.hand_file)
+            self.config = with_hand_calibration(self.config, hand)
+            if self.hand_saver is not None:
+                self.hand_saver.saved(hand)
+            self.get_logger().info(f'hand calibration from {self.hand_file}: palm length '
+                                   f'{self.config.palm_length_m * 1e3:.1f} mm')
         self.detector = HandDetector(self.config)
         self.diag = DiagnosticsReporter(self, 'detection')
         self.diag.set('model', self.config.model)
@@ -329,12 +350,30 @@ class HandDetectorNode(AnyteleopNode):
         d.set('frames_skipped', self.gaps.skipped)
         palm = self.detector.palm_length_m
         d.set('palm_length_mm', round(palm * 1e3, 1) if np.isfinite(palm) else 'unknown')
+        self._save_hand_calibration()
         if getattr(self, 'sync', None) is not None:
             for k, v in self.sync.counts.items():
                 d.set(f'depth.{k}', v)
         if self.capture_loop is not None:
             d.set('capture_frames', self.captured)
             d.set('capture_dropped', self.dropped)
+
+    def _save_hand_calibration(self) -> None:
+        if self.hand_saver is None:
+            return
+        with self._lock:
+            cal = self.hand_saver.due(self.detector, self.get_namespace().strip('/'))
+        if cal is None:
+            return
+        try:
+            save_hand_calibration(self.hand_file, cal)
+        except OSError as e:
+            self.get_logger().error(f'cannot write the hand calibration {self.hand_file}: {e}')
+            self.hand_saver = None
+            return
+        self.hand_saver.saved(cal)
+        self.get_logger().info(f'hand calibration written to {self.hand_file}: palm length '
+                               f'{cal.palm_length_m * 1e3:.1f} mm')
 
     def on_shutdown(self) -> None:
         if self.capture_loop is not None:

@@ -61,11 +61,22 @@ def anatomical_handedness(mediapipe_label: str, image_mirrored: bool) -> str:
 
 
 class MediaPipeHands:
-    """A MediaPipe Hands graph (tracking mode unless ``static_image_mode``)."""
+    """A MediaPipe Hands graph (tracking mode unless ``static_image_mode``).
+
+    ``redetect_on_loss`` (tracking mode): when the tracking graph returns fewer
+    hands than it did on the previous frame, the same frame also goes through a
+    second graph in static-image mode (palm detection + landmarks on the whole
+    image), whose answer is used when it finds more hands. The tracking graph
+    drops a hand whose landmark presence falls below ``min_tracking_confidence``
+    on the region predicted from the previous frame, and only detects it again on
+    the next frame: on rendered hands seen from above the palm it lost and found
+    the hand every other frame. The extra inference runs only on such frames.
+    """
 
     def __init__(self, model: str | int = 'full', max_num_hands: int = 1,
                  min_detection_confidence: float = 0.5, min_tracking_confidence: float = 0.5,
-                 static_image_mode: bool = False, image_mirrored: bool = False) -> None:
+                 static_image_mode: bool = False, image_mirrored: bool = False,
+                 redetect_on_loss: bool = False) -> None:
         if not 1 <= int(max_num_hands) <= 4:
             raise ValueError(f'max_num_hands must be 1..4, got {max_num_hands}')
         for name, v in (('min_detection_confidence', min_detection_confidence),
@@ -84,6 +95,14 @@ class MediaPipeHands:
                                      model_complexity=self.model_complexity,
                                      min_detection_confidence=float(min_detection_confidence),
                                      min_tracking_confidence=float(min_tracking_confidence))
+        self._redetect = None
+        if redetect_on_loss and not static_image_mode:
+            self._redetect = mp_hands.Hands(static_image_mode=True, max_num_hands=self.max_num_hands,
+                                            model_complexity=self.model_complexity,
+                                            min_detection_confidence=float(min_detection_confidence))
+        self._previous_count = 0
+        #: frames that went through the static-image graph, and those where it found more hands
+        self.redetections = {'attempts': 0, 'recovered': 0}
 
     def process(self, rgb: np.ndarray) -> list[RawHand]:
         """Detect hands in one RGB frame ((H, W, 3) uint8). Frames must come in time order."""
@@ -93,6 +112,14 @@ class MediaPipeHands:
             rgb = np.ascontiguousarray(rgb)
         h, w = rgb.shape[:2]
         res = self._graph.process(rgb)
+        count = len(res.multi_hand_landmarks or ())
+        if self._redetect is not None and count < self._previous_count:
+            self.redetections['attempts'] += 1
+            again = self._redetect.process(rgb)
+            if len(again.multi_hand_landmarks or ()) > count:
+                self.redetections['recovered'] += 1
+                res, count = again, len(again.multi_hand_landmarks)
+        self._previous_count = count
         if not res.multi_hand_landmarks:
             return []
         hands = []
@@ -117,6 +144,9 @@ class MediaPipeHands:
         if self._graph is not None:
             self._graph.close()
             self._graph = None
+        if self._redetect is not None:
+            self._redetect.close()
+            self._redetect = None
 
     def __enter__(self) -> 'MediaPipeHands':
         return self

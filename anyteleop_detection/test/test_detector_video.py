@@ -122,3 +122,24 @@ def test_mirrored_keypoints_refer_to_the_unmirrored_image():
         assert same < 0.02 and wrong > 2 * same
     det_a.close()
     det_b.close()
+
+
+def test_redetect_on_loss_finds_a_hand_the_tracking_graph_dropped():
+    """The hand jumps half the image width between two frames (the first video frame, then the same frame
+    rolled by W/2): the tracking graph looks where the hand was and reports nothing for that frame; with
+    ``redetect_on_loss`` the frame also goes through palm detection and the hand is found where it is now."""
+    from anyteleop_detection.mediapipe_hands import MediaPipeHands
+    first = next(_frames())
+    w = first.shape[1]
+    jumped = np.ascontiguousarray(np.roll(first, w // 2, axis=1))
+    found = {}
+    for redetect in (False, True):
+        with MediaPipeHands(min_tracking_confidence=0.2, redetect_on_loss=redetect) as mp:
+            before, after = mp.process(first), mp.process(jumped)
+            found[redetect] = (before, after, dict(mp.redetections))
+    before, after, counts = found[False]
+    assert len(before) == 1 and after == [] and counts == {'attempts': 0, 'recovered': 0}   # tracking drops it
+    before, after, counts = found[True]
+    assert len(before) == 1 and len(after) == 1 and counts == {'attempts': 1, 'recovered': 1}
+    u_moved = (before[0].image_points[0, 0] + w // 2) % w
+    assert abs(after[0].image_points[0, 0] - u_moved) < 20                 # the hand where it moved to

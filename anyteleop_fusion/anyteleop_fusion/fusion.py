@@ -18,13 +18,16 @@ frame):
    to the fused pose. Each fusion frame adds exactly one increment, from one
    camera: the selected one when it saw the hand in the previous frame too,
    else another camera that did (so a switch neither jumps nor counts motion
-   twice), else none (the pose holds). The finger keypoints (wrist frame,
-   camera independent) are the selected camera's.
+   twice), else none (the pose holds); then the slow pulls of :mod:`.motion`
+   towards the confidence-weighted mean absolute pose of the cameras whose
+   absolute pose is trusted and that see the hand this frame (whichever camera
+   is selected). The finger keypoints (wrist frame, camera independent) are
+   the selected camera's.
 
 States: no usable camera -> ``LOST`` (pose and keypoints hold); the first
 usable frame after that -> ``REACQUIRED``, the fused pose re-anchored to the
-selected camera's absolute pose (consumers re-anchor too, so the robot does
-not jump). A camera whose own detector says ``REACQUIRED`` gives no increment
+trusted cameras' mean absolute pose, else to the selected camera's (consumers
+re-anchor too, so the robot does not jump). A camera whose own detector says ``REACQUIRED`` gives no increment
 for that frame.
 
 With one camera the fusion is a pass-through: the output is the input
@@ -38,6 +41,7 @@ from typing import Iterable, Mapping
 
 import numpy as np
 
+from anyteleop_core.transforms import project_to_so3, rotation_angle_deg
 from anyteleop_fusion.calibration import CalibrationResult, SelfCalibration
 from anyteleop_fusion.confidence import detection_confidence
 from anyteleop_fusion.motion import MotionAccumulator
@@ -59,8 +63,10 @@ class FusionConfig:
     switch_hold_frames: int = 5
     switch_immediate_margin: float = 0.4
     min_confidence: float = 0.0
-    orientation_gain: float = 0.05
-    position_gain: float = 0.05
+    orientation_gain: float = 0.15
+    position_gain: float = 0.15
+    pull_gate_deg: float = 15.0
+    pull_gate_m: float = 0.04
 
 
 @dataclass
@@ -132,9 +138,9 @@ class Fuser:
         else:
             obs = group[sel]
             E = cal.extrinsics[sel]
-            R_abs = E.R @ obs.R
+            trusted = self._trusted_pose(group, conf, sel)
             if self._lost:
-                self.motion.anchor(R_abs, E.R @ obs.p + E.t)
+                self.motion.anchor(*(trusted or (E.R @ obs.R, E.R @ obs.p + E.t)))
                 self._lost = False
                 state = STATE_REACQUIRED
             else:
@@ -143,9 +149,9 @@ class Fuser:
                     R1, p1 = self._prev[motion_camera]
                     o2 = group[motion_camera]
                     self.motion.apply_delta(cal.extrinsics[motion_camera].R, R1, p1, o2.R, o2.p)
-                if sel == self.reference or E.method == 'keypoints':     # absolute pose trusted
-                    self.motion.pull_orientation(R_abs)
-                    self.motion.pull_position(E.R @ obs.p + E.t)
+                if trusted is not None:
+                    self.motion.pull_orientation(trusted[0])
+                    self.motion.pull_position(trusted[1])
                 state = STATE_TRACKING
             self._keypoints = obs.keypoints_wrist
             self._handedness = obs.handedness
@@ -160,6 +166,32 @@ class Fuser:
                          calibration_state=cal.state, calibration_progress=cal.progress,
                          calibration_residual_deg=cal.residual_deg, motion_camera=motion_camera,
                          confidences=conf)
+
+    def _trusted_pose(self, group: Mapping[str, Observation], conf: Mapping[str, float],
+                      sel: str) -> tuple[np.ndarray, np.ndarray] | None:
+        """The confidence-weighted mean absolute pose (operator frame) of this frame's cameras whose absolute
+        pose is trusted (the reference camera and the cameras calibrated from depth-measured keypoints): the
+        selected camera when trusted, and every other one whose absolute pose agrees with the selected camera's
+        (orientation within ``pull_gate_deg``, and position within ``pull_gate_m`` when the selected camera is
+        trusted: a camera with a bad detection does not pull); None: no such camera."""
+        ext = self.calibration.extrinsics
+        cfg = self.config
+
+        def trusted(c: str) -> bool:
+            return c == self.reference or ext[c].method == 'keypoints'
+
+        absolute = {c: (ext[c].R @ group[c].R, ext[c].R @ group[c].p + ext[c].t) for c in conf}
+        R_sel, p_sel = absolute[sel]
+        cams = [c for c in conf if trusted(c) and (
+            c == sel or (rotation_angle_deg(absolute[c][0], R_sel) <= cfg.pull_gate_deg
+                         and (not trusted(sel) or np.linalg.norm(absolute[c][1] - p_sel) <= cfg.pull_gate_m)))]
+        if not cams:
+            return None
+        w = np.array([max(conf[c], 1e-6) for c in cams])
+        w = w / w.sum()
+        R = sum(wi * absolute[c][0] for wi, c in zip(w, cams))
+        p = sum(wi * absolute[c][1] for wi, c in zip(w, cams))
+        return project_to_so3(R), p
 
     def _motion_source(self, group: Mapping[str, Observation], sel: str, conf: Mapping[str, float]) -> str:
         """The one camera whose increment this frame moves the fused pose ('' none)."""

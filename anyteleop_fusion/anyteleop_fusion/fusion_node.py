@@ -86,11 +86,15 @@ PARAMETERS = ParameterTable('fusion_node', [
     Param('switch_hold_frames', 5, 'frames the margin must hold before switching', minimum=0),
     Param('switch_immediate_margin', 0.4, 'confidence margin that switches at once', minimum=0.0),
     Param('min_confidence', 0.0, 'cameras below this confidence are not selected', minimum=0.0, maximum=1.0),
-    Param('orientation_gain', 0.05, 'per-frame pull of the fused orientation towards the selected camera\'s '
-          'absolute one when trusted (reference or keypoint-calibrated; 0 = pure relative motion)',
+    Param('orientation_gain', 0.15, 'per-frame pull of the fused orientation towards the mean absolute one of '
+          'the trusted cameras that see the hand (reference, keypoint-calibrated; 0 = pure relative motion)',
           minimum=0.0, maximum=1.0),
-    Param('position_gain', 0.05, 'per-frame pull of the fused position towards the selected camera\'s absolute '
-          'one when trusted (0 = pure relative motion)', minimum=0.0, maximum=1.0),
+    Param('position_gain', 0.15, 'per-frame pull of the fused position towards the mean absolute one of the '
+          'trusted cameras that see the hand (0 = pure relative motion)', minimum=0.0, maximum=1.0),
+    Param('pull_gate_deg', 15.0, 'a trusted camera pulls only while its absolute orientation is within this of the '
+          'selected camera\'s', positive=True),
+    Param('pull_gate_m', 0.04, '... and, when the selected camera is trusted, its absolute position within this',
+          positive=True),
 ])
 _CONFIG_FIELDS = set(FusionConfig.__dataclass_fields__)
 

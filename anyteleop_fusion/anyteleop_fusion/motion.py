@@ -12,18 +12,20 @@ calibrated rotation),
 and the fused pose becomes ``R <- dR R``, ``p <- p + dp``. Within one camera
 the increments telescope (the fused pose follows that camera exactly, noise
 does not accumulate); at a camera switch the pose is continuous by
-construction. While a camera whose absolute pose is trusted is selected
-(the reference camera, whose frame defines the operator frame, or a camera
+construction. While cameras whose absolute pose is trusted see the hand
+(the reference camera, whose frame defines the operator frame, and cameras
 calibrated from depth-measured keypoints, whose rotation and translation are
-both measured), two slow pulls remove the drift that switches left: the
-orientation towards its absolute orientation (a fraction
-``orientation_gain`` of the difference per frame) and the position towards
-its absolute position (``position_gain``). Not towards an RGB-only camera
-calibrated from wrist orientations: its translation is off by centimetres
-and its rotation may carry the view-dependent wrist-orientation error.
+both measured), two slow pulls remove the drift of the increments: the
+orientation towards their confidence-weighted mean absolute orientation (a
+fraction ``orientation_gain`` of the difference per frame) and the position
+towards their mean absolute position (``position_gain``); the mean of several
+cameras also averages their independent errors. Not towards an RGB-only
+camera calibrated from wrist orientations: its translation is off by
+centimetres and its rotation may carry the view-dependent wrist-orientation
+error.
 
 A per-frame pull of g moves at most g times the offset per frame: with the
-default 0.05 a 2 cm offset moves 1 mm per frame, never a jump.
+fusion's default 0.15 a 2 cm offset moves 3 mm per frame, never a jump.
 """
 from __future__ import annotations
 

@@ -184,3 +184,41 @@ def test_single_camera_output_equals_input(human_keypoints):
             assert f.pose_source == o.pose_source
         else:
             assert f.camera == ''
+
+
+# ----------------------------------------------------------------------------- pull towards trusted cameras
+
+def _still_hand(camera, offset, R=None, stamp=0):
+    from anyteleop_fusion.observation import POSE_SOURCE_RGBD, Observation
+    return Observation(camera=camera, stamp_ns=stamp, state=STATE_TRACKING, keypoints_wrist=np.zeros((21, 3)),
+                       R=np.eye(3) if R is None else R, p=np.array([0.0, 0.0, 0.5]) + offset,
+                       pose_source=POSE_SOURCE_RGBD, detection_score=0.9)
+
+
+@pytest.mark.parametrize('method, expected_x', [('keypoints', 0.0), ('wrist_orientation', 0.01)])
+def test_fused_position_is_pulled_to_the_mean_of_the_trusted_cameras(method, expected_x):
+    """A still hand, cam0 (reference) sees it 1 cm to +x, cam1 (same frame) 1 cm to -x. cam1 calibrated from
+    depth keypoints is trusted: the fused position settles at their mean; calibrated from wrist orientations
+    it is not: the fused position stays at the reference camera's."""
+    cal = CalibrationResult(reference='cam0', extrinsics={'cam1': CameraExtrinsic(R=np.eye(3), t=np.zeros(3),
+                                                                                 method=method)})
+    fuser = Fuser(['cam0', 'cam1'], calibration=cal)
+    for i in range(80):
+        out = fuser.step({'cam0': _still_hand('cam0', [0.01, 0, 0], stamp=i),
+                          'cam1': _still_hand('cam1', [-0.01, 0, 0], stamp=i)})
+    assert out.camera == 'cam0'
+    assert abs(out.p[0] - expected_x) < 5e-4, out.p
+
+
+def test_a_trusted_camera_that_disagrees_with_the_selected_one_does_not_pull():
+    """As above with cam1 trusted, but cam1's orientation is 30 deg off (a bad detection, beyond
+    pull_gate_deg 15): the fused pose stays at the selected reference camera's."""
+    from anyteleop_core.transforms import so3_exp
+    cal = CalibrationResult(reference='cam0', extrinsics={'cam1': CameraExtrinsic(R=np.eye(3), t=np.zeros(3),
+                                                                                 method='keypoints')})
+    fuser = Fuser(['cam0', 'cam1'], calibration=cal)
+    tilted = so3_exp(np.radians(30.0) * np.array([1.0, 0.0, 0.0]))
+    for i in range(80):
+        out = fuser.step({'cam0': _still_hand('cam0', [0.01, 0, 0], stamp=i),
+                          'cam1': _still_hand('cam1', [-0.01, 0, 0], R=tilted, stamp=i)})
+    assert abs(out.p[0] - 0.01) < 5e-4 and rotation_angle_deg(out.R, np.eye(3)) < 0.1

@@ -7,6 +7,7 @@ args:
   serial0: ""
   serial1: ""
   calibration_file: calibration/operator0.yaml
+  hand_calibration_file: calibration/operator0_hand.yaml   # the operator's palm length and shape (detectors)
   robot: ur5_allegro
   scene: relocate
   bag: "bags/demo_{stamp}"
@@ -20,9 +21,11 @@ nodes:
      params_files: [config/nodes/camera_driver.yaml],
      parameters: {camera_id: cam1, source: realsense, serial: "${arg:serial1}"}}
   - {name: cam0_detector, package: anyteleop_detection, executable: hand_detector, namespace: /operator0,
-     params_files: [config/nodes/hand_detector.yaml], parameters: {camera_id: cam0, use_depth: true}}
+     params_files: [config/nodes/hand_detector.yaml],
+     parameters: {camera_id: cam0, use_depth: true, hand_calibration_file: "${arg:hand_calibration_file}"}}
   - {name: cam1_detector, package: anyteleop_detection, executable: hand_detector, namespace: /operator0,
-     params_files: [config/nodes/hand_detector.yaml], parameters: {camera_id: cam1, use_depth: true}}
+     params_files: [config/nodes/hand_detector.yaml],
+     parameters: {camera_id: cam1, use_depth: true, hand_calibration_file: "${arg:hand_calibration_file}"}}
   - {name: fusion, package: anyteleop_fusion, executable: fusion_node, namespace: /operator0,
      params_files: [config/nodes/fusion_node.yaml],
      parameters: {cameras: [cam0, cam1], calibration_file: "${arg:calibration_file}"}}

@@ -23,5 +23,7 @@
     switch_hold_frames: 5
     switch_immediate_margin: 0.4
     min_confidence: 0.0
-    orientation_gain: 0.05
-    position_gain: 0.05
+    orientation_gain: 0.15
+    position_gain: 0.15
+    pull_gate_deg: 15.0
+    pull_gate_m: 0.04

@@ -8,7 +8,8 @@
     hands: right                  # right | left | both | any
     max_num_hands: 0              # 0 = 1 (2 for both)
     min_detection_confidence: 0.5
-    min_tracking_confidence: 0.5
+    min_tracking_confidence: 0.2
+    redetect_on_loss: true        # a frame where tracking lost a hand also goes through palm detection
     image_mirrored: false         # true for a selfie-mirrored stream
     use_depth: false              # subscribe <camera>/aligned_depth_to_color/image_raw
     depth_wait_s: 0.05
@@ -21,6 +22,9 @@
     palm_length_m: 0.0            # the operator's palm length (m); 0 = not known (estimated with depth)
     palm_template: [0.0]          # the operator's palm shape (18 numbers); [0.0] = not known
     estimate_hand_size: true
+    hand_calibration_file: ""     # e.g. calibration/operator0_hand.yaml, next to the fusion's calibration_file
+    load_hand_calibration: true
+    save_hand_calibration: true
     filter_pose: true             # One Euro + velocity lead on wrist pose and keypoints
     max_image_speed: 40.0         # palm lengths per second; faster = implausible jump -> re-acquired
     max_speed_mps: 5.0            # RGB-D wrist speed; faster = implausible jump -> re-acquired

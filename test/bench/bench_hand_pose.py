@@ -29,8 +29,18 @@ the still hand (RGB-D, filtered; ``_raw``: unfiltered); ``lag_frames``: the
 time shift that best aligns the filtered wrist position with the truth minus
 that of the unfiltered one (in motion, RGB-D). ``palm_length_mm``: estimated
 vs true. ``detector_reacquisitions_per_min``: one camera's detector in the
-continuous 30 fps runs. Not measured here (multi-camera):
-``calibration_error_deg``, ``fused_vs_best_single_mm``, ``reacquisitions_per_min``.
+continuous 30 fps runs.
+
+Multi-camera (``multi_camera``, ``RIGS``): each set's rig of three cameras
+(cam0 = the single-camera runs' camera, the others turned about the vertical
+through the hand), rendered on the ``RIG_CALIBRATION_SEGMENTS`` of
+``teleop_demo`` (15 fps) and on the motion segments (30 fps), one detector
+per camera, then the project's ``Fuser`` (``measure_multi``):
+``calibration_error_deg`` {``rgbd``, ``rgb``} -> {``2_cameras``,
+``3_cameras``} (worst camera's rotation error of the self-calibration),
+``fused_vs_best_single_mm`` (fused median wrist position error minus the best
+camera's alone; <= 0: fused no worse) and ``reacquisitions_per_min`` of the
+fused output (RGB-only with the operator's hand size and palm shape known).
 """
 from __future__ import annotations
 
@@ -58,6 +68,10 @@ from anyteleop_detection.synthetic.camera import Intrinsics, VirtualCamera, look
 from anyteleop_detection.synthetic.evaluate import detector_intrinsics  # noqa: E402
 from anyteleop_detection.synthetic.motion import motion as load_motion  # noqa: E402
 from anyteleop_detection.synthetic.scene import SyntheticOperator  # noqa: E402
+from anyteleop_detection.messages import to_msg  # noqa: E402
+from anyteleop_fusion.fusion import Fuser  # noqa: E402
+from anyteleop_fusion.observation import observation_from_msg  # noqa: E402
+from std_msgs.msg import Header  # noqa: E402
 
 DISTANCES = (0.3, 0.45, 0.6, 0.8)
 SETS = {
@@ -71,7 +85,16 @@ SETS = {
                      direction=(-0.35, -1.0, 0.45), time_offset=0.17),
 }
 MOTION_SEGMENTS = ('reach', 'wrist_rotation', 'lift')
+#: the multi-camera rig of each set: cameras turned about the vertical through the hand's mean position from the
+#: set's camera direction (deg; cam0 is the single-camera runs' camera), at this distance (m); the cameras
+#: calibrate on other segments of teleop_demo (at 15 fps) than the fusion is measured on (MOTION_SEGMENTS, 30 fps)
+RIGS = {'tuned': dict(angles=(0.0, 55.0, -55.0), distance=0.5),
+        'held_out': dict(angles=(0.0, 40.0, -70.0), distance=0.55)}
+RIG_CALIBRATION_SEGMENTS = ('pointing', 'place', 'release')
 MP_MODEL = 'full'
+#: MediaPipe as the detector runs it (DetectorConfig's defaults)
+MEDIAPIPE_OPTIONS = {k: getattr(DetectorConfig(), k) for k in
+                     ('min_detection_confidence', 'min_tracking_confidence', 'redetect_on_loss')}
 
 
 def cache_root() -> Path:
@@ -80,15 +103,20 @@ def cache_root() -> Path:
     return root
 
 
-def make_operator(spec: dict, motion: str, distance: float) -> SyntheticOperator:
-    """The operator with one camera ``distance`` from the hand's mean position along the set's direction."""
+def make_operator(spec: dict, motion: str, distance: float, angles=(0.0,)) -> SyntheticOperator:
+    """The operator with cameras ``distance`` from the hand's mean position in ``motion``: cam0 along the set's
+    direction, cam<k> that direction turned by ``angles[k]`` deg about the vertical."""
     probe = SyntheticOperator(motion, spec['handedness'], spec['hand_scale'])
     world = probe.keypoint_stream(fps=5)['keypoints_world'][:, H.MIDDLE_MCP]
     centre = world.mean(axis=0)
     d = np.asarray(spec['direction'], dtype=float)
     d /= np.linalg.norm(d)
-    cam = VirtualCamera('cam0', spec['intrinsics'], look_at(centre + distance * d, centre))
-    op = SyntheticOperator(motion, spec['handedness'], spec['hand_scale'], rig={'cam0': cam},
+    rig = {}
+    for k, a in enumerate(angles):
+        c, s = math.cos(math.radians(a)), math.sin(math.radians(a))
+        dk = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ d
+        rig[f'cam{k}'] = VirtualCamera(f'cam{k}', spec['intrinsics'], look_at(centre + distance * dk, centre))
+    op = SyntheticOperator(motion, spec['handedness'], spec['hand_scale'], rig=rig,
                            background=spec['background'], background_seed=spec['seed'], skin=spec['skin'])
     if spec['lights']:
         op.renderer.lights.update({k: (np.asarray(v, dtype=float) if isinstance(v, list) else v)
@@ -103,8 +131,41 @@ def run_times(op: SyntheticOperator, kind: str, spec: dict, fps: float) -> np.nd
         return np.arange(0.0, min(op.duration, 1.5), 1.0 / 30.0)
     if kind == 'calib':
         return np.arange(0.0, op.duration, 1.0 / 30.0)
-    seg = [s for s in op.motion.segments if s.label in MOTION_SEGMENTS]
-    return np.concatenate([np.arange(s.start, s.start + s.duration, 1.0 / 30.0) for s in seg])
+    labels, rate = (RIG_CALIBRATION_SEGMENTS, 15.0) if kind == 'rig_calib' else (MOTION_SEGMENTS, 30.0)
+    seg = [s for s in op.motion.segments if s.label in labels]
+    return np.concatenate([np.arange(s.start, s.start + s.duration, 1.0 / rate) for s in seg])
+
+
+def collect_rig(set_name: str, kind: str, progress: bool = True) -> dict[str, dict]:
+    """``collect`` for the set's multi-camera rig (``kind`` 'rig_calib' or 'moving'): {camera: arrays}."""
+    spec, rig = SETS[set_name], RIGS[set_name]
+    desc = json.dumps({'set': {k: (v.__dict__ if isinstance(v, Intrinsics) else v) for k, v in spec.items()},
+                       'rig': rig, 'kind': kind, 'code': synth_cache._code_hash(), 'model': MP_MODEL,
+                       'mediapipe': MEDIAPIPE_OPTIONS, 'v': 3}, sort_keys=True, default=str)
+    path = cache_root() / f'{set_name}_rig_{kind}_{hashlib.sha256(desc.encode()).hexdigest()[:12]}.npz'
+    if path.exists():
+        with np.load(path) as z:
+            return _split_cameras({k: z[k] for k in z.files})
+    op = make_operator(spec, 'teleop_demo', rig['distance'], rig['angles'])
+    times = run_times(op, kind, spec, 30.0)
+    t0 = time.perf_counter()
+    flat = {}
+    for cam in op.cameras:
+        flat.update({f'{cam}:{k}': v for k, v in _run_mediapipe(op, times, cam, spec).items()})
+    op.close()
+    if progress:
+        print(f'  rendered {set_name}/rig {kind}: {len(times)} frames x {len(rig["angles"])} cameras in '
+              f'{time.perf_counter() - t0:.0f} s', file=sys.stderr)
+    np.savez_compressed(path, **flat)
+    return _split_cameras(flat)
+
+
+def _split_cameras(flat: dict) -> dict[str, dict]:
+    out: dict[str, dict] = {}
+    for k, v in flat.items():
+        cam, key = k.split(':', 1)
+        out.setdefault(cam, {})[key] = v
+    return dict(sorted(out.items()))
 
 
 def collect(set_name: str, kind: str, distance: float, fps: float, progress: bool = True) -> dict:
@@ -113,26 +174,39 @@ def collect(set_name: str, kind: str, distance: float, fps: float, progress: boo
     motion = {'still': 'static_open', 'calib': 'calibration'}.get(kind, 'teleop_demo')
     desc = json.dumps({'set': {k: (v.__dict__ if isinstance(v, Intrinsics) else v) for k, v in spec.items()},
                        'kind': kind, 'd': distance, 'fps': fps, 'code': synth_cache._code_hash(),
-                       'model': MP_MODEL, 'v': 2}, sort_keys=True, default=str)
+                       'model': MP_MODEL, 'mediapipe': MEDIAPIPE_OPTIONS, 'v': 3}, sort_keys=True, default=str)
     path = cache_root() / f'{set_name}_{kind}_{distance:.2f}_{hashlib.sha256(desc.encode()).hexdigest()[:12]}.npz'
     if path.exists():
         with np.load(path) as z:
             return {k: z[k] for k in z.files}
     op = make_operator(spec, motion, distance)
     times = run_times(op, kind, spec, fps)
+    t0 = time.perf_counter()
+    try:
+        out = _run_mediapipe(op, times, 'cam0', spec)
+    finally:
+        op.close()
+    if progress:
+        print(f'  rendered {set_name}/{kind}/{distance} m: {len(out["t"])} frames in {time.perf_counter() - t0:.0f} s',
+              file=sys.stderr)
+    np.savez_compressed(path, **out)
+    return out
+
+
+def _run_mediapipe(op: SyntheticOperator, times: np.ndarray, camera: str, spec: dict) -> dict:
+    """One camera's renders at ``times``, MediaPipe once per frame (tracking mode), with the truth."""
     times = times[times < op.duration]
-    mp = MediaPipeHands(model=MP_MODEL, max_num_hands=1)
+    mp = MediaPipeHands(model=MP_MODEL, max_num_hands=1, **MEDIAPIPE_OPTIONS)
     n = len(times)
     out = {'t': times, 'found': np.zeros(n, bool), 'image_points': np.zeros((n, 21, 2)),
            'image_depth': np.zeros((n, 21)), 'world_points': np.zeros((n, 21, 3)), 'score': np.zeros(n),
            'left': np.zeros(n, bool), 'T_camera_wrist': np.zeros((n, 4, 4)), 'keypoints_wrist': np.zeros((n, 21, 3)),
            'keypoints_camera': np.zeros((n, 21, 3)), 'stress': np.zeros(n, bool),
            'depth_mm': np.zeros((n, spec['intrinsics'].height, spec['intrinsics'].width), np.uint16)}
-    t0 = time.perf_counter()
     try:
         for i, t in enumerate(times):
             truth = op.ground_truth(float(t))
-            v = op.view(truth, 'cam0', render=True)
+            v = op.view(truth, camera, render=True)
             raw = mp.process(v.rgb)
             out['T_camera_wrist'][i], out['keypoints_wrist'][i] = v.T_camera_wrist, truth.keypoints_wrist
             out['keypoints_camera'][i], out['stress'][i] = v.keypoints_camera, truth.stress
@@ -145,11 +219,7 @@ def collect(set_name: str, kind: str, distance: float, fps: float, progress: boo
                 out['left'][i] = r.handedness == 'left'
     finally:
         mp.close()
-        op.close()
-    if progress:
-        print(f'  rendered {set_name}/{kind}/{distance} m: {n} frames in {time.perf_counter() - t0:.0f} s',
-              file=sys.stderr)
-    np.savez_compressed(path, **out)
+    out['T_world_camera'] = op.cameras[camera].T_world_camera
     return out
 
 
@@ -166,7 +236,7 @@ def replay(data: dict, spec: dict, use_depth: bool, palm_length_m: float = 0.0, 
     size = (spec['intrinsics'].width, spec['intrinsics'].height)
     n = len(data['t'])
     res = {'T': np.full((n, 4, 4), np.nan), 'rgbd': np.zeros(n, bool), 'kw': np.full((n, 21, 3), np.nan),
-           'points_camera': [None] * n, 'reacquired': np.zeros(n, bool)}
+           'points_camera': [None] * n, 'reacquired': np.zeros(n, bool), 'results': [None] * n}
     for i in range(n):
         raw = []
         if data['found'][i]:
@@ -178,6 +248,7 @@ def replay(data: dict, spec: dict, use_depth: bool, palm_length_m: float = 0.0, 
             depth = np.where(dm > 0, dm.astype(np.float32) / 1000.0, np.nan).astype(np.float32)
         r = det.assemble(raw, float(data['t'][i]), size, intr, depth)[0]
         res['reacquired'][i] = r.state == STATE_REACQUIRED
+        res['results'][i] = r
         if r.detected and r.wrist_pose is not None:
             res['T'][i] = r.wrist_pose
             res['rgbd'][i] = r.pose_source == POSE_SOURCE_RGBD
@@ -303,6 +374,86 @@ def measure_set(name: str, fps: float, distances=DISTANCES) -> dict:
     pm, _ = errors(filt_move, moving)
     pr, _ = errors(raw_move, moving)
     out['moving_position_mm'] = {'raw': dist(pr), 'filtered': dist(pm)}
+    out['_known'] = known
+    return out
+
+
+def observations(res: dict, data: dict, camera: str) -> list:
+    """The detector's results as the fusion receives them (``HandDetection`` -> ``Observation``)."""
+    out = []
+    for r, t in zip(res['results'], data['t']):
+        stamp = 10**12 + int(round(float(t) * 1e9))
+        h = Header()
+        h.stamp.sec, h.stamp.nanosec = divmod(stamp, 1_000_000_000)
+        out.append(observation_from_msg(to_msg(r, h, camera), camera, stamp))
+    return out
+
+
+def measure_multi(name: str, known: dict) -> dict:
+    """The set's rig: self-calibration (``calibration_error_deg``: worst camera's rotation error, deg) on the
+    calibration segments, then fusion vs each camera alone on the motion segments (wrist position error
+    against the truth in cam0's optical frame = the operator frame; each segment fused from a fresh start with
+    the calibration loaded); ``reacquisitions_per_min`` of the fused output, RGB-D and RGB-only (with the
+    operator's hand size and palm shape known), 2 cameras (cam0, cam1) and 3."""
+    spec = SETS[name]
+    calib, moving = collect_rig(name, 'rig_calib'), collect_rig(name, 'moving')
+    names = list(calib)
+    R_w0 = calib['cam0']['T_world_camera'][:3, :3]
+    starts = np.flatnonzero(np.diff(moving['cam0']['t'], prepend=-1.0) > 0.05)
+    bounds = list(zip(starts, list(starts[1:]) + [len(moving['cam0']['t'])]))
+    minutes = len(moving['cam0']['t']) / 30.0 / 60.0
+    out: dict = {'calibration_error_deg': {}, 'fused_vs_best_single_mm': {}, 'reacquisitions_per_min': {},
+                 'detail': {}}
+    for mode in ('rgbd', 'rgb'):
+        kw = dict(use_depth=mode == 'rgbd', **known)
+        single, obs_cal, obs_mov = {}, {}, {}
+        for c in names:
+            obs_cal[c] = observations(replay(calib[c], spec, **kw), calib[c], c)
+            res = replay(moving[c], spec, **kw)
+            obs_mov[c] = observations(res, moving[c], c)
+            pos, rot = errors(res, moving[c])
+            continuous = np.diff(moving[c]['t'], prepend=-1.0) < 0.05
+            single[c] = {'position_mm': dist(pos), 'rotation_deg': dist(rot),
+                         'reacquisitions_per_min': round(int(np.sum(res['reacquired'] & continuous)) / minutes, 2)}
+        for n in (2, 3):
+            cams = names[:n]
+            fuser = Fuser(cams)
+            for i in range(len(calib['cam0']['t'])):
+                fuser.step({c: obs_cal[c][i] for c in cams})
+                if fuser.calibration.done:
+                    break
+            cal = fuser.calibration
+            err = {c: round(rotation_angle_deg(cal.extrinsics[c].R, R_w0.T @ calib[c]['T_world_camera'][:3, :3]), 2)
+                   if c in cal.extrinsics else None for c in cams[1:]}
+            key = f'{n}_cameras'
+            detail = {'calibration_error_deg': err, 'calibration_frames': fuser.frames,
+                      'method': {c: cal.extrinsics[c].method for c in cams[1:] if c in cal.extrinsics},
+                      'single': {c: single[c] for c in cams}}
+            out['calibration_error_deg'].setdefault(mode, {})[key] = (
+                max(err.values()) if all(v is not None for v in err.values()) else None)
+            if not cal.done:
+                out['detail'].setdefault(mode, {})[key] = detail
+                continue
+            pos, rot, reacq, lost = [], [], 0, 0
+            truth = moving['cam0']['T_camera_wrist']
+            for a, b in bounds:
+                f = Fuser(cams, calibration=cal.result())
+                for i in range(a, b):
+                    o = f.step({c: obs_mov[c][i] for c in cams})
+                    if o.state == 0:
+                        lost += 1
+                        continue
+                    reacq += int(o.state == STATE_REACQUIRED and i > a)
+                    pos.append(np.linalg.norm(o.p - truth[i, :3, 3]) * 1e3)
+                    rot.append(rotation_angle_deg(o.R, truth[i, :3, :3]))
+            fused = dist(pos)
+            best = min(cams, key=lambda c: single[c]['position_mm']['median'] or np.inf)
+            detail.update(fused={'position_mm': fused, 'rotation_deg': dist(rot), 'lost_frames': lost},
+                          best_single=best)
+            out['fused_vs_best_single_mm'].setdefault(mode, {})[key] = round(
+                fused['median'] - single[best]['position_mm']['median'], 2)
+            out['reacquisitions_per_min'].setdefault(mode, {})[key] = round(reacq / minutes, 2)
+            out['detail'].setdefault(mode, {})[key] = detail
     return out
 
 
@@ -335,10 +486,13 @@ def main(argv=None) -> int:
               'fps': fps, 'mediapipe_model': MP_MODEL, 'sets': {k: {kk: (vv.__dict__ if isinstance(vv, Intrinsics)
                                                                          else vv) for kk, vv in SETS[k].items()}
                                                                   for k in a.sets},
-              'not_measured': ['calibration_error_deg', 'fused_vs_best_single_mm', 'reacquisitions_per_min']}
+              'rigs': {k: RIGS[k] for k in a.sets}}
     for name in a.sets:
         result[name] = measure_set(name, fps)
         print_table(name, result[name])
+        result[name]['multi_camera'] = multi = measure_multi(name, result[name].pop('_known'))
+        for key in ('calibration_error_deg', 'fused_vs_best_single_mm', 'reacquisitions_per_min'):
+            print(f'{key}: {multi[key]}')
     result['wall_s'] = round(time.perf_counter() - t0, 1)
     benchlib.write_json(a.json, result)
     return 0

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
+import math
 import os
 import platform
 import shlex
@@ -99,6 +100,19 @@ ROWS: tuple[Row, ...] = (
     Row('hand pose: re-acquisitions of one camera\'s detector, continuous 30 fps runs, held-out / tuned',
         'bench_hand_pose.json', ('held_out/detector_reacquisitions_per_min', 'tuned/detector_reacquisitions_per_min'),
         '{:.1f} / {:.1f} per min', (('<=', 2.0), ('<=', 2.0))),
+    *(Row(f'hand pose: fused minus best single camera, wrist position, {mode}, 2 / 3 cameras, {s.replace("_", "-")} '
+          'rig (median)', 'bench_hand_pose.json',
+          tuple(f'{s}/multi_camera/fused_vs_best_single_mm/{mode}/{n}_cameras' for n in (2, 3)),
+          '{:+.1f} / {:+.1f} mm', (('<=', 0.0), ('<=', 0.0)))
+      for s in ('held_out', 'tuned') for mode in ('rgbd', 'rgb')),
+    *(Row(f'hand pose: self-calibration rotation error, {mode}, 2 / 3 cameras, held-out / tuned rig (worst camera)',
+          'bench_hand_pose.json', tuple(f'{s}/multi_camera/calibration_error_deg/{mode}/{n}_cameras'
+                                        for s in ('held_out', 'tuned') for n in (2, 3)),
+          '{:.1f} / {:.1f} deg; {:.1f} / {:.1f} deg', (('<', 3.0),) * 4) for mode in ('rgb', 'rgbd')),
+    Row('hand pose: re-acquisitions of the fused output, 3 cameras, RGB-D / RGB, held-out / tuned rig',
+        'bench_hand_pose.json', tuple(f'{s}/multi_camera/reacquisitions_per_min/{mode}/3_cameras'
+                                      for s in ('held_out', 'tuned') for mode in ('rgbd', 'rgb')),
+        '{:.1f} / {:.1f}; {:.1f} / {:.1f} per min', (('<=', 2.0),) * 4),
     Row('retargeting: Allegro right, vector, solve per frame (median / p99)', 'bench_retargeting.json',
         _ms('vector/ours/time_ms'), '{:.2f} / {:.2f} ms', (('<=', 1.0), ('<=', 3.0))),
     Row('retargeting: Allegro right, vector, thread CPU time per frame (median / p99)', 'bench_retargeting.json',
@@ -263,8 +277,12 @@ def load(json_dir: Path, name: str) -> dict:
 
 
 def judge(value, target: tuple[str, float]) -> bool:
+    """``value`` against ``target``; None (not measured, e.g. a calibration that did not finish) is not met."""
     op, threshold = target
-    return {'<=': value <= threshold, '>=': value >= threshold, '==': value == threshold}[op]
+    if value is None:
+        return False
+    return {'<=': value <= threshold, '<': value < threshold, '>=': value >= threshold,
+            '==': value == threshold}[op]
 
 
 def conditions(recorded: dict) -> str:
@@ -316,7 +334,8 @@ def render(json_dir: Path = JSON_DIR, rows: tuple[Row, ...] = ROWS) -> str:
         source = f'`{r.file}`: ' + (f'`{common.rstrip("/")}/` {keys}' if common else keys)
         rec = d['recorded']
         command = rec['command']
-        lines.append(f'| {cell(r.what)} | {cell(r.fmt.format(*values))} | {target} | {met} | `{cell(command)}` '
+        shown = r.fmt.format(*(math.nan if v is None else v for v in values))
+        lines.append(f'| {cell(r.what)} | {cell(shown)} | {target} | {met} | `{cell(command)}` '
                      f'| {cell(source)} | {cell(conditions(rec))} |')
     if 'bench_e2e.json' in data:
         lines += ['', *e2e_table(data['bench_e2e.json'])]
