@@ -17,7 +17,11 @@
 * another node that exits cleanly (code 0) is reported; the graph keeps running
   unless the node is marked ``shutdown_on_exit``;
 * node processes die with the launcher even when it is SIGKILLed
-  (``PR_SET_PDEATHSIG``, see :mod:`anyteleop_core.process`).
+  (``PR_SET_PDEATHSIG``, see :mod:`anyteleop_core.process`);
+* a node's ``nice`` and ``cpus`` are set in its process before it execs; what
+  the kernel refuses (a negative niceness without CAP_SYS_NICE, a CPU the
+  machine lacks) is reported as a ``WARNING`` naming the node, which runs
+  without it (docs/launcher.md "Scheduling").
 """
 from __future__ import annotations
 
