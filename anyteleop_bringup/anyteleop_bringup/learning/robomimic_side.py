@@ -4,12 +4,16 @@
     .venv-learn/bin/python robomimic_side.py serve CHECKPOINT.pth
 
 ``train``: robomimic's behaviour cloning (algorithm ``bc``: an MLP from the low-dimensional observation
-keys to the action, tanh-bounded in [-1, 1]) configured through robomimic's own ``config_factory`` and
-trained by its own training loop (``robomimic.scripts.train.train``; no rollouts: the environment is
-this project's pybullet scene, evaluated by ``anyteleop evaluate``). The observations come normalised
-(robomimic 0.3.0's ``hdf5_normalize_obs`` fails in its training loop: ``normalize_obs`` asserts the
-statistics' shape (1, D) equals the batch's (B, D)). The last epoch's
-checkpoint is copied to ``OUT_DIR/model.pth``; the last line printed is a JSON summary.
+keys to the action, tanh-bounded in [-1, 1]): the config from robomimic's ``config_factory``, the
+shapes and environment metadata read from the file by robomimic's ``FileUtils``, the model from
+``algo_factory``, every epoch robomimic's ``TrainUtils.run_epoch`` (its gradient steps and losses) and
+the checkpoint written by ``TrainUtils.save_model`` to ``OUT_DIR/model.pth``; no rollouts (the
+environment is this project's pybullet scene, evaluated by ``anyteleop evaluate``). The batches come
+from robomimic's own ``SequenceDataset`` (``TrainUtils.load_data_for_training``) in a torch DataLoader
+(``--loader robomimic``, the default) or from the file held as tensors (``--loader tensor``: the same
+samples, 1.7x faster per step). The observations come standardised (robomimic 0.3.0's ``hdf5_normalize_obs`` fails in
+its training loop: ``normalize_obs`` asserts the statistics' shape (1, D) equals the batch's (B, D)).
+The last line printed is a JSON summary.
 
 ``serve``: loads the checkpoint with robomimic's loader (``FileUtils.policy_from_checkpoint``) and
 answers one JSON line per JSON line on stdin: ``{"reset": true}`` -> ``{"ok": true}`` (the policy's
@@ -21,7 +25,6 @@ This file imports nothing of the project (the learning venv does not have it).
 import argparse
 import json
 import os
-import shutil
 import sys
 import time
 
@@ -76,30 +79,71 @@ def bc_config(data: str, out_dir: str, seed: int, epochs: int, steps: int, obs_k
     return config
 
 
+class TensorBatches:
+    """Random batches of the whole HDF5 file held as tensors, in the form robomimic's SequenceDataset gives
+    (``obs/<key>`` and ``actions`` of shape (B, 1, D): sequence length 1) to ``TrainUtils.run_epoch``."""
+
+    def __init__(self, path: str, obs_keys, batch: int, seed: int) -> None:
+        import h5py
+        import numpy as np
+        with h5py.File(path, 'r') as f:
+            demos = list(f['data'])
+            self.obs = {k: torch.as_tensor(np.concatenate([f['data'][d]['obs'][k][()] for d in demos]),
+                                           dtype=torch.float32) for k in obs_keys}
+            self.actions = torch.as_tensor(np.concatenate([f['data'][d]['actions'][()] for d in demos]),
+                                           dtype=torch.float32)
+        self.batch = batch
+        self.gen = torch.Generator().manual_seed(seed)
+
+    def __iter__(self):
+        while True:
+            i = torch.randint(len(self.actions), (self.batch,), generator=self.gen)
+            yield {'obs': {k: v[i, None] for k, v in self.obs.items()}, 'actions': self.actions[i, None]}
+
+
 def train(a) -> int:
     torchvision_without_ops()
+    import numpy as np
     import robomimic
-    from robomimic.scripts.train import train as robomimic_train
+    import robomimic.utils.file_utils as FileUtils
+    import robomimic.utils.obs_utils as ObsUtils
     import robomimic.utils.torch_utils as TorchUtils
-    config = bc_config(os.path.abspath(a.data), os.path.abspath(a.out), a.seed, a.epochs, a.steps, a.obs, a.batch,
-                       a.hidden, a.lr)
-    t0 = time.time()
+    import robomimic.utils.train_utils as TrainUtils
+    from robomimic.algo import algo_factory
+    from torch.utils.data import DataLoader
     stdout = sys.stdout
     sys.stdout = sys.stderr                         # robomimic's progress and config dumps
-    try:
-        robomimic_train(config, device=TorchUtils.get_torch_device(try_to_use_cuda=False))
-    finally:
-        sys.stdout = stdout
+    data = os.path.abspath(a.data)
+    config = bc_config(data, os.path.abspath(a.out), a.seed, a.epochs, a.steps, a.obs, a.batch, a.hidden, a.lr)
+    np.random.seed(a.seed)
+    torch.manual_seed(a.seed)
+    torch.set_num_threads(1)
+    ObsUtils.initialize_obs_utils_with_config(config)
+    env_meta = FileUtils.get_env_metadata_from_dataset(dataset_path=data)
+    shape_meta = FileUtils.get_shape_metadata_from_dataset(dataset_path=data, all_obs_keys=config.all_obs_keys)
+    device = TorchUtils.get_torch_device(try_to_use_cuda=False)
+    model = algo_factory(algo_name=config.algo_name, config=config, obs_key_shapes=shape_meta['all_shapes'],
+                         ac_dim=shape_meta['ac_dim'], device=device)
+    if a.loader == 'robomimic':
+        trainset, _ = TrainUtils.load_data_for_training(config, obs_keys=shape_meta['all_obs_keys'])
+        loader = DataLoader(trainset, batch_size=a.batch, shuffle=True, num_workers=0, drop_last=True)
+    else:
+        loader = TensorBatches(data, shape_meta['all_obs_keys'], a.batch, a.seed)
+    t0 = time.time()
+    losses = []
+    for epoch in range(1, a.epochs + 1):
+        log = TrainUtils.run_epoch(model=model, data_loader=loader, epoch=epoch, num_steps=a.steps)
+        model.on_epoch_end(epoch)
+        losses.append(log['Loss'])
     train_s = time.time() - t0
-    ckpts = [os.path.join(d, f) for d, _, fs in os.walk(a.out) for f in fs if f == f'model_epoch_{a.epochs}.pth']
-    if not ckpts:
-        print(json.dumps({'error': f'no checkpoint model_epoch_{a.epochs}.pth under {a.out}'}))
-        return 1
-    latest = max(ckpts, key=os.path.getmtime)
-    shutil.copy(latest, os.path.join(a.out, 'model.pth'))
-    print(json.dumps({'checkpoint': os.path.join(a.out, 'model.pth'), 'train_s': train_s, 'seed': a.seed,
-                      'epochs': a.epochs, 'steps_per_epoch': a.steps, 'robomimic': robomimic.__version__,
-                      'torch': torch.__version__, 'algo': 'bc', 'obs': list(a.obs)}))
+    os.makedirs(a.out, exist_ok=True)
+    ckpt = os.path.join(a.out, 'model.pth')
+    TrainUtils.save_model(model=model, config=config, env_meta=env_meta, shape_meta=shape_meta, ckpt_path=ckpt)
+    sys.stdout = stdout
+    print(json.dumps({'checkpoint': ckpt, 'train_s': train_s, 'seed': a.seed, 'epochs': a.epochs,
+                      'steps_per_epoch': a.steps, 'batch': a.batch, 'loader': a.loader, 'loss_first': losses[0],
+                      'loss_last': losses[-1], 'robomimic': robomimic.__version__, 'torch': torch.__version__,
+                      'algo': config.algo_name, 'obs': list(a.obs)}))
     return 0
 
 
@@ -140,6 +184,8 @@ def main(argv=None) -> int:
     t.add_argument('--hidden', type=int, nargs='+', default=[256, 256])
     t.add_argument('--lr', type=float, default=1e-4)
     t.add_argument('--obs', nargs='+', default=list(LOW_DIM_KEYS))
+    t.add_argument('--loader', choices=('robomimic', 'tensor'), default='robomimic',
+                   help="batches from the file's tensors, or robomimic's SequenceDataset in a torch DataLoader")
     s = sub.add_parser('serve')
     s.add_argument('checkpoint')
     a = ap.parse_args(argv)
