@@ -24,6 +24,7 @@ x-anyteleop: &anyteleop
   image: anyteleop:latest
   init: true
   shm_size: 512m                 # Fast DDS carries the images through shared memory
+  cap_add: [SYS_NICE]            # the demo graph's nice -5 for the teleop path (docs/launcher.md Scheduling)
   stop_grace_period: 30s
   environment:
     ROS_DOMAIN_ID: ${ROS_DOMAIN_ID:-0}
