@@ -5,6 +5,8 @@ column vectors. Homogeneous transforms are 4x4.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -42,21 +44,25 @@ def skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0, -z, y], [z, 0, -x], [-y, x, 0]], dtype=float)
 
 
+def _clip_cos(c: float) -> float:
+    """``c`` clipped to [-1, 1]; NaN stays NaN (as with np.clip)."""
+    return 1.0 if c > 1.0 else -1.0 if c < -1.0 else c
+
+
 def so3_exp(w: np.ndarray) -> np.ndarray:
     """Rotation vector (axis * angle) -> rotation matrix (Rodrigues)."""
     w = np.asarray(w, dtype=float)
-    theta = np.linalg.norm(w)
+    theta = math.sqrt(float(w @ w))          # scalar math: these run several times per fused frame
     if theta < 1e-12:
         return np.eye(3) + skew(w)
     K = skew(w / theta)
-    return np.eye(3) + np.sin(theta) * K + (1 - np.cos(theta)) * K @ K
+    return np.eye(3) + np.sin(theta) * K + (1 - np.cos(theta)) * (K @ K)
 
 
 def so3_log(R: np.ndarray) -> np.ndarray:
     """Rotation matrix -> rotation vector (axis * angle), angle in [0, pi]."""
     R = np.asarray(R, dtype=float)
-    cos = np.clip((np.trace(R) - 1) / 2, -1.0, 1.0)
-    theta = np.arccos(cos)
+    theta = math.acos(_clip_cos((float(R[0, 0] + R[1, 1] + R[2, 2]) - 1) / 2))
     if theta < 1e-7:
         return np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / 2
     if np.pi - theta < 1e-4:
@@ -67,13 +73,12 @@ def so3_log(R: np.ndarray) -> np.ndarray:
         axis = A[:, i] / np.sqrt(max(A[i, i], 1e-12))
         return axis / np.linalg.norm(axis) * theta
     v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    return v * theta / (2 * np.sin(theta))
+    return v * (theta / (2 * math.sin(theta)))
 
 
 def rotation_angle_deg(Ra: np.ndarray, Rb: np.ndarray) -> float:
     """Geodesic angle between two rotations, degrees."""
-    cos = np.clip((np.trace(np.asarray(Ra).T @ np.asarray(Rb)) - 1) / 2, -1.0, 1.0)
-    return float(np.degrees(np.arccos(cos)))
+    return math.degrees(math.acos(_clip_cos((float(np.sum(np.asarray(Ra) * np.asarray(Rb))) - 1) / 2)))
 
 
 def project_to_so3(M: np.ndarray) -> np.ndarray:

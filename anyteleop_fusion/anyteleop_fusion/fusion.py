@@ -66,7 +66,7 @@ class FusionConfig:
     orientation_gain: float = 0.15
     position_gain: float = 0.15
     pull_gate_deg: float = 15.0
-    pull_gate_m: float = 0.04
+    pull_gate_m: float = 0.01
 
 
 @dataclass
@@ -138,17 +138,20 @@ class Fuser:
         else:
             obs = group[sel]
             E = cal.extrinsics[sel]
-            trusted = self._trusted_pose(group, conf, sel)
             if self._lost:
+                trusted = self._trusted_pose(group, conf, sel, anchoring=True)
                 self.motion.anchor(*(trusted or (E.R @ obs.R, E.R @ obs.p + E.t)))
                 self._lost = False
                 state = STATE_REACQUIRED
             else:
                 motion_camera = self._motion_source(group, sel, conf)
+                step = None
                 if motion_camera:
                     R1, p1 = self._prev[motion_camera]
                     o2 = group[motion_camera]
                     self.motion.apply_delta(cal.extrinsics[motion_camera].R, R1, p1, o2.R, o2.p)
+                    step = cal.extrinsics[motion_camera].R @ (o2.p - p1)
+                trusted = self._trusted_pose(group, conf, sel, step=step)
                 if trusted is not None:
                     self.motion.pull_orientation(trusted[0])
                     self.motion.pull_position(trusted[1])
@@ -167,26 +170,34 @@ class Fuser:
                          calibration_residual_deg=cal.residual_deg, motion_camera=motion_camera,
                          confidences=conf)
 
-    def _trusted_pose(self, group: Mapping[str, Observation], conf: Mapping[str, float],
-                      sel: str) -> tuple[np.ndarray, np.ndarray] | None:
+    def _trusted_pose(self, group: Mapping[str, Observation], conf: Mapping[str, float], sel: str,
+                      step: np.ndarray | None = None, anchoring: bool = False) -> tuple[np.ndarray, np.ndarray] | None:
         """The confidence-weighted mean absolute pose (operator frame) of this frame's cameras whose absolute
         pose is trusted (the reference camera and the cameras calibrated from depth-measured keypoints): the
-        selected camera when trusted, and every other one whose absolute pose agrees with the selected camera's
-        (orientation within ``pull_gate_deg``, and position within ``pull_gate_m`` when the selected camera is
-        trusted: a camera with a bad detection does not pull); None: no such camera."""
+        selected camera when trusted, and every other one whose absolute orientation is within ``pull_gate_deg``
+        of the selected camera's and (unless ``anchoring``) that tracked the hand since the previous frame with
+        a position step within ``pull_gate_m`` of this frame's increment ``step`` (a camera with a bad or jumpy
+        detection does not pull); None: no such camera."""
         ext = self.calibration.extrinsics
         cfg = self.config
-
-        def trusted(c: str) -> bool:
-            return c == self.reference or ext[c].method == 'keypoints'
-
-        absolute = {c: (ext[c].R @ group[c].R, ext[c].R @ group[c].p + ext[c].t) for c in conf}
-        R_sel, p_sel = absolute[sel]
-        cams = [c for c in conf if trusted(c) and (
-            c == sel or (rotation_angle_deg(absolute[c][0], R_sel) <= cfg.pull_gate_deg
-                         and (not trusted(sel) or np.linalg.norm(absolute[c][1] - p_sel) <= cfg.pull_gate_m)))]
-        if not cams:
+        candidates = [c for c in conf if c == self.reference or ext[c].method == 'keypoints']
+        if not candidates:
             return None
+        absolute = {c: (ext[c].R @ group[c].R, ext[c].R @ group[c].p + ext[c].t) for c in candidates}
+        R_sel = ext[sel].R @ group[sel].R
+
+        def consistent(c: str) -> bool:
+            if rotation_angle_deg(absolute[c][0], R_sel) > cfg.pull_gate_deg:
+                return False
+            if anchoring:
+                return True
+            if step is None or c not in self._prev or group[c].state != STATE_TRACKING:
+                return False
+            return bool(np.linalg.norm(ext[c].R @ (group[c].p - self._prev[c][1]) - step) <= cfg.pull_gate_m)
+
+        cams = [c for c in candidates if c == sel or consistent(c)]
+        if len(cams) <= 1:
+            return absolute[cams[0]] if cams else None
         w = np.array([max(conf[c], 1e-6) for c in cams])
         w = w / w.sum()
         R = sum(wi * absolute[c][0] for wi, c in zip(w, cams))

@@ -91,10 +91,10 @@ PARAMETERS = ParameterTable('fusion_node', [
           minimum=0.0, maximum=1.0),
     Param('position_gain', 0.15, 'per-frame pull of the fused position towards the mean absolute one of the '
           'trusted cameras that see the hand (0 = pure relative motion)', minimum=0.0, maximum=1.0),
-    Param('pull_gate_deg', 15.0, 'a trusted camera pulls only while its absolute orientation is within this of the '
-          'selected camera\'s', positive=True),
-    Param('pull_gate_m', 0.04, '... and, when the selected camera is trusted, its absolute position within this',
-          positive=True),
+    Param('pull_gate_deg', 15.0, 'a trusted camera other than the selected one pulls only while its absolute '
+          'orientation is within this of the selected camera\'s', positive=True),
+    Param('pull_gate_m', 0.01, '... and its position step since the previous frame is within this of the fused '
+          'increment (m)', positive=True),
 ])
 _CONFIG_FIELDS = set(FusionConfig.__dataclass_fields__)
 

@@ -210,15 +210,18 @@ def test_fused_position_is_pulled_to_the_mean_of_the_trusted_cameras(method, exp
     assert abs(out.p[0] - expected_x) < 5e-4, out.p
 
 
-def test_a_trusted_camera_that_disagrees_with_the_selected_one_does_not_pull():
-    """As above with cam1 trusted, but cam1's orientation is 30 deg off (a bad detection, beyond
-    pull_gate_deg 15): the fused pose stays at the selected reference camera's."""
+@pytest.mark.parametrize('bad', ['tilted', 'jumpy'])
+def test_a_trusted_camera_that_disagrees_with_the_selected_one_does_not_pull(bad):
+    """As above with cam1 trusted, but cam1's detection is bad: its orientation 30 deg off (beyond
+    pull_gate_deg 15), or its position jumping 3 cm between frames (beyond pull_gate_m 0.01 of the fused
+    increment): the fused pose stays at the selected reference camera's."""
     from anyteleop_core.transforms import so3_exp
     cal = CalibrationResult(reference='cam0', extrinsics={'cam1': CameraExtrinsic(R=np.eye(3), t=np.zeros(3),
                                                                                  method='keypoints')})
     fuser = Fuser(['cam0', 'cam1'], calibration=cal)
     tilted = so3_exp(np.radians(30.0) * np.array([1.0, 0.0, 0.0]))
     for i in range(80):
+        offset = [-0.01, 0.03 * (i % 2), 0] if bad == 'jumpy' else [-0.01, 0, 0]
         out = fuser.step({'cam0': _still_hand('cam0', [0.01, 0, 0], stamp=i),
-                          'cam1': _still_hand('cam1', [-0.01, 0, 0], R=tilted, stamp=i)})
-    assert abs(out.p[0] - 0.01) < 5e-4 and rotation_angle_deg(out.R, np.eye(3)) < 0.1
+                          'cam1': _still_hand('cam1', offset, R=tilted if bad == 'tilted' else None, stamp=i)})
+    assert abs(out.p[0] - 0.01) < 5e-4 and abs(out.p[1]) < 5e-4 and rotation_angle_deg(out.R, np.eye(3)) < 0.1

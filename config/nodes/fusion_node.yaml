@@ -26,4 +26,4 @@
     orientation_gain: 0.15
     position_gain: 0.15
     pull_gate_deg: 15.0
-    pull_gate_m: 0.04
+    pull_gate_m: 0.01
