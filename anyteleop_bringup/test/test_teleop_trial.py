@@ -11,9 +11,10 @@ pytestmark = pytest.mark.slow
 
 
 def test_the_operator_relocates_the_can_through_the_whole_chain():
-    """Seed 0 (a tuned seed, solved in 12.4 s of simulated time): the rendered operator hand is seen, the plan
-    goes through its phases on the measured robot hand, and the sim's own task test holds for 0.5 s."""
-    trial = Trial(TrialConfig(seed=0, timeout_s=16.0))
+    """Seed 2 (a tuned seed, solved in 12.2-13.3 s of simulated time in the benchmark): the rendered operator
+    hand is seen, the plan goes through its phases on the measured robot hand, and the sim's own task test
+    holds for 0.5 s."""
+    trial = Trial(TrialConfig(seed=2, timeout_s=16.0))
     trial.trace = []
     try:
         r = trial.run()

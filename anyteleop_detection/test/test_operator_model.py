@@ -87,7 +87,7 @@ def test_relocate_plan_solves_the_kinematic_task_with_each_phase_posture():
         assert name in phases
     posture = {c.goal.phase: c.goal.posture for c in log if c.goal is not None}
     assert posture['above'] == posture['reach'] == 'open'
-    assert posture['thumb_in'] == 'pregrasp' and posture['close'] == 'power_grasp' == posture['carry']
+    assert posture['thumb_in'] == 'thumb_in' and posture['close'] == 'power_grasp' == posture['carry']
     # at the end of each phase the fingers have (nearly) reached the phase's posture
     last = {}
     for c in log:
@@ -167,10 +167,40 @@ def test_the_hand_stays_in_its_reach_box_and_holds_still_while_closing():
     # unconstrained, the same operator leaves that box (the box is what held it)
     free = np.array([c.T_op_wrist[:3, 3] for c in run(seconds=8.0)[2]])
     assert np.any(free < np.array(lim.reach_min) - 0.01) or np.any(free > np.array(lim.reach_max) + 0.01)
-    # closing the fingers on the can: the intended wrist does not move (only the tremor shows)
-    _, _, log = run()
+    # closing the fingers on the can, holding its place: the intended wrist does not move (only the tremor shows)
+    _, _, log = run(limits=HumanLimits(hold_place_while_closing=True))
     closing = np.array([c.T_op_wrist[:3, 3] for c in log if c.goal is not None and c.goal.steady])
     assert len(closing) > 10 and np.ptp(closing, axis=0).max() < 0.006
+
+
+@pytest.mark.parametrize('hold, corrected', [(False, True), (True, False)])
+def test_a_hand_estimate_that_slides_while_closing_is_corrected(hold, corrected):
+    """The hand estimate slides 3 cm along the fingers as the hand closes (as MediaPipe's does from some
+    views): the operator keeps the robot hand at the grasp (within the deadband); holding its wrist's place
+    (``hold_place_while_closing``) it lets the robot hand slide off."""
+    from anyteleop_detection.synthetic.task_plans import Tolerance
+
+    class Sliding(KinematicWorld):
+        def step(self, cmd, phase):
+            if phase in ('close', 'settle', 'lift'):
+                cmd = type(cmd)(cmd.t, cmd.T_op_wrist.copy(), cmd.angles, cmd.goal)
+                cmd.T_op_wrist[:3, 3] += cmd.T_op_wrist[:3, :3] @ [0.0, 0.0, 0.03]
+            super().step(cmd, phase)
+
+    world = Sliding()
+    plan = RelocatePlan('can', 0.03, tol=Tolerance(posture_s=2.5))     # 2.5 s to close the fingers
+    op = OperatorModel(plan, WristMapper(WristMappingConfig()), T_OP0, HumanLimits(hold_place_while_closing=hold),
+                       seed=0)
+    t, err = 0.0, []
+    while t < 25.0:
+        cmd = op.step(t, world.observe(t), DT)
+        phase = cmd.goal.phase if cmd.goal else ''
+        world.step(cmd, phase)
+        if phase == 'close':
+            err.append(float(np.linalg.norm(world.hand[:3, 3] - cmd.goal.pose[:3, 3])))
+        t += DT
+    assert max(err) > 0.015                                   # the slide showed on the robot hand
+    assert (err[-1] < op.limits.deadband_m + 0.002) == corrected
 
 
 def test_an_untracked_hand_returns_to_the_centre_of_the_view():
@@ -227,8 +257,8 @@ def test_the_grasp_point_is_raised_by_height():
 
 
 def test_careful_near_the_object():
-    """Reaching in and closing the fingers (also with a robot hand that stops 5 mm above the grasp, as at a
-    table margin) the operator moves its hand at most ``careful_speed_m_s``."""
+    """Reaching in, closing the fingers, lifting and carrying the can (also with a robot hand that stops 5 mm
+    above the grasp, as at a table margin) the operator moves its hand at most ``careful_speed_m_s``."""
     class Floor(KinematicWorld):
         def step(self, cmd, phase):
             super().step(cmd, phase)
@@ -239,12 +269,12 @@ def test_careful_near_the_object():
     world = Floor()
     op = OperatorModel(RelocatePlan('can', 0.03), WristMapper(WristMappingConfig()), T_OP0, lim, seed=0)
     t, log = 0.0, []
-    while t < 12.0:
+    while t < 16.0:
         cmd = op.step(t, world.observe(t), DT)
         world.step(cmd, cmd.goal.phase if cmd.goal else '')
         log.append((cmd.goal.phase if cmd.goal else '', op.T.copy()))
         t += DT
-    careful = [T for ph, T in log if ph in ('reach', 'thumb_in', 'close', 'settle')]
+    careful = [T for ph, T in log if ph in ('reach', 'thumb_in', 'close', 'settle', 'lift', 'carry')]
     v = np.linalg.norm(np.diff([T[:3, 3] for T in careful], axis=0), axis=1) / DT
     assert len(careful) > 30 and v.max() <= lim.careful_speed_m_s + 1e-9
     assert v.max() > 0.5 * lim.careful_speed_m_s           # it did move there
@@ -295,3 +325,42 @@ def test_the_wrist_turn_is_corrected_while_the_fingers_close():
         t += DT
     assert max(err['close']) > 5.0                   # the turn showed on the robot hand
     assert err['close'][-1] < op.limits.deadband_deg + 1.0
+
+
+def test_the_pre_shape_turns_the_robot_thumb_in():
+    """The ``thumb_in`` phase's posture (fingers open, the thumb across the palm) retargets to the robot's
+    thumb_in (the Allegro's thumb rotation joint_12 near its 1.4 rad); the abducted thumb of ``pregrasp``
+    and the open hand leave it at most 0.6 rad (ground-truth keypoints of the hand model through the retargeting)."""
+    from anyteleop_core.hand import to_wrist_frame
+    from anyteleop_retargeting.pipeline import HandInput, HandPipeline, HandTargets
+
+    def thumb_rotation(posture):
+        pipe = HandPipeline.for_robot('ur5_allegro')
+        kw, _ = to_wrist_frame(hm.HandModel('right').keypoints(hm.preset(posture)), 'right')
+        for i in range(10):
+            out = pipe.process(HandInput(i * DT, 2, 'right', kw, [0.0, 0.0, 0.6], [0.0, 0.0, 0.0, 1.0]))
+        assert isinstance(out, HandTargets)
+        return float(out.q[pipe.joint_names.index('joint_12.0')])
+
+    assert thumb_rotation('thumb_in') > 1.2
+    assert thumb_rotation('pregrasp') < 0.6 and thumb_rotation('open') < 0.6
+
+
+@pytest.mark.parametrize('short_m, moves_on', [(0.012, False), (0.005, True)])
+def test_reach_ends_only_with_the_palm_at_the_grasp(short_m, moves_on):
+    """``reach`` ends within ``grasp_position_m`` (8 mm) of the grasp, not the 15 mm of the other phases:
+    a palm 12 mm short of the can stays in ``reach`` (until the phase's timeout), 5 mm short moves on."""
+    plan = RelocatePlan('can', 0.03)
+    objects = KinematicWorld().observe(0.0).objects
+    t = 0.0
+    while (plan.update(Observation(t, g_pose(plan) if plan._steps else robot_home(), objects)).phase != 'reach'
+           and t < 30.0):
+        t += DT
+    T = g_pose(plan)
+    T[:3, 3] -= short_m * plan.approach                       # stopped short of the can, along the approach
+    t_reach = t
+    phases = set()
+    while t < t_reach + 3.0:
+        phases.add(plan.update(Observation(t, T, objects)).phase)
+        t += DT
+    assert ('thumb_in' in phases) == moves_on

@@ -222,6 +222,9 @@ ROWS: tuple[Row, ...] = (
     Row('teleop success (synthetic operator in the loop, 1 RGB-D camera, lockstep): relocate, tuned / held-out '
         'seeds', 'bench_teleop_success.json', ('success_rate_tuned/relocate', 'success_rate_held_out/relocate'),
         '{:.0%} / {:.0%}', (('>=', 0.9), ('>=', 0.9))),
+    Row('teleop success: relocate, simulated time to success of the solved held-out trials (median / max)',
+        'bench_teleop_success.json', ('time_to_success_s_held_out/relocate/median',
+                                      'time_to_success_s_held_out/relocate/max'), '{:.1f} / {:.1f} s'),
     Row('teleop success: wall time of one 25 s relocate trial (median)', 'bench_teleop_success.json',
         ('trial_wall_s/relocate/median',), '{:.0f} s', (('<=', 60.0),)),
     Row('export: demo-graph bag -> LeRobot v3.0 / v2.1 / robomimic, loaded by lerobot 0.4.4 / 0.3.3 / robomimic '

@@ -280,6 +280,9 @@ PRESETS_DEG: dict[str, dict] = {
               **_thumb(35, 3, -5, 15, 16)},
     'pregrasp': {**_fingers((20, 22, 24, 26), (25, 26, 27, 28), (12, 12, 12, 12), (6, 2, -4, -10)),
                  **_thumb(5, 40, 10, 5, 5)},
+    # the fingers of 'open', the thumb of 'power_grasp' turned in across the palm: the pre-shape before a
+    # lateral power grasp (the Allegro's retargeted thumb rotation joint_12 at 1.40 rad, the robot's thumb_in)
+    'thumb_in': {**_fingers(3, 4, 2, (0, 0, 0, 0)), **_thumb(26, -21, -1, 8, 9)},
 }
 
 

@@ -17,8 +17,10 @@ Each control step (:meth:`OperatorModel.step`) the operator
    tremor (an Ornstein-Uhlenbeck wobble of ``tremor_m`` / ``tremor_deg``), and blends its fingers
    towards the phase's posture (a ``hand_model`` preset) at ``finger_speed_rad_s``. The hand stays
    inside the reach box (``reach_min`` / ``reach_max``, operator frame) when one is given. In a
-   phase the plan marks ``steady`` (closing the fingers on an object) the wrist holds its place and
-   only its turn is corrected; in a ``careful`` one (at the object) it moves at ``careful_gain`` and
+   phase the plan marks ``steady`` (closing the fingers on an object) the operator keeps the robot
+   hand at the grasp (turn and place; with ``hold_place_while_closing`` the wrist holds its place and
+   only its turn is corrected) and never waits on a stall; in a ``careful`` one (at the object,
+   holding it) it moves at ``careful_gain`` and
    at most ``careful_speed_m_s``; a robot hand error below ``deadband_m`` / ``deadband_deg`` is
    left alone; when the robot hand stalls (``stall_s`` / ``stall_m``) the operator waits instead of
    pushing on.
@@ -61,6 +63,10 @@ class HumanLimits:
     #: (blocked, or not following): the operator holds its hand instead of pushing on
     stall_s: float = 0.6
     stall_m: float = 0.005
+    #: while the fingers close on the object (``Goal.steady``) the wrist holds its place and only its turn is
+    #: corrected (True), or the robot hand's place is corrected too (False: the hand estimate also moves as the
+    #: hand closes, up to 3 cm along the fingers, and the robot hand slides off the object with it)
+    hold_place_while_closing: bool = False
     #: where the hand can go in the operator frame (the camera's view): a box, None = anywhere
     reach_min: tuple | None = None
     reach_max: tuple | None = None
@@ -156,11 +162,11 @@ class OperatorModel:
             if seen.tracked:
                 self.goal = self.plan.update(seen)
                 T_goal = self._deadband(seen, self.target(seen, self.goal))
-                if self.goal.steady:
+                if self.goal.steady and lim.hold_place_while_closing:
                     # the wrist holds its place while the fingers close; its turn is still corrected from the
                     # robot hand as seen (the hand estimate turns as the fingers close)
                     T_goal = make_transform(T_goal[:3, :3], self.T[:3, 3])
-                elif self._stalled(seen):
+                elif not self.goal.steady and self._stalled(seen):
                     T_goal = self.T
                     self.stalls += 1
                 if lim.reach_min is not None:

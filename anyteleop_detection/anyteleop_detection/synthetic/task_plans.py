@@ -8,8 +8,10 @@ measured hand is within tolerance of its pose and the posture had its time (``se
 robot's measured fingers stopped closing); the grasp geometry is the sim's scripted solvers'
 (:mod:`anyteleop_core.grasps`).
 
-Postures of the phases: ``open`` (approach, release), ``pregrasp`` (pre-shape: the robot's
-``thumb_in``), ``power_grasp`` (the robot's ``power``), ``pinch``.
+Postures of the phases: ``open`` (approach, release), ``thumb_in`` (pre-shape: the fingers open, the
+thumb turned in across the palm, which the retargeting maps to the robot's ``thumb_in``; the
+``pregrasp`` preset, thumb abducted, maps to the robot's thumb turned out, 0.03 rad of the 1.4),
+``power_grasp`` (the robot's ``power``), ``pinch``.
 """
 from __future__ import annotations
 
@@ -22,13 +24,15 @@ from anyteleop_core.grasps import LATERAL, grasp_offset, lateral_pick
 from anyteleop_core.transforms import make_transform, rotation_angle_deg
 
 #: robot-hand posture of the grasp geometry -> the operator's finger posture (hand_model preset)
-POSTURE_OF = {'open': 'open', 'thumb_in': 'pregrasp', 'power': 'power_grasp', 'pinch': 'pinch'}
+POSTURE_OF = {'open': 'open', 'thumb_in': 'thumb_in', 'power': 'power_grasp', 'pinch': 'pinch'}
 #: the phases' operator finger postures (each is a hand_model preset)
-PHASE_POSTURES = ('open', 'pregrasp', 'power_grasp', 'pinch')
+PHASE_POSTURES = ('open', 'thumb_in', 'power_grasp', 'pinch')
 #: the phases in which the operator holds its wrist still: closing the fingers on the object
 STEADY = ('thumb_in', 'close', 'settle')
-#: the phases at the object: the operator moves slowly and carefully there (``Goal.careful``)
-CAREFUL = ('reach', 'thumb_in', 'close', 'settle')
+#: the phases at the object and holding it: the operator moves slowly and carefully there (``Goal.careful``;
+#: the robot hand's power grasp of the can holds it by the palm, one or two fingers and the thumb on its rim,
+#: a grasp a fast lift or carry shakes loose)
+CAREFUL = ('reach', 'thumb_in', 'close', 'settle', 'lift', 'carry')
 #: the phases of a pick whose pose follows the object as it is seen (not once the hand is at the object:
 #: re-aiming at an object the hand pushes would chase it)
 PRE_CLOSE = ('high', 'above', 'pregrasp')
@@ -58,6 +62,9 @@ class Goal:
 @dataclass
 class Tolerance:
     position_m: float = 0.015
+    #: ``reach`` (the palm at the grasp, the fingers close from there) ends within this distance: at 15 mm the
+    #: palm stopped 11 mm short of the can and the closing fingers only touched it
+    grasp_position_m: float = 0.008
     rotation_deg: float = 12.0
     posture_s: float = 0.6            # a posture change gets this long before the phase may end
     phase_timeout_s: float = 6.0      # a phase not reached by then ends anyway
@@ -152,8 +159,9 @@ class RelocatePlan:
         t0, f0 = self._fingers[0]
         return obs.t - t0 >= self.tol.fingers_s - 1e-9 and float(np.abs(f - f0).max()) < self.tol.fingers_rad
 
-    def _reached(self, obs: Observation, T: np.ndarray) -> bool:
-        return (np.linalg.norm(obs.hand[:3, 3] - T[:3, 3]) <= self.tol.position_m
+    def _reached(self, obs: Observation, T: np.ndarray, name: str = '') -> bool:
+        tol = self.tol.grasp_position_m if name == 'reach' else self.tol.position_m
+        return (np.linalg.norm(obs.hand[:3, 3] - T[:3, 3]) <= tol
                 and rotation_angle_deg(obs.hand[:3, :3], T[:3, :3]) <= self.tol.rotation_deg)
 
     def update(self, obs: Observation) -> Goal:
@@ -171,14 +179,14 @@ class RelocatePlan:
         if name == 'carry':
             target = obs.objects['target'][:3, 3]
             T = make_transform(self.R, obs.hand[:3, 3] + (target - obs.objects[self.obj][:3, 3]))
-            return Goal(T, posture, name, done=obs.success)
+            return Goal(T, posture, name, done=obs.success, careful=True)
         if posture != self._posture:
             self._posture, self._posture_t = posture, obs.t
         settled = obs.t - self._posture_t >= self.tol.posture_s
         if name == 'settle':
             settled = self._fingers_still(obs) and settled
         timed_out = obs.t - self._t_phase >= self.tol.phase_timeout_s
-        if (settled and (name in STEADY or self._reached(obs, T))) or timed_out:
+        if (settled and (name in STEADY or self._reached(obs, T, name))) or timed_out:
             self._k += 1
             self._t_phase = obs.t
             self._fingers.clear()
