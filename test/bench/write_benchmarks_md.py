@@ -237,6 +237,16 @@ ROWS: tuple[Row, ...] = (
     Row('export: max |delivered action - last /robot0/joint_command by joint name|, lerobot 0.4.4 / robomimic',
         'bench_export.json', ('action_error_rad/lerobot', 'action_error_rad/robomimic'), '{:.1e} / {:.1e} rad',
         (('<=', 1e-5), ('<=', 1e-5))),
+    Row('imitation learning: relocate demonstrations through the teleoperation chain (synthetic operator, arm-hand '
+        'ur5_allegro), successful of collected', 'bench_imitation.json',
+        ('demos/relocate/arm_hand/count', 'demos/relocate/arm_hand/attempts'), '{} of {}', (('>=', 30), None)),
+    Row('imitation learning: robomimic BC on them, relocate arm-hand success in the sim on unseen seeds, mean / std '
+        'over 3 training seeds (paper: 70 %)', 'bench_imitation.json',
+        ('success_rate/relocate/arm_hand/mean', 'success_rate/relocate/arm_hand/std',
+         'success_rate/relocate/arm_hand/trials'), '{:.1f} / {:.1f} % ({} trials per seed)',
+        (('>=', 70.0), None, None)),
+    Row('imitation learning: robomimic BC training time per seed, 2 CPU cores (mean)', 'bench_imitation.json',
+        ('train_s/relocate/arm_hand/mean',), '{:.0f} s'),
     Row('browser operator: hand tracking in the `/operate` page, headless Chromium, software rendering, full / lite '
         'model', 'bench_browser.json', ('browser_fps/full', 'browser_fps/lite'), '{:.1f} / {:.1f} fps'),
     Row('browser operator: capture in the page -> HandDetection received over DDS, full model (median / p99)',
