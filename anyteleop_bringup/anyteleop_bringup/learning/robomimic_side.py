@@ -30,8 +30,6 @@ import time
 
 import torch
 
-LOW_DIM_KEYS = ('joint_positions', 'joint_velocities', 'object_poses')
-
 
 def torchvision_without_ops() -> None:
     """torchvision's PyPI wheels are CUDA builds: their C++ ops (``_C.so``) need libtorch_cuda, which the
@@ -177,13 +175,14 @@ def main(argv=None) -> int:
     t = sub.add_parser('train')
     t.add_argument('data')
     t.add_argument('out')
-    t.add_argument('--seed', type=int, default=1)
-    t.add_argument('--epochs', type=int, default=50)
-    t.add_argument('--steps', type=int, default=100, help='gradient steps per epoch')
-    t.add_argument('--batch', type=int, default=100)
-    t.add_argument('--hidden', type=int, nargs='+', default=[256, 256])
-    t.add_argument('--lr', type=float, default=1e-4)
-    t.add_argument('--obs', nargs='+', default=list(LOW_DIM_KEYS))
+    # every value comes from `anyteleop train` (train.py), where the defaults are
+    t.add_argument('--seed', type=int, required=True)
+    t.add_argument('--epochs', type=int, required=True)
+    t.add_argument('--steps', type=int, required=True, help='gradient steps per epoch')
+    t.add_argument('--batch', type=int, required=True)
+    t.add_argument('--hidden', type=int, nargs='+', required=True)
+    t.add_argument('--lr', type=float, required=True)
+    t.add_argument('--obs', nargs='+', required=True)
     t.add_argument('--loader', choices=('robomimic', 'tensor'), default='robomimic',
                    help="batches from the file's tensors, or robomimic's SequenceDataset in a torch DataLoader")
     s = sub.add_parser('serve')
