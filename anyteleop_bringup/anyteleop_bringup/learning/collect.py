@@ -24,9 +24,10 @@ from anyteleop_bringup.teleop_trial import Trial, TrialConfig
 from anyteleop_detection.synthetic.renderer import Renderer
 
 MANIFEST = 'collect.json'
-#: simulated s per trial: the operator's successful relocate trials took 9.2-12.4 s (bench_teleop_success,
-#: 5 of 20 seeds), so a failed trial is cut at 16 s instead of the trial's 25 s
-COLLECT_TIMEOUT_S = 16.0
+#: simulated s per trial: the operator's successful relocate trials reach success in 11.6-15.2 s
+#: (bench_teleop_success, 12 of 30 seeds) and hold it 0.5 s, so a failed trial is cut at 18 s instead of
+#: the trial's 25 s
+COLLECT_TIMEOUT_S = 18.0
 
 
 def parse_seeds(text: str) -> list[int]:
