@@ -107,7 +107,7 @@ def test_nice_lowers_a_nodes_priority(tmp_path):
     la = LauncherProcess(g, '--duration', '20')
     wait_for(lambda: 'publishing' in la.text(), 30, 'the node up')
     (pid,) = [p for p in node_pids(la) if 'sequence_publisher' in ' '.join(psutil.Process(p).cmdline())]
-    assert psutil.Process(pid).nice() == 7
+    assert psutil.Process(pid).nice() == min(os.nice(0) + 7, 19)     # added to the launcher's own niceness
     la.proc.send_signal(signal.SIGINT)
     assert la.wait() == 0
 
