@@ -52,6 +52,13 @@ def _joint_rows(samples, names, get_names, get_values, receive: bool = False) ->
     return t[order], q[order]
 
 
+def frame_stamps(start_stamp: float, timestamps: np.ndarray, fps: float) -> np.ndarray:
+    """The header-stamp times a LeRobot export resampled its frames at: ``start + i / fps``. LeRobot's float32
+    ``timestamp`` is up to 2 us off at 30 s, enough to move a command stamped within 2 us of a frame to the
+    other side of it, so the frame index is recovered from it first."""
+    return start_stamp + np.round(np.asarray(timestamps, dtype=float) * fps) / fps
+
+
 def bag_reference(msgs: dict, stamps: np.ndarray, robot_ns: str = '/robot0') -> dict[str, np.ndarray | list]:
     """What an export of ``msgs`` (read_bag) must hold at the frame ``stamps``, computed from the bag alone:
     ``names`` (the joint-state order), ``state`` (joint_states interpolated linearly on their header stamps),

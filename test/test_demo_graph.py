@@ -25,7 +25,7 @@ from anyteleop_core.bag import read_bag
 from anyteleop_bringup.replay import replay
 from anyteleop_core.robots import composed_urdf_path, load_robot_config
 from anyteleop_core.transforms import rpy_to_matrix
-from learning_env import bag_reference, learning_python, load
+from learning_env import bag_reference, frame_stamps, learning_python, load
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -203,7 +203,7 @@ def test_exports_of_the_demo_bag_load_in_lerobot_and_robomimic(demo_run, tmp_pat
     rm, rm_got = load(python, 'robomimic', tmp_path / 'demo.h5', tmp_path)
     msgs = read_bag(bag)
     (episode,) = pq.read_table(tmp_path / 'lerobot' / 'meta' / 'episodes').to_pylist()
-    stamps = episode['start_stamp'] + lr_got['timestamp'].astype(float)
+    stamps = frame_stamps(episode['start_stamp'], lr_got['timestamp'], lr['fps'])
     ref = bag_reference(msgs, stamps)
     assert lr['robot_type'] == 'ur5_allegro' and lr['episodes'] == 1 and lr['frames'] > 1000
     assert lr['names']['observation.state'] == lr['names']['action'] == ref['names']

@@ -33,7 +33,7 @@ import pyarrow.parquet as pq
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchlib import machine, write_json  # noqa: E402
-from learning_env import ROOT, bag_reference, learning_python, load  # noqa: E402
+from learning_env import ROOT, bag_reference, frame_stamps, learning_python, load  # noqa: E402
 
 from anyteleop_core.bag import read_bag  # noqa: E402
 
@@ -80,7 +80,7 @@ def main() -> None:
             summaries[kind], got[kind] = load(python, kind, out, tmp)
             load_s[kind] = round(time.monotonic() - t, 2)
         (episode,) = pq.read_table(tmp / 'lerobot' / 'meta' / 'episodes').to_pylist()
-        stamps = episode['start_stamp'] + got['lerobot']['timestamp'].astype(float)
+        stamps = frame_stamps(episode['start_stamp'], got['lerobot']['timestamp'], summaries['lerobot']['fps'])
         ref = bag_reference(msgs, stamps)
     result = {
         'frames': len(stamps),
