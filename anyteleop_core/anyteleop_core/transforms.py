@@ -19,6 +19,12 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     ])
 
 
+def canonical_quat(quat) -> np.ndarray:
+    """Quaternion [x, y, z, w] -> the unit quaternion of the same rotation with w >= 0."""
+    q = np.asarray(quat, dtype=float) / np.linalg.norm(quat)
+    return -q if q[3] < 0 else q
+
+
 def matrix_to_quat(R: np.ndarray) -> np.ndarray:
     """Rotation matrix -> unit quaternion [x, y, z, w] with w >= 0 (robust branch choice)."""
     R = np.asarray(R, dtype=float)
@@ -35,8 +41,7 @@ def matrix_to_quat(R: np.ndarray) -> np.ndarray:
     else:
         s = np.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1]) * 2
         q = np.array([(R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s, (R[1, 0] - R[0, 1]) / s])
-    q /= np.linalg.norm(q)
-    return -q if q[3] < 0 else q
+    return canonical_quat(q)
 
 
 def skew(v: np.ndarray) -> np.ndarray:

@@ -75,3 +75,8 @@ def test_degenerate_hands_raise():
     with pytest.raises(ValueError, match='handedness'):
         hand.wrist_frame(np.ones((21, 3)), 'both')
     assert len(hand.BONES) == 20 and hand.PARENTS[hand.INDEX_TIP] == 7
+
+
+def test_canonical_quat_is_unit_with_w_non_negative():
+    np.testing.assert_allclose(tf.canonical_quat([0.0, 0.0, 2.0, -2.0]), [0.0, 0.0, -np.sqrt(0.5), np.sqrt(0.5)])
+    np.testing.assert_allclose(tf.canonical_quat([0.0, 0.0, 0.0, 3.0]), [0.0, 0.0, 0.0, 1.0])

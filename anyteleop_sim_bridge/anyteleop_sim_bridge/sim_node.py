@@ -45,6 +45,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_core.timing import stamp_in_future
+from anyteleop_core.transforms import canonical_quat
 from anyteleop_ros.node_common import (AnyteleopNode, QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, make_executor,
                                            run_node, stamp_to_sec)
 from anyteleop_core.scenes import load_scene, override_robots
@@ -55,6 +56,24 @@ from anyteleop_sim_bridge.commands import Rejection, points_from_msg
 from anyteleop_sim_bridge.episode import STATE_NAMES, EpisodeTracker
 from anyteleop_sim_bridge.simulation import Simulation
 
+
+
+def object_poses_msg(poses: dict, stamp) -> ObjectPoses:
+    """``/scene/object_poses`` for the sim's ``{name: (xyz, quat xyzw)}`` at ``stamp`` (a Time message): world
+    frame, each quaternion unit with w >= 0; an object whose pose is not finite is left out."""
+    msg = ObjectPoses()
+    msg.header.stamp = stamp
+    msg.header.frame_id = 'world'
+    for name, (p, q) in poses.items():
+        if not (np.all(np.isfinite(p)) and np.all(np.isfinite(q))):
+            continue
+        msg.names.append(name)
+        pose = Pose()
+        pose.position.x, pose.position.y, pose.position.z = (float(v) for v in p)
+        pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = (
+            float(v) for v in canonical_quat(q))
+        msg.poses.append(pose)
+    return msg
 
 class PacedClock:
     """Maps simulation time to wall time for real-time pacing; re-anchors after a long stall."""
@@ -277,21 +296,7 @@ class SimBridgeNode(AnyteleopNode):
 
     # ------------------------------------------------------------------ outputs
     def publish_poses(self, poses, stamp) -> None:
-        msg = ObjectPoses()
-        msg.header.stamp = stamp
-        msg.header.frame_id = 'world'
-        for name, (p, q) in poses.items():
-            if not (np.all(np.isfinite(p)) and np.all(np.isfinite(q))):
-                continue
-            msg.names.append(name)
-            pose = Pose()
-            pose.position.x, pose.position.y, pose.position.z = (float(v) for v in p)
-            qn = np.asarray(q, dtype=float) / np.linalg.norm(q)
-            if qn[3] < 0:
-                qn = -qn
-            pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = (float(v) for v in qn)
-            msg.poses.append(pose)
-        self.poses_pub.publish(msg)
+        self.poses_pub.publish(object_poses_msg(poses, stamp))
 
     def publish_task_state(self, force: bool = False, only_on_change: bool = False) -> None:
         with self.lock:

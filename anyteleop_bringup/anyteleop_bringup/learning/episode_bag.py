@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
-from geometry_msgs.msg import Pose, PoseStamped
+from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -38,9 +38,10 @@ from anyteleop_bringup.recorder_node import message_class
 from anyteleop_core.bag import BagWriter, qos_to_rosbags
 from anyteleop_core.interfaces import EPISODE_RUNNING
 from anyteleop_fusion.fusion_node import fused_to_msg
-from anyteleop_msgs.msg import ObjectPoses, TaskState
+from anyteleop_msgs.msg import TaskState
 from anyteleop_ros.node_common import matrix_to_pose
 from anyteleop_sim_bridge.episode import EpisodeTracker
+from anyteleop_sim_bridge.sim_node import object_poses_msg
 
 #: (topic relative to the robot / operator namespace or absolute, type, reliable, transient local): the QoS
 #: of the graph's publishers (anyteleop_ros.node_common QOS_STREAM and, for the task state, QOS_LATCHED)
@@ -53,12 +54,6 @@ TOPICS = (('joint_states', 'sensor_msgs/msg/JointState', True, False),
           ('/scene/task_state', 'anyteleop_msgs/msg/TaskState', True, True))
 TASK_STATE_PERIOD_S = 0.1          # the sim node's task_state_rate (10 Hz), and on every change
 POSES_EVERY = 2                    # object poses at half the joint-state rate (the sim node's 60 of 120 Hz)
-
-
-def canonical_quat(quat) -> np.ndarray:
-    """Unit quaternion [x, y, z, w] with w >= 0 (as the sim node publishes object poses)."""
-    q = np.asarray(quat, dtype=float) / np.linalg.norm(quat)
-    return -q if q[3] < 0 else q
 
 
 def stamp_msg(t: float) -> Time:
@@ -129,17 +124,7 @@ class EpisodeBag:
         self._write('operator_hand', m, fused.stamp_ns * 1e-9)
 
     def object_poses(self, t: float, poses: dict) -> None:
-        m = ObjectPoses()
-        m.header.stamp = stamp_msg(t)
-        m.header.frame_id = 'world'
-        for name, (p, quat) in poses.items():
-            qn = canonical_quat(quat)
-            pose = Pose()
-            pose.position.x, pose.position.y, pose.position.z = (float(x) for x in p)
-            pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = (float(x) for x in qn)
-            m.names.append(name)
-            m.poses.append(pose)
-        self._write('object_poses', m, t)
+        self._write('object_poses', object_poses_msg(poses, stamp_msg(t)), t)
 
     def start(self, sim, robot: str) -> None:
         """The sim's joint states and object poses now, then the episode's start event."""

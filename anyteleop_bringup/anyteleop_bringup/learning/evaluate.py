@@ -29,11 +29,11 @@ from pathlib import Path
 
 import numpy as np
 
-from anyteleop_bringup.learning.episode_bag import canonical_quat
 from anyteleop_bringup.learning.train import SIDE, LearningError, learning_python, normalise
 from anyteleop_core.interfaces import EPISODE_RUNNING
 from anyteleop_core.robots import load_robot_config
 from anyteleop_core.scenes import load_scene
+from anyteleop_core.transforms import canonical_quat
 from anyteleop_sim_bridge.episode import EpisodeTracker
 from anyteleop_sim_bridge.commands import Rejection, TrajectoryPoint
 from anyteleop_sim_bridge.simulation import Simulation
