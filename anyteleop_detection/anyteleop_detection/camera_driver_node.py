@@ -18,7 +18,7 @@ from sensor_msgs.msg import CameraInfo, Image
 
 from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_ros.node_common import (AnyteleopNode, QOS_IMAGE, QOS_STREAM, DiagnosticsReporter, make_executor,
-                                           run_node, stamp_to_ns)
+                                           ns_to_time, run_node, stamp_to_ns)
 from anyteleop_detection import image_transport
 from anyteleop_detection.capture_params import (SOURCE_PARAMETERS, capture_setup, optical_frame_id,
                                                 resolve_intrinsics)
@@ -34,10 +34,6 @@ PARAMETERS = ParameterTable('camera_driver', [
     Param('wait_for_subscribers', 0, 'start capturing only once this many readers subscribe to '
           '`<camera_id>/color/image_raw` (0 = at once; offline and benchmark use)', minimum=0),
 ])
-
-
-def stamp_msg(header, stamp_ns: int) -> None:
-    header.stamp.sec, header.stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)
 
 
 class CameraPublisher:
@@ -67,7 +63,7 @@ class CameraPublisher:
     def publish(self, frame: Frame) -> None:
         img = Image()
         img.header.frame_id = self.frame_id
-        stamp_msg(img.header, frame.stamp_ns)
+        img.header.stamp = ns_to_time(frame.stamp_ns)
         fill_image(img, frame.rgb, 'rgb8')
         self._info.header.stamp = img.header.stamp
         # camera_info first, depth before colour: a detector that processes on the colour image has

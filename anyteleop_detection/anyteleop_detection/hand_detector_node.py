@@ -24,11 +24,11 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 
 from anyteleop_ros.node_common import (AnyteleopNode, QOS_IMAGE, QOS_PREVIEW, QOS_STREAM, DiagnosticsReporter,
-                                           make_executor, run_node, stamp_to_ns)
+                                           make_executor, ns_to_time, run_node, stamp_to_ns)
 from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_core.stats import RollingStats
 from anyteleop_detection import image_transport
-from anyteleop_detection.camera_driver_node import CameraPublisher, stamp_msg
+from anyteleop_detection.camera_driver_node import CameraPublisher
 from anyteleop_detection.capture_params import (SOURCE_PARAMETERS, capture_setup, optical_frame_id,
                                                 resolve_intrinsics)
 from anyteleop_detection.depth import depth_to_metres
@@ -284,7 +284,7 @@ class HandDetectorNode(AnyteleopNode):
                 t0 = time.perf_counter()
                 header = Image().header
                 header.frame_id = self.frame_id
-                stamp_msg(header, frame.stamp_ns)
+                header.stamp = ns_to_time(frame.stamp_ns)
                 self.hop_ms.add((time.time_ns() - frame.stamp_ns) * 1e-6)
                 depth = frame.depth_mm.astype(np.float32) * np.float32(0.001) if frame.depth_mm is not None else None
                 if depth is not None:

@@ -29,7 +29,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
 from std_srvs.srv import Trigger
 
@@ -37,7 +36,7 @@ from anyteleop_core.interfaces import CALIBRATION_NAMES
 from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_core.timing import FUTURE_TOLERANCE_S
 from anyteleop_ros.node_common import (AnyteleopNode, QOS_STREAM, DiagnosticsReporter, make_executor,
-                                           matrix_to_pose, run_node, stamp_to_ns)
+                                           matrix_to_pose, ns_to_time, run_node, stamp_to_ns)
 from anyteleop_fusion.calibration import load_calibration, save_calibration
 from anyteleop_fusion.fusion import FusedHand, FusionConfig, Fuser
 from anyteleop_fusion.observation import CALIBRATION_IN_PROGRESS, observation_from_msg
@@ -99,14 +98,10 @@ PARAMETERS = ParameterTable('fusion_node', [
 _CONFIG_FIELDS = set(FusionConfig.__dataclass_fields__)
 
 
-def _ns_to_time(ns: int) -> Time:
-    return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
-
-
 def fused_to_msg(f: FusedHand, frame_id: str, operator_id: str) -> OperatorHand:
     """:class:`FusedHand` -> ``anyteleop_msgs/OperatorHand``."""
     m = OperatorHand()
-    m.header.stamp = _ns_to_time(f.stamp_ns)
+    m.header.stamp = ns_to_time(f.stamp_ns)
     m.header.frame_id = frame_id
     m.operator_id = operator_id
     m.handedness = f.handedness
@@ -223,7 +218,7 @@ class FusionNode(AnyteleopNode):
                 self.diag.reject('non_finite_output', 'fused pose is not finite; not published')
                 continue
             self.pub.publish(fused_to_msg(fused, self.frame_id, self.operator_id))
-            self.diag.tick((time.perf_counter() - t0) * 1e3, _ns_to_time(fused.stamp_ns))
+            self.diag.tick((time.perf_counter() - t0) * 1e3, ns_to_time(fused.stamp_ns))
             t0 = time.perf_counter()
 
     # ------------------------------------------------------------------ calibration

@@ -33,7 +33,6 @@ import threading
 import time
 
 import numpy as np
-from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
@@ -41,7 +40,7 @@ from std_msgs.msg import Bool, Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from anyteleop_ros.node_common import (AnyteleopNode, QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, make_executor,
-                                           run_node, stamp_to_sec)
+                                           ns_to_duration, run_node, stamp_to_sec)
 from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_core.robots import is_robot_frame
 from anyteleop_core.stats import RollingStats
@@ -260,8 +259,7 @@ class MotionNode(AnyteleopNode):
             pt.positions = s.q.tolist()
             pt.velocities = s.v.tolist()
             pt.accelerations = s.a.tolist()
-            ns = int(round(self.period * 1e9))
-            pt.time_from_start = Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+            pt.time_from_start = ns_to_duration(round(self.period * 1e9))
             msg.points = [pt]
         else:
             msg = Float64MultiArray()

@@ -16,6 +16,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 import rclpy
+from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Pose
 from rclpy.executors import ExternalShutdownException
@@ -61,6 +62,18 @@ def stamp_to_sec(stamp) -> float:
 
 def stamp_to_ns(stamp) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def ns_to_time(ns: int) -> Time:
+    """Nanoseconds (since the epoch, or on the sim clock) -> ``builtin_interfaces/Time``."""
+    sec, nanosec = divmod(int(ns), 1_000_000_000)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def ns_to_duration(ns: int) -> Duration:
+    """Nanoseconds -> ``builtin_interfaces/Duration`` (negative is clamped to 0)."""
+    sec, nanosec = divmod(max(int(ns), 0), 1_000_000_000)
+    return Duration(sec=sec, nanosec=nanosec)
 
 
 def pose_to_matrix(pose: Pose) -> np.ndarray:

@@ -1,12 +1,12 @@
 """AnyteleopNode: parameter tables (descriptors, unknown names, checked values); float parameters accept
-integers (params files, name:=value) and reject non-numbers; clean stop on signals."""
+integers (params files, name:=value) and reject non-numbers; clean stop on signals; stamp conversions."""
 import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 
 from anyteleop_core.parameters import Param, ParameterTable
-from anyteleop_ros.node_common import AnyteleopNode
+from anyteleop_ros.node_common import AnyteleopNode, ns_to_duration, ns_to_time, stamp_to_ns, stamp_to_sec
 
 
 @pytest.fixture
@@ -15,6 +15,23 @@ def context():
     rclpy.init(context=ctx)
     yield ctx
     rclpy.shutdown(context=ctx)
+
+
+@pytest.mark.parametrize('ns', [0, 1, 999_999_999, 1_000_000_000, 1_765_000_000_123_456_789])
+def test_nanoseconds_round_trip_through_time(ns):
+    t = ns_to_time(ns)
+    assert 0 <= t.nanosec < 1_000_000_000
+    assert stamp_to_ns(t) == ns
+    assert stamp_to_sec(t) == pytest.approx(ns * 1e-9, abs=1e-6)      # a double keeps ~0.2 us at 2026
+
+
+def test_duration_splits_seconds_and_clamps_a_negative_span_to_zero():
+    d = ns_to_duration(8_333_333)                     # one 120 Hz period
+    assert (d.sec, d.nanosec) == (0, 8_333_333)
+    d = ns_to_duration(2_500_000_000)
+    assert (d.sec, d.nanosec) == (2, 500_000_000)
+    d = ns_to_duration(-5)
+    assert (d.sec, d.nanosec) == (0, 0)
 
 
 def _node(context, **overrides):

@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import time
 
-from builtin_interfaces.msg import Duration
 from rclpy.qos import QoSProfile
 from diagnostic_msgs.msg import DiagnosticStatus
 from sensor_msgs.msg import JointState
@@ -46,8 +45,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_core.timing import set_realtime, stamp_in_future
-from anyteleop_ros.node_common import (AnyteleopNode, QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, run_node,
-                                           stamp_to_sec)
+from anyteleop_ros.node_common import (AnyteleopNode, QOS_LATCHED, QOS_STREAM, DiagnosticsReporter, ns_to_duration,
+                                           run_node, stamp_to_sec)
 
 from anyteleop_sim_bridge.commands import Rejection, points_from_msg
 from anyteleop_sim_bridge.real_bridge import CommandForwarder, DriverState, Watchdog, load_real_config
@@ -57,11 +56,6 @@ from anyteleop_sim_bridge.real_bridge import CommandForwarder, DriverState, Watc
 #: driver) for several seconds of 120 Hz commands loses none (a lost command would be a double step)
 QOS_COMMANDS = QoSProfile(depth=1000, reliability=QOS_STREAM.reliability, durability=QOS_STREAM.durability,
                           history=QOS_STREAM.history)
-
-
-def _duration(seconds: float) -> Duration:
-    ns = int(round(max(seconds, 0.0) * 1e9))
-    return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 PARAMETERS = ParameterTable('real_bridge', [
@@ -175,7 +169,7 @@ class RealBridgeNode(AnyteleopNode):
                     pt.positions = out.positions[k].tolist()
                     if out.velocities is not None:
                         pt.velocities = out.velocities[k].tolist()
-                    pt.time_from_start = _duration(out.times[k])
+                    pt.time_from_start = ns_to_duration(round(out.times[k] * 1e9))
                     m.points.append(pt)
             else:
                 m = Float64MultiArray()

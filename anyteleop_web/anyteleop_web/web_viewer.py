@@ -45,12 +45,11 @@ from anyteleop_core.paths import project_root
 from anyteleop_core.interfaces import EPISODE_NAMES
 from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_ros.node_common import (AnyteleopNode, QOS_DIAGNOSTICS, QOS_LATCHED, QOS_PREVIEW, QOS_STREAM,
-                                           DiagnosticsReporter, all_finite, make_executor, pose_to_matrix, run_node,
-                                           stamp_to_ns)
+                                           DiagnosticsReporter, all_finite, make_executor, ns_to_time, pose_to_matrix,
+                                           run_node, stamp_to_ns)
 from anyteleop_msgs.msg import HandDetection
 from std_msgs.msg import Header
 
-from anyteleop_detection.camera_driver_node import stamp_msg
 from anyteleop_detection.detector import HAND_SELECTIONS, DetectorConfig, HandDetector, HandResult
 from anyteleop_detection.messages import to_msg
 from anyteleop_web import scene_config
@@ -235,14 +234,14 @@ class WebViewerNode(AnyteleopNode):
     def _publish_browser(self, acc: Accepted) -> None:        # server thread
         header = Header()
         header.frame_id = self._operate_frame
-        stamp_msg(header, int(acc.stamp_s * 1e9))
+        header.stamp = ns_to_time(int(acc.stamp_s * 1e9))
         for r in acc.results:
             self._operate_pub.publish(to_msg(r, header, self._operate_camera))
 
     def _browser_released(self) -> None:                      # server thread: the driving page went away
         header = Header()
         header.frame_id = self._operate_frame
-        stamp_msg(header, time.time_ns())
+        header.stamp = ns_to_time(time.time_ns())
         for side in self._operate_hands:
             self._operate_pub.publish(to_msg(HandResult(handedness=side if side != 'any' else ''), header,
                                              self._operate_camera))

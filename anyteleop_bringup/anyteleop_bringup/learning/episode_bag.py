@@ -29,7 +29,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from builtin_interfaces.msg import Duration, Time
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -39,7 +39,7 @@ from anyteleop_core.bag import BagWriter, qos_to_rosbags
 from anyteleop_core.interfaces import EPISODE_RUNNING
 from anyteleop_fusion.fusion_node import fused_to_msg
 from anyteleop_msgs.msg import TaskState
-from anyteleop_ros.node_common import matrix_to_pose
+from anyteleop_ros.node_common import matrix_to_pose, ns_to_duration, ns_to_time
 from anyteleop_sim_bridge.episode import EpisodeTracker
 from anyteleop_sim_bridge.sim_node import object_poses_msg
 
@@ -57,8 +57,7 @@ POSES_EVERY = 2                    # object poses at half the joint-state rate (
 
 
 def stamp_msg(t: float) -> Time:
-    ns = int(round(t * 1e9))
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    return ns_to_time(round(t * 1e9))
 
 
 class EpisodeBag:
@@ -100,8 +99,7 @@ class EpisodeBag:
         m.joint_names = list(names)
         pt = JointTrajectoryPoint()
         pt.positions, pt.velocities, pt.accelerations = (np.asarray(x, dtype=float).tolist() for x in (q, v, a))
-        ns = int(round(period_s * 1e9))
-        pt.time_from_start = Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+        pt.time_from_start = ns_to_duration(round(period_s * 1e9))
         m.points = [pt]
         self._write('joint_command', m, t)
 

@@ -31,8 +31,8 @@ from anyteleop_msgs.msg import HandDetection, HandGroundTruth
 
 from anyteleop_core.parameters import Param, ParameterTable
 from anyteleop_ros.node_common import (AnyteleopNode, QOS_STREAM, DiagnosticsReporter, make_executor,
-                                           matrix_to_pose, run_node, stamp_to_ns)
-from anyteleop_detection.camera_driver_node import CameraPublisher, stamp_msg
+                                           matrix_to_pose, ns_to_time, run_node, stamp_to_ns)
+from anyteleop_detection.camera_driver_node import CameraPublisher
 from anyteleop_detection.camera_model import PIXEL_CENTER_OFFSET, CameraIntrinsics
 from anyteleop_detection.sources import Frame
 from anyteleop_detection.synthetic.backgrounds import STYLES
@@ -92,7 +92,7 @@ def ros_intrinsics(cam: VirtualCamera) -> CameraIntrinsics:
 
 def truth_msg(truth: HandTruth, view: CameraView, camera_id: str, frame_id: str, stamp_ns: int) -> HandGroundTruth:
     m = HandGroundTruth()
-    stamp_msg(m.header, stamp_ns)
+    m.header.stamp = ns_to_time(stamp_ns)
     m.header.frame_id = frame_id
     m.camera_id = camera_id
     m.handedness = truth.handedness
