@@ -4,7 +4,8 @@ the real launcher; then its bag is checked, replayed onto another robot, and exp
 
 Asserted: detections flow; the robot in the sim moves with the operator's hand (its hand-root
 trajectory correlates with the ground-truth wrist motion mapped into the robot base frame);
-no joint command outside the position and velocity limits; the bag holds every recorded topic;
+no joint command outside the position and velocity limits; the bag holds every recorded topic, and a
+teleoperation trial's episode bag (written without the graph) the same topics, types, QoS and frames;
 replay and export work on that bag; its exports load in lerobot and robomimic (their own venv,
 scripts/setup_learning.sh), which deliver the bag's joint states at their own stamps and the command in
 the same joint order; every node stops cleanly at the end. (The first run renders the synthetic
@@ -20,11 +21,17 @@ import pyarrow.parquet as pq
 import pytest
 import yaml
 
+from rosbags.rosbag2 import Reader
+
+from anyteleop_bringup.learning.episode_bag import EpisodeBag
 from anyteleop_core import process
 from anyteleop_core.bag import read_bag
 from anyteleop_bringup.replay import replay
 from anyteleop_core.robots import composed_urdf_path, load_robot_config
+from anyteleop_core.scenes import load_scene
 from anyteleop_core.transforms import rpy_to_matrix
+from anyteleop_fusion.fusion import FusedHand
+from anyteleop_sim_bridge.simulation import Simulation
 from learning_env import bag_reference, frame_stamps, learning_python, load
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
@@ -75,6 +82,43 @@ def test_bag_holds_every_recorded_topic(demo_run):
         assert len(msgs.get(t, [])) > 0, f'{t} missing from the bag'
     dets = [m for _, m in msgs['/operator0/cam0/hand_detection']]
     assert sum(d.state != 0 for d in dets) > 0.8 * len(dets)          # the hand is detected
+
+
+def _connections(path):
+    with Reader(path) as r:
+        return {c.topic: (c.msgtype, c.digest, [(q.reliability, q.durability) for q in c.ext.offered_qos_profiles])
+                for c in r.connections}
+
+
+def test_a_trials_episode_bag_has_the_demo_graphs_topics_types_qos_and_frames(demo_run, tmp_path):
+    """learning.episode_bag writes, without the graph, what the recorder writes from it: every topic of a trial's
+    episode bag is in the demo graph's bag with the same type, definition hash, offered reliability / durability,
+    header frame and (joint states) joint names."""
+    _code, _out, bag, _ = demo_run
+    sim = Simulation(load_scene('relocate'), seed=3)
+    try:
+        robot = next(iter(sim.robots))
+        sr = sim.robots[robot]
+        ep = EpisodeBag(tmp_path / 'episode', sim.task.name)
+        ep.start(sim, robot)
+        t = sim.time
+        q = sr.state()[0]
+        hand = [n for n, g in zip(sr.joint_names, sr.groups) if g == 'hand']
+        ep.operator_hand(FusedHand(int(round(t * 1e9)), 1, 'cam0', 'right', np.full((21, 3), 0.01), np.eye(3),
+                                   np.array([0.0, 0.1, 0.6]), 1, 0.9, 0, 1.0, 0.0))
+        ep.targets(t, hand, np.zeros(len(hand)), np.eye(4))
+        ep.command(t, sr.joint_names, q, np.zeros_like(q), np.zeros_like(q), 1 / 120)
+        ep.close(t)
+    finally:
+        sim.close()
+    episode, graph = _connections(tmp_path / 'episode'), _connections(bag)
+    assert set(episode) == {t for t in graph if t in episode} and len(episode) == 7
+    for topic, conn in episode.items():
+        assert conn == graph[topic], topic
+    ours, theirs = read_bag(tmp_path / 'episode'), read_bag(bag)
+    for topic in episode:
+        assert ours[topic][0][1].header.frame_id == theirs[topic][-1][1].header.frame_id, topic
+    assert list(ours['/robot0/joint_states'][0][1].name) == list(theirs['/robot0/joint_states'][-1][1].name)
 
 
 def hand_root_positions(q_rows, names):
