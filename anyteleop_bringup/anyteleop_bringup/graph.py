@@ -95,6 +95,13 @@ class NodeSpec:
     def __post_init__(self) -> None:
         self.role = self.role or DEFAULT_ROLES.get((self.package, self.executable), 'node')
 
+    def command_prefix(self) -> list[str]:
+        """The command prefix that gives a process another launcher starts (``ros2 launch``) this node's
+        ``nice`` and ``cpus``; ``anyteleop launch`` applies them itself. Like the launcher, what the kernel
+        refuses (a negative niceness without CAP_SYS_NICE) is a warning of ``nice`` and the node runs anyway."""
+        return ((['nice', '-n', str(self.nice)] if self.nice else [])
+                + (['taskset', '--cpu-list', ','.join(str(c) for c in self.cpus)] if self.cpus else []))
+
     @property
     def fqn(self) -> str:
         ns = self.namespace.rstrip('/')

@@ -3,7 +3,9 @@
     ros2 launch anyteleop_bringup graph.launch.py graph:=<graph.yaml> [args:="name:=value name2:=value2"]
 
 Reads the same graph YAML as ``anyteleop launch`` (anyteleop_bringup.graph) and
-starts the same nodes with the same names, namespaces, parameters and remappings.
+starts the same nodes with the same names, namespaces, parameters and remappings, each with its
+``nice`` and ``cpus`` (a ``nice`` / ``taskset`` prefix). Containers are not composed here: each node of
+a container runs in its own process, with the same topics.
 """
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction, Shutdown
@@ -24,7 +26,7 @@ def _nodes(context):
             remappings=list(spec.remappings.items()), arguments=spec.arguments,
             additional_env=spec.env, respawn=spec.respawn, respawn_delay=spec.respawn_delay,
             on_exit=Shutdown() if spec.shutdown_on_exit else None, output='screen',
-            prefix=f'nice -n {spec.nice}' if spec.nice else None))
+            prefix=' '.join(spec.command_prefix()) or None))
     return actions
 
 

@@ -1,4 +1,6 @@
 """Graph file parsing and validation: every bad input is one clear error naming file and key."""
+import os
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -132,6 +134,19 @@ def test_nice(tmp_path):
     for bad in (-21, 20, 1.5, True, 'high'):
         with pytest.raises(GraphError, match=r'nice: expected an integer niceness -20\.\.19'):
             load_graph(write(tmp_path, {'nodes': [dict(NODE, nice=bad)]}))
+
+
+def test_command_prefix_gives_another_launcher_the_nice_and_cpus(tmp_path):
+    g = load_graph(write(tmp_path, {'nodes': [dict(NODE, nice=-5, cpus=[1]), dict(NODE, name='b', cpus=[0, 1]),
+                                              dict(NODE, name='c', nice=10), dict(NODE, name='d')]}))
+    prefixes = [n.command_prefix() for n in g.nodes]
+    assert prefixes == [['nice', '-n', '-5', 'taskset', '--cpu-list', '1'], ['taskset', '--cpu-list', '0,1'],
+                        ['nice', '-n', '10'], []]
+    # the prefixes run: the command they start has that niceness (added to ours) and that affinity
+    stat = subprocess.run(prefixes[2] + ['cat', '/proc/self/stat'], capture_output=True, text=True, timeout=30)
+    assert int(stat.stdout.rsplit(')', 1)[1].split()[16]) == min(os.nice(0) + 10, 19)
+    status = subprocess.run(prefixes[0][3:] + ['cat', '/proc/self/status'], capture_output=True, text=True, timeout=30)
+    assert 'Cpus_allowed_list:\t1\n' in status.stdout
 
 
 def test_cpus(tmp_path):
