@@ -29,11 +29,15 @@ from anyteleop_core.transforms import make_transform, rigid_fit, rotation_angle_
 from anyteleop_detection.camera_model import PIXEL_CENTER_OFFSET, CameraIntrinsics
 from anyteleop_detection.depth import DepthLookup
 
-#: wrist-frame-relative depth of joint centres below the visible skin (the
-#: depth camera sees the surface): palm keypoints sit deeper than finger joints
 #: wrist, thumb CMC and the four finger MCPs
 PALM_MASK = np.isin(np.arange(NUM_KEYPOINTS), (0, 1, 5, 9, 13, 17))
-DEFAULT_SURFACE_DEPTH = np.array([0.012] + [0.010] * 4 + [0.012, 0.008, 0.007, 0.006] * 4)[:NUM_KEYPOINTS]
+#: depth of each joint centre below the skin the depth camera sees at the keypoint's pixel, as a fraction of
+#: the palm length (a larger hand is thicker): the wrist about a quarter of the palm length, the MCPs 0.14-0.18,
+#: the fingertips 0.06-0.08. Chosen on the tuned renders of ``test/bench/bench_hand_pose.py`` only: per
+#: keypoint, the median over its pose runs of the true joint depth minus the depth looked up at MediaPipe's
+#: landmark, divided by the true palm length (77.3 mm)
+SURFACE_DEPTH_PER_PALM = np.array([0.263, 0.185, 0.177, 0.138, 0.062, 0.179, 0.113, 0.101, 0.076, 0.162, 0.101,
+                                   0.091, 0.074, 0.153, 0.094, 0.087, 0.076, 0.142, 0.091, 0.089, 0.069])
 
 
 #: the palm landmarks: wrist, thumb CMC, index / middle / ring / little-finger MCPs
@@ -181,8 +185,9 @@ def _spread_ok(points: np.ndarray, min_extent: float) -> bool:
 class RgbdWristPose:
     """Rigid fit of the wrist-frame keypoints to back-projected depth, rejecting disagreeing keypoints."""
     lookup: DepthLookup = dataclasses.field(default_factory=DepthLookup)
-    #: added to the looked-up depth of each keypoint (skin surface -> joint centre), metres
-    surface_depth: np.ndarray = dataclasses.field(default_factory=lambda: DEFAULT_SURFACE_DEPTH.copy())
+    #: added to the looked-up depth of each keypoint (skin surface -> joint centre), times the palm length of
+    #: the keypoints (the operator's when known: ``scale_to_palm_length``)
+    surface_depth_per_palm: np.ndarray = dataclasses.field(default_factory=lambda: SURFACE_DEPTH_PER_PALM.copy())
     #: a keypoint whose 3D residual exceeds max(outlier_m, outlier_k * median) is rejected
     outlier_m: float = 0.015
     outlier_k: float = 3.0
@@ -200,6 +205,8 @@ class RgbdWristPose:
     #: palm fit (``palm_refine``) of the rotation; kept within this of the all-keypoint fit (deg)
     palm_fit: bool = True
     palm_gate_deg: float = 25.0
+    #: with a palm fit, the wrist position is the palm fit's (instead of the measured wrist keypoint)
+    palm_position: bool = True
 
     def estimate(self, keypoints_wrist: np.ndarray, uv: np.ndarray, depth_m: np.ndarray,
                  intrinsics: CameraIntrinsics, palm_template: np.ndarray | None = None) -> WristPose | None:
@@ -212,7 +219,7 @@ class RgbdWristPose:
             return None
         zmed = float(np.median(z[valid]))
         valid &= np.abs(np.where(valid, z, zmed) - zmed) <= self.max_hand_depth_spread
-        z = z + np.broadcast_to(self.surface_depth, z.shape)
+        z = z + np.broadcast_to(self.surface_depth_per_palm, z.shape) * palm_length(kw)
         P = intrinsics.backproject(uv, np.where(valid, z, 1.0))
         # seed with the palm (rarely self-occluded), then admit the fingers that agree with it
         inl = valid & PALM_MASK
@@ -244,7 +251,11 @@ class RgbdWristPose:
                                             self.sigma_px, z, inl, self.sigma_depth_m)
             if palm_used:
                 T = make_transform(T_palm[:3, :3], T[:3, 3])
-        if self.measured_wrist and valid[WRIST] and res[WRIST] < self.measured_wrist_max_m:
+        if palm_used and self.palm_position:
+            # the operator's palm placed on the six palm landmarks (image and depth): MediaPipe's wrist
+            # landmark is its least precise palm landmark, the MCPs pin the position too
+            T[:3, 3] = T_palm[:3, 3]
+        elif self.measured_wrist and valid[WRIST] and res[WRIST] < self.measured_wrist_max_m:
             # the wrist frame's origin IS the wrist keypoint: where depth sees it, take it; the fitted
             # position inherits MediaPipe's 3D shape error (docs/detection.md: 19 -> 11 mm median)
             T = T.copy()

@@ -21,6 +21,9 @@ _SEGMENTS = {5: (0.039, 0.023, 0.0205), 9: (0.044, 0.027, 0.0215), 13: (0.041, 0
 _THUMB = (0.042, 0.032, 0.0275)
 #: capsule radius around each keypoint (skin surface), metres
 RADII = np.array([0.013, 0.012, 0.011, 0.010, 0.009] + [0.012, 0.009, 0.008, 0.007] * 4)
+#: the capsule hand's skin-to-joint depth over its palm length (``make_hand``: 86 mm), the value
+#: ``RgbdWristPose.surface_depth_per_palm`` takes for this hand
+SURFACE_DEPTH_PER_PALM = RADII / _MCP[9][1]
 
 
 def make_hand(flex: float = 0.3, spread: float = 0.1, thumb: float = 0.3) -> np.ndarray:

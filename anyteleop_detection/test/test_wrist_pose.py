@@ -15,14 +15,20 @@ import pytest
 
 from anyteleop_core.hand import palm_length, to_wrist_frame
 from anyteleop_core.transforms import make_transform, rigid_fit, rotation_angle_deg, so3_exp
-from anyteleop_detection.wrist_pose import (PALM_INDICES, HandSizeEstimator, RgbdWristPose, RgbWristPose,
-                                            scale_to_palm_length, translation_given_rotation, weak_perspective)
+from anyteleop_detection.wrist_pose import (PALM_INDICES, SURFACE_DEPTH_PER_PALM, HandSizeEstimator, RgbdWristPose,
+                                            RgbWristPose, scale_to_palm_length, translation_given_rotation,
+                                            weak_perspective)
 
 _spec = importlib.util.spec_from_file_location('hand_fixtures', Path(__file__).with_name('hand_fixtures.py'))
 fx = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(fx)
 
 INTR = fx.intrinsics_640()
+
+
+def _rgbd(**kw) -> RgbdWristPose:
+    """The RGB-D estimator with the capsule hand's skin-to-joint depths."""
+    return RgbdWristPose(surface_depth_per_palm=fx.SURFACE_DEPTH_PER_PALM, **kw)
 
 
 def _case(rng, distance, px_noise=3.0, local_noise=0.0, rot_err_deg=5.0, depth=True):
@@ -69,7 +75,7 @@ def test_rgbd_pose_within_1cm_and_3deg(distance):
     for _ in range(20):
         T, P, uv, _, _, depth = _case(rng, distance, local_noise=0.0)
         kw_true = to_wrist_frame(P)[0]
-        est = RgbdWristPose().estimate(kw_true, uv, depth, INTR)
+        est = _rgbd().estimate(kw_true, uv, depth, INTR)
         assert est is not None and est.method == 'rgbd'
         e_p, e_r = _errors(est.T, T)
         pos.append(e_p)
@@ -91,7 +97,7 @@ def test_rgbd_with_noisy_local_hand_matches_the_best_rigid_placement():
     pos, rot = [], []
     for _ in range(20):
         T, P, uv, kw, _, depth = _case(rng, 0.5, local_noise=0.003)
-        est = RgbdWristPose().estimate(kw, uv, depth, INTR)
+        est = _rgbd().estimate(kw, uv, depth, INTR)
         e_p, e_r = _errors(est.T, rigid_fit(kw, P))
         pos.append(e_p)
         rot.append(e_r)
@@ -106,7 +112,7 @@ def test_rgbd_rejects_keypoints_whose_depth_disagrees():
     for i in bad:
         u, v = np.floor(uv[i]).astype(int)
         depth[v - 4:v + 5, u - 4:u + 5] = P[i, 2] - 0.08
-    est = RgbdWristPose().estimate(kw, uv, depth, INTR)
+    est = _rgbd().estimate(kw, uv, depth, INTR)
     assert not est.inliers[bad].any()
     e_p, e_r = _errors(est.T, T)
     assert e_p < 0.01 and e_r < 4.0
@@ -115,7 +121,7 @@ def test_rgbd_rejects_keypoints_whose_depth_disagrees():
 def test_rgbd_returns_none_without_usable_depth():
     rng = np.random.default_rng(4)
     T, P, uv, kw, _, depth = _case(rng, 0.5)
-    assert RgbdWristPose().estimate(kw, uv, np.full_like(depth, np.nan), INTR) is None
+    assert _rgbd().estimate(kw, uv, np.full_like(depth, np.nan), INTR) is None
 
 
 def test_rgb_only_error_as_a_function_of_distance():
@@ -183,7 +189,7 @@ def test_hand_size_estimator_recovers_palm_length_and_shape_from_rgbd():
         T, P, uv, _, _, depth = _case(rng, 0.45)
         kw_true = to_wrist_frame(P)[0]
         kw = kw_true * 0.8
-        pose = RgbdWristPose().estimate(kw, uv, depth, INTR)
+        pose = _rgbd().estimate(kw, uv, depth, INTR)
         if i < 5:
             assert math.isnan(est.palm_length_m()) or len(est) >= est.min_frames
         est.add(kw, pose.points_camera, pose.inliers)
@@ -219,8 +225,8 @@ def test_palm_fit_against_the_operator_palm_beats_the_all_keypoint_fit(depth):
         kw = _wrong_fingers(rng, kw_true)
         palm = kw_true[PALM_INDICES]
         if depth:
-            a = RgbdWristPose().estimate(kw, uv, d, INTR)
-            b = RgbdWristPose().estimate(kw, uv, d, INTR, palm_template=palm)
+            a = _rgbd().estimate(kw, uv, d, INTR)
+            b = _rgbd().estimate(kw, uv, d, INTR, palm_template=palm)
         else:
             a = RgbWristPose().estimate(kw, R_local, uv, INTR)
             b = RgbWristPose().estimate(kw, R_local, uv, INTR, palm_template=palm)
@@ -241,7 +247,42 @@ def test_palm_fit_is_rejected_beyond_its_gate():
     T, P, uv, _, _, d = _case(rng, 0.45)
     kw = to_wrist_frame(P)[0]
     wrong = kw[PALM_INDICES] @ so3_exp(np.array([0.0, 0.0, np.radians(90.0)])).T
-    ref = RgbdWristPose().estimate(kw, uv, d, INTR)
-    est = RgbdWristPose(palm_gate_deg=10.0).estimate(kw, uv, d, INTR, palm_template=wrong)
+    ref = _rgbd().estimate(kw, uv, d, INTR)
+    est = _rgbd(palm_gate_deg=10.0).estimate(kw, uv, d, INTR, palm_template=wrong)
     assert not est.palm_fit
     assert np.allclose(est.T, ref.T)
+
+
+@pytest.mark.parametrize('scale', [1.0, 1.3])
+def test_rgbd_adds_the_skin_to_joint_depth_in_proportion_to_the_palm_length(scale):
+    """A flat hand facing the camera over a flat depth of 0.5 m: each depth-inlier keypoint is placed
+    ``SURFACE_DEPTH_PER_PALM`` x the palm length behind the surface (a larger hand is thicker)."""
+    kw = fx.make_hand(0.0, 0.0, 0.0) * scale
+    T = fx.random_pose(np.random.default_rng(1), 0.5, max_tilt_deg=0.0, lateral=0.0)
+    uv = INTR.project(fx.camera_points(T, kw))
+    est = RgbdWristPose().estimate(kw, uv, np.full((INTR.height, INTR.width), 0.5, np.float32), INTR)
+    assert est is not None and est.inliers.sum() >= 6
+    expected = 0.5 + SURFACE_DEPTH_PER_PALM * palm_length(kw)
+    assert np.allclose(est.points_camera[est.inliers, 2], expected[est.inliers], atol=1e-6)
+
+
+def test_rgbd_wrist_position_from_the_palm_fit_averages_out_the_wrist_landmark_noise():
+    """MediaPipe's wrist landmark is its least precise palm landmark: with it 8 px off (7 mm at 0.5 m; the
+    MCPs 1 px), the measured-wrist position follows it; with the operator's palm the six palm landmarks
+    place the wrist."""
+    rng = np.random.default_rng(11)
+    measured, palm_fit, used = [], [], []
+    for _ in range(20):
+        T, P, uv, _, _, d = _case(rng, 0.5, px_noise=1.0)
+        kw = to_wrist_frame(P)[0]
+        uv = uv.copy()
+        uv[0] += rng.normal(0.0, 8.0, 2)
+        a = _rgbd(palm_position=False).estimate(kw, uv, d, INTR, palm_template=kw[PALM_INDICES])
+        b = _rgbd().estimate(kw, uv, d, INTR, palm_template=kw[PALM_INDICES])
+        used.append(b.palm_fit)
+        measured.append(_errors(a.T, T)[0])
+        palm_fit.append(_errors(b.T, T)[0])
+    print(f'\nwrist landmark 8 px off: position {np.median(measured) * 1e3:.1f} mm (measured wrist) -> '
+          f'{np.median(palm_fit) * 1e3:.1f} mm (palm fit) median, palm fit used {np.mean(used):.2f}')
+    assert np.mean(used) > 0.8
+    assert np.median(palm_fit) < 0.75 * np.median(measured)
