@@ -57,6 +57,37 @@ def test_a_file_of_another_shape_is_rewritten_and_unfinished_files_are_removed(t
     assert not stale.exists() and mine.exists()
 
 
+def test_a_player_that_drops_frames_completes_the_decoded_files_in_one_loop(tmp_path):
+    import cv2
+    op = SyntheticOperator('calibration', rig='front')
+    cache = FrameCache(op, fps=2.0, root=tmp_path, decoded=True)
+    n = len(cache)
+    assert n >= 8, n
+    (cache.dir / 'cam0').mkdir(parents=True)          # a built entry: n small encoded frames
+    for i in range(n):
+        rgb, depth = frames(i)[0]
+        cv2.imwrite(str(cache.dir / 'cam0' / f'rgb_{i:05d}.jpg'), rgb[:, :, ::-1])
+        cv2.imwrite(str(cache.dir / 'cam0' / f'depth_{i:05d}.png'), depth)
+    (cache.dir / 'meta.json').write_text('{}')
+    plain = FrameCache(op, fps=2.0, root=tmp_path)                     # decoding every time
+    start = 3                                                          # a motion played from its middle,
+    played = [start, start + 1, start + 3, n - 2]                      # dropping frames, then the loop
+    for i in played:
+        rgb, depth = cache.load(i, 'cam0')
+        assert np.array_equal(rgb, plain.load(i, 'cam0')[0]) and np.array_equal(depth, plain.load(i, 'cam0')[1])
+        assert not (cache.dir / 'decoded_cam0_rgb.npy').exists()
+    cache.load(0, 'cam0')                                # the loop: the skipped end (n - 1) is decoded too
+    cache.load(0, 'cam0')                                # the same frame again: nothing else is decoded
+    assert not (cache.dir / 'decoded_cam0_rgb.npy').exists()
+    cache.load(start + 1, 'cam0')                        # back where it started: every frame is in
+    assert (cache.dir / 'decoded_cam0_rgb.npy').exists() and not list(cache.dir.glob('*.npy.*'))
+    later = FrameCache(op, fps=2.0, root=tmp_path, decoded=True)
+    later.load(0, 'cam0')
+    for i in range(n):
+        rgb, depth = later.load(i, 'cam0')
+        assert np.array_equal(rgb, plain.load(i, 'cam0')[0]) and np.array_equal(depth, plain.load(i, 'cam0')[1])
+
+
 @pytest.mark.slow
 def test_playback_from_decoded_frames_equals_decoding(tmp_path):
     op = SyntheticOperator('calibration', rig='front')

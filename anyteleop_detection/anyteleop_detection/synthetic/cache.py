@@ -73,6 +73,7 @@ class FrameCache:
         self.times = op.motion.times(self.fps)
         self.root = Path(root) if root else hand_mesh.cache_dir() / 'frames'
         self.dir = self.root / cache_key(op, self.fps)
+        self._played: dict[str, int] = {}       # camera -> the frame index loaded last (decoded playback)
 
     def __len__(self) -> int:
         return len(self.times)
@@ -125,14 +126,31 @@ class FrameCache:
             raise RuntimeError(f'cache {self.dir} is not built')
         frames = self._decoded.get(camera_id) if self.decoded else None
         if frames is not None and frames.has(index):
-            return frames.get(index)
-        rgb, depth = self._decode(index, camera_id)
-        if self.decoded:
-            if frames is None:
-                frames = self._decoded[camera_id] = DecodedFrames(self.dir, camera_id, len(self.times),
-                                                                  rgb.shape, depth.shape)
-            frames.put(index, rgb, depth)
+            rgb, depth = frames.get(index)
+        else:
+            rgb, depth = self._decode(index, camera_id)
+            if self.decoded:
+                if frames is None:
+                    frames = self._decoded[camera_id] = DecodedFrames(self.dir, camera_id, len(self.times),
+                                                                      rgb.shape, depth.shape)
+                frames.put(index, rgb, depth)
+        if frames is not None and frames.building:
+            self._fill_skipped(frames, camera_id, index)
         return rgb, depth
+
+    def _fill_skipped(self, frames: 'DecodedFrames', camera_id: str, index: int) -> None:
+        """Decode the frames a player skipped between its previous frame and ``index`` (a real-time player
+        drops frames when it runs late; on a loop, the end of the motion and its start), so one loop completes
+        the decoded files however many frames the player dropped: each frame is decoded once."""
+        last = self._played.get(camera_id)
+        self._played[camera_id] = index
+        if last is None or index == last:
+            return
+        n = len(self.times)
+        skipped = list(range(last + 1, index)) if index > last else [*range(last + 1, n), *range(index)]
+        for i in skipped:
+            if not frames.has(i):
+                frames.put(i, *self._decode(i, camera_id))
 
     def close(self) -> None:
         """Remove the unfinished decoded-frame files of this process (see :class:`DecodedFrames`)."""
@@ -192,6 +210,11 @@ class DecodedFrames:
             self.arrays = [np.lib.format.open_memmap(t, mode='w+', dtype=d, shape=sh)
                            for t, d, sh in zip(self.tmp, dtypes, shapes)]
             self.ready = np.zeros(n, bool)
+
+    @property
+    def building(self) -> bool:
+        """Frames are still being written into this process's private files."""
+        return self.tmp is not None
 
     def has(self, index: int) -> bool:
         return bool(self.ready[index])
