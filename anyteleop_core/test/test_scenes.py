@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from anyteleop_core.config import Pose
-from anyteleop_core.robots import list_robots
+from anyteleop_core.grasps import LATERAL, lateral_pick
+from anyteleop_core.robots import list_robots, load_robot_config, robot_workspace
 from anyteleop_core.scenes import (SceneConfigError, Shape, list_scenes, load_scene, override_robots, parse_scene,
                                    split_named, static_solids, static_solids_in_base)
 from anyteleop_core.transforms import make_transform, rpy_to_matrix
@@ -155,3 +156,24 @@ def test_static_geometry_is_the_table_and_fixed_primitives_in_the_base_frame():
     np.testing.assert_allclose(table.pose.rpy, [0, 0, 1.2], atol=1e-12)
     with pytest.raises(SceneConfigError, match="no robot named 'robot9'"):
         static_solids_in_base(s, 'robot9')
+
+
+@pytest.mark.parametrize('scene', [s for s in list_scenes() if load_scene(s).task.get('type') == 'relocate'])
+def test_the_relocate_grasps_lie_in_the_robots_workspace(scene):
+    """The lateral pick (grasps.lateral_pick, the scripted solver's and the synthetic operator's) of the object at
+    every corner of its randomisation, at its centre height, lies inside the robot's workspace box, into which the
+    wrist target is clamped (robot base frame): a box that cut the palm off at x = 0.5 left the floating hand
+    short of every relocate_floating grasp, so the operator never got past ``above``."""
+    spec = load_scene(scene)
+    obj = next(o for o in spec.objects if o.name == spec.task['object'])
+    for rs in spec.robots:
+        ws = robot_workspace(load_robot_config(rs.robot))
+        T_base_inv = np.linalg.inv(rs.base.matrix())
+        ranges = [obj.randomize.ranges.get(k, (0.0, 0.0)) for k in ('x', 'y')]
+        for dx in ranges[0]:
+            for dy in ranges[1]:
+                centre = np.asarray(obj.pose.xyz, dtype=float) + [dx, dy, 0.0]
+                for w in lateral_pick(centre, float(obj.params['radius']), LATERAL, np.array([0.0, 1.0, 0.0])):
+                    p = (T_base_inv @ np.append(w.position, 1.0))[:3]
+                    assert np.all(p >= np.asarray(ws.min) - 1e-9) and np.all(p <= np.asarray(ws.max) + 1e-9), \
+                        (scene, rs.name, w.name, p.round(3), ws)

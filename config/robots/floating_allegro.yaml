@@ -24,4 +24,4 @@ motion:
     margin: 0.01
     qp_buffer: 0.01
     influence_distance: 0.08
-  workspace: {min: [-0.5, -0.5, 0.03], max: [0.5, 0.5, 0.6]}
+  workspace: {min: [-0.5, -0.5, 0.03], max: [0.8, 0.5, 0.6]}     # the relocate_floating palm reaches to x 0.58
