@@ -20,6 +20,11 @@ class ColorDepthSync:
         self._pending: tuple[int, int, Any] | None = None     # (stamp, arrival, colour)
         self.counts = {'paired': 0, 'color_only': 0, 'superseded': 0}
 
+    @property
+    def pending(self) -> bool:
+        """A colour frame waits for its depth frame (:meth:`expire` may release it)."""
+        return self._pending is not None
+
     def _take_depth(self, stamp_ns: int):
         for i, (s, d) in enumerate(self._depth):
             if abs(s - stamp_ns) <= self.tolerance_ns:

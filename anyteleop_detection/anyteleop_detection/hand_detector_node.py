@@ -171,7 +171,9 @@ class HandDetectorNode(AnyteleopNode):
         if bool(self.p['use_depth']):
             self.sync = ColorDepthSync(max_wait_ns=int(float(self.p['depth_wait_s']) * 1e9))
             self.create_subscription(Image, f'{cam}/aligned_depth_to_color/image_raw', self._on_depth, qos)
-            self.create_timer(0.005, self._expire_pending)
+            # runs only while a colour frame waits for its depth (a 200 Hz timer costs ~4 % of a core)
+            self._expire_timer = self.create_timer(0.005, self._expire_pending)
+            self._expire_timer.cancel()
 
     def _on_camera_info(self, msg: CameraInfo) -> None:
         try:
@@ -200,6 +202,8 @@ class HandDetectorNode(AnyteleopNode):
         for _, (rgb_, header, t0), depth in self.sync.add_color(stamp_ns, time.monotonic_ns(),
                                                                 (rgb, msg.header, t_recv)):
             self._process(rgb_, depth, self._intr, header, t0)
+        if self.sync.pending and self._expire_timer.is_canceled():
+            self._expire_timer.reset()
 
     def _on_depth(self, msg: Image) -> None:
         try:
@@ -213,10 +217,14 @@ class HandDetectorNode(AnyteleopNode):
             return
         for _, (rgb, header, t0), d in self.sync.add_depth(stamp_to_ns(msg.header.stamp), depth):
             self._process(rgb, d, self._intr, header, t0)
+        if not self.sync.pending:
+            self._expire_timer.cancel()
 
     def _expire_pending(self) -> None:
         for _, (rgb, header, t0), _d in self.sync.expire(time.monotonic_ns()):
             self._process(rgb, None, self._intr, header, t0)
+        if not self.sync.pending:
+            self._expire_timer.cancel()
 
     # ------------------------------------------------------------------ capture mode
     def _start_capture(self) -> None:

@@ -193,6 +193,18 @@ def test_bad_inputs_are_rejected_counted_and_the_node_survives():
                 depth_pub.publish(d)
                 img_pub.publish(m)
                 wait_for(lambda k=k: probe.count(DET) >= n_before + 2 + k, 30, f'detection {k} after bad input', det)
+            # a colour frame whose depth never comes goes on without it once it waited depth_wait_s (the
+            # expiry timer runs only while a frame waits: after the pairs above none did), then pairs again
+            for k, with_depth in enumerate((False, True, False)):
+                m = image(good, 'rgb8')
+                if with_depth:
+                    d = fill_image(Image(), np.full((360, 640), 600, np.uint16), '16UC1')
+                    d.header = m.header
+                    depth_pub.publish(d)
+                img_pub.publish(m)
+                wait_for(lambda k=k: probe.count(DET) >= n_before + 7 + k, 30, f'colour frame {k}', det)
+            wait_for(lambda: (_diag(probe, f'{NS}/hand_detector') or {}).get('depth.color_only', 0) >= 2, 30,
+                     'the colour frames without depth counted', det)
             assert det.alive()
             msgs = probe.get(DET)
     assert all(_finite(m) for m in msgs)

@@ -75,14 +75,14 @@ def test_invalid_config_is_rejected():
 
 def test_color_depth_sync_pairs_by_stamp_in_either_order_and_expires():
     s = ColorDepthSync(tolerance_ns=1000, max_wait_ns=50)
-    assert s.add_color(100, 0, 'c1') == []            # depth not there yet
-    assert s.add_depth(100, 'd1') == [(100, 'c1', 'd1')]
-    assert s.add_depth(200, 'd2') == []               # depth first
-    assert s.add_color(200, 10, 'c2') == [(200, 'c2', 'd2')]
-    assert s.add_color(300, 20, 'c3') == []
-    assert s.expire(60) == []
-    assert s.expire(70) == [(300, 'c3', None)]
-    assert s.add_color(400, 80, 'c4') == [] and s.add_color(500, 81, 'c5') == []
+    assert s.add_color(100, 0, 'c1') == [] and s.pending     # depth not there yet
+    assert s.add_depth(100, 'd1') == [(100, 'c1', 'd1')] and not s.pending
+    assert s.add_depth(200, 'd2') == [] and not s.pending     # depth first
+    assert s.add_color(200, 10, 'c2') == [(200, 'c2', 'd2')] and not s.pending
+    assert s.add_color(300, 20, 'c3') == [] and s.pending
+    assert s.expire(60) == [] and s.pending
+    assert s.expire(70) == [(300, 'c3', None)] and not s.pending
+    assert s.add_color(400, 80, 'c4') == [] and s.add_color(500, 81, 'c5') == [] and s.pending
     assert s.counts == {'paired': 2, 'color_only': 1, 'superseded': 1}
 
 
