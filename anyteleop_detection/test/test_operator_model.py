@@ -146,6 +146,34 @@ def test_a_dropped_can_is_grasped_again():
     assert dropped and op.plan.regrasps == 1 and cmd.goal.done
 
 
+@pytest.mark.parametrize('push_m, regrasps', [(0.02, 0), (0.06, 1)])
+def test_a_can_pushed_away_while_closing_is_grasped_where_it_is_now(push_m, regrasps):
+    """The closing hand pushes the can ``push_m`` along the fingers: 2 cm it keeps closing on it (no re-grasp),
+    6 cm (more than ``pushed_m``) it opens, backs off up and picks the can where it lies now, from ``above``
+    (not from ``high``), and the task is done."""
+    world = KinematicWorld()
+    op = OperatorModel(RelocatePlan('can', 0.03), WristMapper(WristMappingConfig()), T_OP0, seed=0)
+    t, pushed, phases = 0.0, False, []
+    while t < 40.0:
+        cmd = op.step(t, world.observe(t), DT)
+        phase = cmd.goal.phase if cmd.goal else ''
+        if phase == 'thumb_in' and not pushed:
+            world.can = make_transform(np.eye(3), CAN + [push_m, 0.0, 0.0])
+            pushed = True
+        if not phases or phases[-1] != phase:
+            phases.append(phase)
+        world.step(cmd, phase)
+        if cmd.goal is not None and cmd.goal.done:
+            break
+        t += DT
+    assert pushed and op.plan.regrasps == regrasps and cmd.goal.done
+    if regrasps:
+        i = phases.index('release')
+        assert phases[i - 1] == 'thumb_in' and phases[i + 1] == 'above' and 'high' not in phases[i:]
+    else:
+        assert 'release' not in phases
+
+
 @pytest.mark.parametrize('kw', [{'reaction_range_s': (0.3, 0.1)}, {'max_speed_m_s': 0.0}, {'gain': -1.0},
                                 {'reach_min': (0, 0, 0)}])
 def test_bad_limits(kw):
@@ -279,6 +307,26 @@ def test_careful_near_the_object():
     assert len(careful) > 30 and v.max() <= lim.careful_speed_m_s + 1e-9
     assert v.max() > 0.5 * lim.careful_speed_m_s           # it did move there
     assert 'lift' in [ph for ph, _ in log]
+
+
+def test_lifting_and_carrying_are_slow_and_gentle():
+    """Holding the can (``lift``, ``carry``) the operator's hand moves at most ``holding_speed_m_s`` and its
+    speed changes by at most ``holding_accel_m_s2``; reaching in, it is faster than that."""
+    lim = HumanLimits(tremor_m=0.0, tremor_deg=0.0)       # the hand as shown: no tremor on it
+    _, _, log = run(limits=lim)
+    assert log[-1].goal.done
+    T = np.array([c.T_op_wrist[:3, 3] for c in log])
+    phases = [c.goal.phase if c.goal else '' for c in log]
+    v = np.diff(T, axis=0) / DT                         # v[i]: the step into log[i + 1]
+    held = np.array([ph in ('lift', 'carry') for ph in phases[1:]])
+    speed = np.linalg.norm(v, axis=1)
+    assert held.sum() > 30 and speed[held].max() <= lim.holding_speed_m_s + 1e-9
+    assert speed[held].max() > 0.8 * lim.holding_speed_m_s              # it did move at that speed
+    both = held[1:] & held[:-1]
+    dv = np.linalg.norm(np.diff(v, axis=0), axis=1)[both] / DT
+    assert dv.max() <= lim.holding_accel_m_s2 + 1e-6
+    reach = np.array([ph == 'reach' for ph in phases[1:]])
+    assert speed[reach].max() > 1.5 * lim.holding_speed_m_s
 
 
 @pytest.mark.parametrize('off_m, moves', [(0.004, False), (0.02, True)])

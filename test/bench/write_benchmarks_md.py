@@ -219,13 +219,19 @@ ROWS: tuple[Row, ...] = (
     Row('safety: commands at rest after one future-stamped message (0 = not latched), quiet / loaded',
         'bench_safety.json', ('future_stamp_recovery_s/quiet', 'future_stamp_recovery_s/loaded'),
         '{:.2f} / {:.2f} s'),
-    Row('teleop success (synthetic operator in the loop, 1 RGB-D camera, lockstep): relocate, tuned / held-out '
-        'seeds', 'bench_teleop_success.json', ('success_rate_tuned/relocate', 'success_rate_held_out/relocate'),
-        '{:.0%} / {:.0%}', (('>=', 0.9), ('>=', 0.9))),
+    Row('teleop success (synthetic operator in the loop, 1 RGB-D camera, lockstep): relocate, tuned seeds / '
+        'held-out seeds from 200 / held-out seeds from 300', 'bench_teleop_success.json',
+        ('success_rate_tuned/relocate', 'success_rate_held_out_by_set/relocate/200',
+         'success_rate_held_out_by_set/relocate/300'), '{:.0%} / {:.0%} / {:.0%}',
+        (('>=', 0.9), ('>=', 0.9), ('>=', 0.9))),
+    Row('teleop success: relocate, re-grasps per held-out trial (mean; solved trials with a re-grasp)',
+        'bench_teleop_success.json', ('regrasps_held_out/relocate/mean', 'regrasps_held_out/relocate/solved_after'),
+        '{:.2f} ({})'),
     Row('teleop success: relocate, simulated time to success of the solved held-out trials (median / max)',
         'bench_teleop_success.json', ('time_to_success_s_held_out/relocate/median',
                                       'time_to_success_s_held_out/relocate/max'), '{:.1f} / {:.1f} s'),
-    Row('teleop success: wall time of one 25 s relocate trial (median)', 'bench_teleop_success.json',
+    Row('teleop success: wall time of one relocate trial (median; at most 35 s of simulated time)',
+        'bench_teleop_success.json',
         ('trial_wall_s/relocate/median',), '{:.0f} s', (('<=', 60.0),)),
     Row('export: demo-graph bag -> LeRobot v3.0 / v2.1 / robomimic, loaded by lerobot 0.4.4 / 0.3.3 / robomimic '
         '0.3.0: max |delivered joint positions - /robot0/joint_states at the frame stamps|', 'bench_export.json',

@@ -20,10 +20,10 @@ Each control step (:meth:`OperatorModel.step`) the operator
    phase the plan marks ``steady`` (closing the fingers on an object) the operator keeps the robot
    hand at the grasp (turn and place; with ``hold_place_while_closing`` the wrist holds its place and
    only its turn is corrected) and never waits on a stall; in a ``careful`` one (at the object,
-   holding it) it moves at ``careful_gain`` and
-   at most ``careful_speed_m_s``; a robot hand error below ``deadband_m`` / ``deadband_deg`` is
-   left alone; when the robot hand stalls (``stall_s`` / ``stall_m``) the operator waits instead of
-   pushing on.
+   holding it) it moves at ``careful_gain`` and at most ``careful_speed_m_s``; lifting and carrying the
+   object (``Goal.holding``) at most ``holding_speed_m_s``, its speed changing by at most
+   ``holding_accel_m_s2``; a robot hand error below ``deadband_m`` / ``deadband_deg`` is left alone;
+   when the robot hand stalls (``stall_s`` / ``stall_m``) the operator waits instead of pushing on.
 
 The output (:class:`OperatorCommand`) is the operator's wrist pose in the operator frame (the frame
 the wrist mapping reads: the camera's, for one camera) and its 21 joint angles, which the synthetic
@@ -55,6 +55,12 @@ class HumanLimits:
     #: lower gain, so the loop through the reaction delay and the system's lag does not overshoot into it
     careful_gain: float = 1.0
     careful_speed_m_s: float = 0.15
+    #: holding the object (``Goal.holding``: lifting and carrying it) a person moves it slower still and starts
+    #: and stops gently: at most ``holding_speed_m_s``, its hand's speed changing by at most
+    #: ``holding_accel_m_s2`` (the robot hand's grasp of the can, palm, ring finger and thumb on its rim, lets it
+    #: fall when the hand sets off at the careful speed)
+    holding_speed_m_s: float = 0.06
+    holding_accel_m_s2: float = 0.15
     #: errors of the robot hand below these are not corrected (a person does not chase what it can barely
     #: see, nor push on when the robot hand stops a few millimetres short of an unreachable goal)
     deadband_m: float = 0.006
@@ -80,7 +86,7 @@ class HumanLimits:
         if self.deadband_m < 0 or self.deadband_deg < 0:
             raise ValueError('deadband_m and deadband_deg must be >= 0')
         for k in ('max_speed_m_s', 'max_turn_deg_s', 'gain', 'tremor_tau_s', 'finger_speed_rad_s', 'careful_gain',
-                  'careful_speed_m_s'):
+                  'careful_speed_m_s', 'holding_speed_m_s', 'holding_accel_m_s2'):
             if not getattr(self, k) > 0:
                 raise ValueError(f'{k} must be > 0, got {getattr(self, k)}')
 
@@ -110,6 +116,7 @@ class OperatorModel:
         self._tremor = np.zeros(6)
         self.t: float | None = None
         self.path_m = 0.0                                     # operator hand path length
+        self._v = np.zeros(3)                                 # the hand's velocity of the last step (m/s)
         self._robot_path: deque[tuple[float, np.ndarray]] = deque()   # (t, measured robot hand position)
         self.stalls = 0                                       # steps spent waiting on a stalled robot
 
@@ -174,13 +181,20 @@ class OperatorModel:
             else:
                 T_goal = self.T_start
             careful = seen.tracked and self.goal is not None and self.goal.careful
+            holding = careful and self.goal.holding
             gain = lim.careful_gain if careful else lim.gain
-            speed = lim.careful_speed_m_s if careful else lim.max_speed_m_s
+            speed = (lim.holding_speed_m_s if holding else lim.careful_speed_m_s) if careful else lim.max_speed_m_s
             dp = T_goal[:3, 3] - self.T[:3, 3]
             step = dp * min(gain * dt, 1.0)
             n = float(np.linalg.norm(step))
             if n > speed * dt:
                 step *= speed * dt / n
+            if holding:
+                dv = step / dt - self._v
+                m = float(np.linalg.norm(dv))
+                if m > lim.holding_accel_m_s2 * dt:
+                    step = (self._v + dv * (lim.holding_accel_m_s2 * dt / m)) * dt
+            self._v = step / dt
             w = so3_log(T_goal[:3, :3] @ self.T[:3, :3].T) * min(gain * dt, 1.0)
             a = float(np.linalg.norm(w))
             a_max = np.radians(lim.max_turn_deg_s) * dt

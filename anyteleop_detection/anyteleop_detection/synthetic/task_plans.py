@@ -33,6 +33,8 @@ STEADY = ('thumb_in', 'close', 'settle')
 #: the robot hand's power grasp of the can holds it by the palm, one or two fingers and the thumb on its rim,
 #: a grasp a fast lift or carry shakes loose)
 CAREFUL = ('reach', 'thumb_in', 'close', 'settle', 'lift', 'carry')
+#: the phases holding the object (``Goal.holding``)
+HOLDING = ('lift', 'carry')
 #: the phases of a pick whose pose follows the object as it is seen (not once the hand is at the object:
 #: re-aiming at an object the hand pushes would chase it)
 PRE_CLOSE = ('high', 'above', 'pregrasp')
@@ -57,6 +59,7 @@ class Goal:
     done: bool = False        # the plan has nothing left to do (holding)
     steady: bool = False      # the operator keeps its wrist still (while its fingers close on the object)
     careful: bool = False     # at the object: the operator moves slowly (``HumanLimits.careful_*``)
+    holding: bool = False     # lifting or carrying the object: slower still (``HumanLimits.holding_*``)
 
 
 @dataclass
@@ -85,14 +88,20 @@ class RelocatePlan:
     the hand reach).
 
     The carry aims from the object's observed position (the error between object and target moves the
-    hand), so a can that slipped in the hand still arrives. When the object is no longer where the hand
-    holds it (more than ``lost_m`` from its grasp point) the hand opens, backs off and grasps again
-    (``regrasps`` counts it).
+    hand), so a can that slipped in the hand still arrives. A lost grasp is grasped again (``regrasps``
+    counts them): while lifting or carrying, the object no longer where the hand holds it (more than
+    ``lost_m`` from its grasp point: it did not come up, or fell out); at the object before the lift, the
+    object pushed more than ``pushed_m`` from where the pick aimed. The hand opens and backs off
+    ``back_off_m`` up, then picks the object where it is seen now, from ``above`` (not from ``high``: the
+    hand is already clear of it).
     """
 
     def __init__(self, obj: str, radius: float, tol: Tolerance | None = None, lift: float = 0.12,
                  lost_m: float = 0.05, approach=(0.0, 1.0, 0.0), clearance: float = 0.10,
-                 grasp_posture: str = 'power_grasp', press_m: float = 0.0, height: float = 0.0) -> None:
+                 grasp_posture: str = 'power_grasp', press_m: float = 0.0, height: float = 0.0,
+                 pushed_m: float = 0.04, back_off_m: float = 0.06) -> None:
+        self.pushed_m, self.back_off_m = float(pushed_m), float(back_off_m)
+        self._aim: np.ndarray | None = None      # the grasp point the current pick aims at (base frame)
         self.press_m = float(press_m)
         self.height = float(height)
         self.postures = {**POSTURE_OF, 'power': grasp_posture}
@@ -112,6 +121,7 @@ class RelocatePlan:
     # ---------------------------------------------------------------- plan
     def _pick(self, obs: Observation) -> None:
         c = self._grasp_point(obs)
+        self._aim = c
         steps = []
         posture = 'open'
         for w in lateral_pick(c, self.radius, self.R, self.approach, lift=self.lift):
@@ -131,6 +141,7 @@ class RelocatePlan:
     def _reaim(self, obs: Observation) -> None:
         """Until the hand goes in (``PRE_CLOSE``), the grasp follows the object where it is seen now."""
         c = self._grasp_point(obs)
+        self._aim = c
         fresh = {w.name: self._pressed(w) for w in lateral_pick(c, self.radius, self.R, self.approach, lift=self.lift)}
         fresh['high'] = fresh['above'].copy()
         fresh['high'][2, 3] += self.clearance
@@ -146,6 +157,14 @@ class RelocatePlan:
     def _holding(self, obs: Observation) -> bool:
         held = obs.hand[:3, :3] @ grasp_offset(self.radius) + obs.hand[:3, 3]
         return float(np.linalg.norm(self._grasp_point(obs) - held)) <= self.lost_m
+
+    def _lost(self, obs: Observation, name: str) -> bool:
+        """The grasp is lost: the object out of the hand (lifting, carrying) or pushed away (at it, before)."""
+        if name in HOLDING:
+            return not self._holding(obs)
+        if name in CAREFUL and self._aim is not None:
+            return float(np.linalg.norm(self._grasp_point(obs) - self._aim)) > self.pushed_m
+        return False
 
     def _fingers_still(self, obs: Observation) -> bool:
         """The robot's fingers stopped moving (``tol.fingers_rad`` in ``tol.fingers_s``); True when not seen."""
@@ -170,16 +189,16 @@ class RelocatePlan:
         if self._steps[self._k][0] in PRE_CLOSE:
             self._reaim(obs)
         name, T, posture = self._steps[self._k]
-        if name in ('lift', 'carry') and not self._holding(obs):
+        if self._lost(obs, name):
             self.regrasps += 1
-            back = make_transform(obs.hand[:3, :3], obs.hand[:3, 3] + [0.0, 0.0, 0.06])
+            back = make_transform(obs.hand[:3, :3], obs.hand[:3, 3] + [0.0, 0.0, self.back_off_m])
             self._pick(obs)
-            self._steps.insert(0, ('release', back, 'open'))
+            self._steps[0] = ('release', back, 'open')           # instead of ``high``
             name, T, posture = self._steps[0]
         if name == 'carry':
             target = obs.objects['target'][:3, 3]
             T = make_transform(self.R, obs.hand[:3, 3] + (target - obs.objects[self.obj][:3, 3]))
-            return Goal(T, posture, name, done=obs.success, careful=True)
+            return Goal(T, posture, name, done=obs.success, careful=True, holding=True)
         if posture != self._posture:
             self._posture, self._posture_t = posture, obs.t
         settled = obs.t - self._posture_t >= self.tol.posture_s
@@ -193,7 +212,7 @@ class RelocatePlan:
             name, T, posture = self._steps[self._k]
             if posture != self._posture:
                 self._posture, self._posture_t = posture, obs.t
-        return Goal(T.copy(), posture, name, steady=name in STEADY, careful=name in CAREFUL)
+        return Goal(T.copy(), posture, name, steady=name in STEADY, careful=name in CAREFUL, holding=name in HOLDING)
 
 
 PLANS = {'relocate': RelocatePlan}
