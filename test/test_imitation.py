@@ -30,19 +30,22 @@ def test_demos_through_the_chain_train_a_robomimic_policy_that_runs_in_the_sim(t
         bags.append(path)
     meta = train.train(bags, tmp_path / 'model', seed=1, epochs=2, steps=5, batch=16, hidden=(32, 32))
     assert meta['demos'] == 2 and meta['algo'] == 'bc' and meta['robomimic'] == '0.3.0'
-    assert meta['joint_names'][:1] == ['shoulder_pan_joint'] and len(meta['action_scale']) == 22
+    assert meta['joint_names'][:1] == ['shoulder_pan_joint'] and len(meta['action_scale']) == 7 + 16
+    assert meta['obs_keys'] == list(train.OBS_KEYS) and meta['action_keys'] == ['wrist_target', 'hand_target']
     with h5py.File(tmp_path / 'model' / 'train.h5', 'r') as f:
         assert sorted(f['data']) == ['demo_0', 'demo_1']
         a = np.concatenate([f['data'][k]['actions'][()] for k in f['data']])
-        assert a.shape[1] == 22 and np.all(np.abs(a) <= 1.0) and np.abs(a).max() > 0.5
+        assert a.shape[1] == 23 and np.all(np.abs(a) <= 1.0) and np.abs(a).max() > 0.5
+        sizes = {k: f['data/demo_0/obs'][k].shape[1] for k in train.OBS_KEYS}
+        t = f['data/demo_0/obs/time'][()] * meta['obs_stats']['time']['std'][0] + meta['obs_stats']['time']['mean'][0]
+        assert np.allclose(np.diff(t[:, 0]), 1.0 / meta['rate'])          # seconds since the episode's start
         assert json.loads(f['data'].attrs['env_args'])['env_kwargs']['scene'] == 'relocate'
     policy = evaluate.Policy.load(tmp_path / 'model')       # the same observation, the same action
     policy.client.reset()
-    obs = {k: np.linspace(-1, 1, n) for k, n in (('joint_positions', 22), ('joint_velocities', 22),
-                                                  ('object_poses', 14))}
+    obs = {k: np.linspace(-1, 1, n) for k, n in sizes.items()}
     a1, a2 = policy.client.act(obs), policy.client.act(obs)
     a3 = policy.client.act({k: -v for k, v in obs.items()})
-    assert a1.shape == (22,) and np.array_equal(a1, a2) and not np.allclose(a1, a3)
+    assert a1.shape == (23,) and np.array_equal(a1, a2) and not np.allclose(a1, a3)
     res = evaluate.evaluate_model(tmp_path / 'model', trials=2, first_seed=evaluate.FIRST_SEED, timeout_s=1.0,
                                   policy=policy)
     assert policy.client.proc.returncode == 0               # closed at the end

@@ -8,11 +8,13 @@ The policy runs in the learning venv (robomimic's own checkpoint loader,
 ``robomimic_side.py serve``) and answers over a pipe; the scene runs here:
 :class:`~anyteleop_sim_bridge.simulation.Simulation` of the training data's scene, randomised by the
 trial's seed (``first_seed + i``: seeds no demonstration was collected on). Once per frame (the
-training rate, 30 Hz) the policy sees the measured joint positions and velocities and the object
-poses (the observations of the training file, standardised as there), and its action becomes the
-joint target ``q + action_scale * action``, sent through the sim's command validation as a
-one-point trajectory over the frame (interpolated from the previous target, as the graph's
-commands are). A trial succeeds when the task's own success test holds ``success_hold_s`` (the sim
+training rate, 30 Hz) the policy sees the measured joint positions, the object poses, the targets in
+force (at the start the demonstrations' mean first targets) and the time since the start
+(standardised as in the training file); its action, ``centre + scale * action``, becomes the wrist
+target and the hand joint targets of a :class:`~anyteleop_motion.generator.MotionGenerator` of the
+scene's robot, which runs its 120 Hz cycles over the frame (velocity, acceleration and collision
+limits, as the motion node does for teleoperation); each cycle's command goes through the sim's
+command validation. A trial succeeds when the task's own success test holds ``success_hold_s`` (the sim
 node's episode rule); it ends then or after ``timeout_s`` of simulated time. The table has the
 form of the paper's Table IV: per task and embodiment the success rate of each training seed and
 their mean and standard deviation.
@@ -34,6 +36,8 @@ from anyteleop_core.interfaces import EPISODE_RUNNING
 from anyteleop_core.robots import load_robot_config
 from anyteleop_core.scenes import load_scene
 from anyteleop_core.transforms import canonical_quat
+from anyteleop_motion.generator import MotionGenerator
+from anyteleop_motion.targets import TargetRejected
 from anyteleop_sim_bridge.episode import EpisodeTracker
 from anyteleop_sim_bridge.commands import Rejection, TrajectoryPoint
 from anyteleop_sim_bridge.simulation import Simulation
@@ -115,25 +119,47 @@ def run_policy_trial(policy: Policy, scene: str, seed: int, timeout_s: float = 2
     sim = Simulation(load_scene(scene), seed=seed)
     try:
         robot = next(iter(sim.robots))
-        names = list(sim.robots[robot].joint_names)
+        sr = sim.robots[robot]
+        names = list(sr.joint_names)
         if names != meta['joint_names']:
             raise LearningError(f'the scene\'s joints {names} are not the policy\'s {meta["joint_names"]}')
+        hand_names = [n for n, g in zip(names, sr.groups) if g == 'hand']
+        gen = MotionGenerator(sr.cfg, scene=sim.spec, scene_robot=robot)
         dt = 1.0 / meta['rate']
-        steps = max(int(round(dt / sim.dt)), 1)
-        scale = np.asarray(meta['action_scale'])
+        cycles = max(int(round(gen.motion.rate_hz * dt)), 1)
+        dt_motion = dt / cycles
+        steps = max(int(round(dt_motion / sim.dt)), 1)
+        centre, scale = np.asarray(meta['action_centre']), np.asarray(meta['action_scale'])
         stats = meta['obs_stats']
+        gen.start(np.asarray(sr.state()[0], float))
+        # the targets in force (observations of the same names): at the start the demonstrations' first (mean)
+        held = {k: np.asarray(v, float) for k, v in meta['start_targets'].items()}
         episode = EpisodeTracker(success_hold_s)
         t_start = sim.time
         episode.start(t_start)
         policy.client.reset()
         frames = rejected = 0
         while frames < int(round(timeout_s * meta['rate'])) and episode.state == EPISODE_RUNNING:
-            obs = observe(sim, robot, meta)
+            obs = observe(sim, robot, meta) | held | {'time': np.array([frames * dt])}
             a = policy.client.act({k: normalise(obs[k], stats[k]) for k in meta['obs_keys']})
-            target = obs['joint_positions'] + scale * np.clip(a, -1.0, 1.0)
-            if isinstance(sim.command(robot, names, [TrajectoryPoint(dt, target.tolist())]), Rejection):
+            target = centre + scale * np.clip(a, -1.0, 1.0)
+            now = sim.time
+            quat = canonical_quat(target[3:7] / np.linalg.norm(target[3:7]))
+            try:
+                gen.set_wrist_target(target[:3], quat, stamp=now, now=now)
+                gen.set_hand_target(hand_names, target[7:], now=now)
+                held = {'wrist_target': np.r_[target[:3], quat], 'hand_target': target[7:]}
+            except TargetRejected:
                 rejected += 1
-            sim.step(steps)
+            for _ in range(cycles):
+                now = sim.time
+                gen.set_measured(np.asarray(sr.state()[0], float), now)
+                c = gen.step(now)
+                if isinstance(sim.command(robot, gen.joint_names,
+                                          [TrajectoryPoint(dt_motion, c.state.q.tolist(), c.state.v.tolist())]),
+                              Rejection):
+                    rejected += 1
+                sim.step(steps)
             frames += 1
             episode.update(sim.time, bool(sim.evaluate().success))
         status = sim.evaluate()

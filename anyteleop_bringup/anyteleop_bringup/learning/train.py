@@ -5,19 +5,20 @@
 1. the bags (a collection directory of :mod:`.collect` gives its successful bags) are exported with
    ``anyteleop export``'s own code as robomimic HDF5 (``OUT/demos.h5``: 30 Hz frames on the message
    stamps, state and action in one joint order);
-2. ``OUT/train.h5`` is that file with the observations standardised (per column: minus the mean over
-   the demonstrations, divided by the standard deviation, at least :data:`MIN_STD`) and the training
-   action: the joint target of the next frame
-   relative to the measured joints now, ``(joint_command[t+1] - joint_positions[t]) / scale``, scaled
-   per joint into [-1, 1] (robomimic's BC policy ends in a tanh); ``scale`` (the largest magnitude in
-   the demonstrations x :data:`SCALE_MARGIN`) and the observation statistics are stored in the file's
-   ``data`` attributes and in ``OUT/policy.json`` with the joint order, the observation keys and the
-   frame rate;
+2. ``OUT/train.h5``: the observations :data:`OBS_KEYS` (the measured joints, the object poses, the
+   targets in force: the retargeted wrist pose and hand joints the motion generator follows, and
+   ``time``, seconds since the episode's start), standardised per column (minus the mean over the
+   demonstrations, divided by the standard deviation, at least :data:`MIN_STD`); the action is the next
+   frame's targets, :data:`ACTION_KEYS` (wrist x y z qx qy qz qw in the robot's base frame, then the 16
+   hand joints), per column ``(target - centre) / scale`` with the demonstrations' range: centre its
+   middle, scale its half width x :data:`SCALE_MARGIN` (robomimic's BC policy ends in a tanh). The
+   centre, scale and statistics are stored in the file's ``data`` attributes and in
+   ``OUT/policy.json`` with the joint order, the observation and action keys and the frame rate;
 3. robomimic's BC trains on it in the learning venv (:mod:`.robomimic_side`), CPU only; its
    checkpoint is ``OUT/model.pth``.
 
-A policy then acts as ``q_target = joint_positions + scale * action`` once per frame
-(:mod:`.evaluate`).
+A policy then sets ``centre + scale * action`` once per frame as the motion generator's wrist and
+hand targets, as retargeting does in teleoperation (:mod:`.evaluate`).
 """
 from __future__ import annotations
 
@@ -37,10 +38,12 @@ from anyteleop_bringup.learning.collect import successful_bags
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[2]
 SIDE = HERE / 'robomimic_side.py'
-OBS_KEYS = ('joint_positions', 'joint_velocities', 'object_poses')
+OBS_KEYS = ('joint_positions', 'object_poses', 'wrist_target', 'hand_target', 'time')
+#: the action's parts, in order: the wrist target (x y z qx qy qz qw, robot base frame) and the hand's joint targets
+ACTION_KEYS = ('wrist_target', 'hand_target')
 SCALE_MARGIN = 1.25
 MIN_SCALE = 1e-3
-MIN_STD = 1e-3
+MIN_STD = 0.05
 
 
 class LearningError(RuntimeError):
@@ -64,65 +67,85 @@ def expand_bags(paths: list[Path]) -> list[Path]:
     return out
 
 
-def training_actions(q: np.ndarray, cmd: np.ndarray) -> np.ndarray:
-    """Per frame: the next frame's joint command relative to the measured joints now (rad)."""
-    nxt = np.concatenate([cmd[1:], cmd[-1:]])
-    return nxt - q
+def training_targets(demo) -> np.ndarray:
+    """Per frame of an exported demonstration: the next frame's retargeted targets (:data:`ACTION_KEYS`),
+    what the policy hands the motion generator now."""
+    x = np.concatenate([demo[f'obs/{k}'][()] for k in ACTION_KEYS], axis=1)
+    return np.concatenate([x[1:], x[-1:]])
+
+
+def action_range(targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per column the centre and half width of the demonstrations' targets, the half width x
+    :data:`SCALE_MARGIN` (at least :data:`MIN_SCALE`): ``target = centre + scale * action``."""
+    lo, hi = targets.min(0), targets.max(0)
+    return (lo + hi) / 2, np.maximum((hi - lo) / 2 * SCALE_MARGIN, MIN_SCALE)
+
+
+def observations(demo, key: str, rate: float) -> np.ndarray:
+    """An observation of an exported demonstration; ``time``: seconds since the episode's start."""
+    if key == 'time':
+        return (np.arange(int(demo.attrs['num_samples'])) / rate)[:, None]
+    return demo[f'obs/{key}'][()]
 
 
 def normalise(x: np.ndarray, stats: dict) -> np.ndarray:
     return (np.asarray(x, dtype=float) - np.asarray(stats['mean'])) / np.asarray(stats['std'])
 
 
-def make_training_file(export_h5: Path, out: Path) -> dict:
+def make_training_file(export_h5: Path, out: Path, obs_keys=OBS_KEYS) -> dict:
     """``export_h5`` (anyteleop export, robomimic layout) -> the training file (see the module doc)."""
     import h5py
     with h5py.File(export_h5, 'r') as src:
         data = src['data']
         demo_keys = sorted(data, key=lambda k: int(k.split('_')[1]))
-        deltas = {k: training_actions(data[k]['obs/joint_positions'][()], data[k]['actions'][()]) for k in demo_keys}
-        scale = np.maximum(np.abs(np.concatenate(list(deltas.values()))).max(0) * SCALE_MARGIN, MIN_SCALE)
+        targets = {k: training_targets(data[k]) for k in demo_keys}
+        centre, scale = action_range(np.concatenate(list(targets.values())))
         stats = {}
-        for key in OBS_KEYS:
-            x = np.concatenate([data[k][f'obs/{key}'][()] for k in demo_keys])
+        for key in obs_keys:
+            x = np.concatenate([observations(data[k], key, float(data.attrs['rate'])) for k in demo_keys])
             stats[key] = {'mean': x.mean(0).tolist(), 'std': np.maximum(x.std(0), MIN_STD).tolist()}
         with h5py.File(out, 'w') as f:
             g = f.create_group('data')
             for k in demo_keys:
                 d = g.create_group(k)
-                for key in OBS_KEYS:
-                    x = normalise(data[k][f'obs/{key}'][()], stats[key])
+                for key in obs_keys:
+                    x = normalise(observations(data[k], key, float(data.attrs['rate'])), stats[key])
                     d.create_dataset(f'obs/{key}', data=x)
                     d.create_dataset(f'next_obs/{key}', data=np.concatenate([x[1:], x[-1:]]))
-                d.create_dataset('actions', data=np.clip(deltas[k] / scale, -1.0, 1.0))
+                d.create_dataset('actions', data=np.clip((targets[k] - centre) / scale, -1.0, 1.0))
                 for key in ('rewards', 'dones'):
                     d.create_dataset(key, data=data[k][key][()])
                 d.attrs.update(dict(data[k].attrs))
             g.attrs.update(dict(data.attrs))
+            g.attrs['action_centre'] = json.dumps(centre.tolist())
             g.attrs['action_scale'] = json.dumps(scale.tolist())
             g.attrs['obs_stats'] = json.dumps(stats)
-            g.attrs['action'] = 'joint_command[t+1] - joint_positions[t], divided by action_scale'
+            g.attrs['action'] = '([wrist_target, hand_target][t+1] - action_centre) / action_scale'
             meta = {'joint_names': json.loads(data.attrs['joint_names']),
                     'object_names': json.loads(data.attrs['object_names']), 'rate': float(data.attrs['rate']),
-                    'obs_keys': list(OBS_KEYS), 'obs_stats': stats, 'action_scale': scale.tolist(),
+                    'obs_keys': list(obs_keys), 'action_keys': list(ACTION_KEYS), 'obs_stats': stats,
+                    'start_targets': {key: np.mean([data[k][f'obs/{key}'][0] for k in demo_keys], 0).tolist()
+                                      for key in ACTION_KEYS},
+                    'action_centre': centre.tolist(),
+                    'action_scale': scale.tolist(),
                     'env_args': json.loads(data.attrs['env_args']), 'demos': len(demo_keys),
                     'frames': int(data.attrs['total'])}
     return meta
 
 
 def train(bags: list[Path], out: Path, seed: int = 1, epochs: int = 50, steps: int = 100, batch: int = 100,
-          hidden: tuple = (256, 256), lr: float = 1e-4, scene: str | None = None) -> dict:
+          hidden: tuple = (256, 256), lr: float = 1e-4, scene: str | None = None, obs_keys=OBS_KEYS) -> dict:
     """Export, build the training file and train (see the module doc); returns the summary (also in
     ``OUT/policy.json``)."""
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
     ex = demos.prepare_export(bags, scene=scene)
     demos.export_robomimic(ex, out / 'demos.h5')
-    meta = make_training_file(out / 'demos.h5', out / 'train.h5')
+    meta = make_training_file(out / 'demos.h5', out / 'train.h5', obs_keys)
     export_s = time.time() - t0
     cmd = [learning_python(), str(SIDE), 'train', str(out / 'train.h5'), str(out), '--seed', str(seed),
            '--epochs', str(epochs), '--steps', str(steps), '--batch', str(batch), '--lr', str(lr),
-           '--hidden', *map(str, hidden), '--obs', *OBS_KEYS]
+           '--hidden', *map(str, hidden), '--obs', *obs_keys]
     r = subprocess.run(cmd, capture_output=True, text=True)
     (out / 'train.log').write_text(r.stderr)
     lines = r.stdout.strip().splitlines()
@@ -150,6 +173,7 @@ def main(argv=None) -> int:
     ap.add_argument('--lr', type=float, default=1e-4)
     ap.add_argument('--max-demos', type=int, default=0, help='use the first N demonstrations (0: all)')
     ap.add_argument('--scene', default=None)
+    ap.add_argument('--obs', nargs='+', default=list(OBS_KEYS), help='observation keys of the export')
     a = ap.parse_args(argv)
     bags = expand_bags(a.demos)
     if a.max_demos:
@@ -158,7 +182,7 @@ def main(argv=None) -> int:
         print('anyteleop train: no demonstrations', file=sys.stderr)
         return 2
     try:
-        s = train(bags, a.out, a.seed, a.epochs, a.steps, a.batch, tuple(a.hidden), a.lr, a.scene)
+        s = train(bags, a.out, a.seed, a.epochs, a.steps, a.batch, tuple(a.hidden), a.lr, a.scene, tuple(a.obs))
     except (LearningError, demos.ExportError) as e:
         print(f'anyteleop train: {e}', file=sys.stderr)
         return 1
