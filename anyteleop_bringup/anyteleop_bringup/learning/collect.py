@@ -24,9 +24,9 @@ from anyteleop_bringup.teleop_trial import Trial, TrialConfig
 from anyteleop_detection.synthetic.renderer import Renderer
 
 MANIFEST = 'collect.json'
-#: simulated s per trial: the operator's successful relocate trials reach success in 11.6-15.2 s
-#: (bench_teleop_success, 12 of 30 seeds) and hold it 0.5 s, so a failed trial is cut at 18 s instead of
-#: the trial's 25 s
+#: simulated s per trial: the operator's successful relocate trials without a re-grasp reach success in 11.1-15.7 s
+#: (bench_teleop_success) and hold it 0.5 s, so a failed trial is cut at 18 s instead of
+#: the trial's 25 s (35 s in bench_teleop_success, which leaves time for a re-grasp)
 COLLECT_TIMEOUT_S = 18.0
 
 
