@@ -32,7 +32,8 @@ PARAMETERS = ParameterTable('camera_driver', [
     *SOURCE_PARAMETERS,
     Param('exit_at_end', False, 'shut the node down when the source ends (a file played once, `max_frames`)'),
     Param('wait_for_subscribers', 0, 'start capturing only once this many readers subscribe to '
-          '`<camera_id>/color/image_raw` (0 = at once; offline and benchmark use)', minimum=0),
+          '`<camera_id>/color/image_raw` and as many to its `camera_info` (0 = at once; offline and benchmark use)',
+          minimum=0),
 ])
 
 
@@ -114,8 +115,11 @@ class CameraDriver(AnyteleopNode):
             self.loop.start()
 
     def _start_when_subscribed(self) -> None:
-        """Offline/benchmark use: no frame is published before ``wait_for_subscribers`` readers exist."""
-        if self.out.color.get_subscription_count() >= self._wait_subs:
+        """Offline/benchmark use: no frame is published before ``wait_for_subscribers`` readers take the images
+        and as many take their camera_info. DDS matches each topic on its own: a detector whose image
+        subscription is matched before its camera_info one would reject the first frame (``no_camera_info``)."""
+        if min(self.out.color.get_subscription_count(), self.out.color_info.get_subscription_count()) \
+                >= self._wait_subs:
             self._wait_timer.cancel()
             self.get_logger().info(f'{self._wait_subs} subscriber(s) present: starting the capture')
             self.loop.start()

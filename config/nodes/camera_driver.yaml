@@ -16,4 +16,4 @@
     fov_deg: 60.0             # horizontal FOV guess (logged as a guess)
     max_frames: 0
     exit_at_end: false
-    wait_for_subscribers: 0   # start only once this many readers subscribe to color/image_raw
+    wait_for_subscribers: 0   # start only once this many readers subscribe to color/image_raw and camera_info

@@ -154,7 +154,7 @@ def hop_subscriber(args) -> None:
     image_transport.configure_fastdds()
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from sensor_msgs.msg import Image
+    from sensor_msgs.msg import CameraInfo, Image
 
     from anyteleop_ros.node_common import QOS_IMAGE, make_executor, stamp_to_ns
     rclpy.init()
@@ -171,6 +171,8 @@ def hop_subscriber(args) -> None:
         np.frombuffer(msg.data, np.uint8)          # what a detector does first: view the pixels
 
     node.create_subscription(Image, args.topic, cb, qos)
+    # like a detector it takes the camera_info too (a driver with wait_for_subscribers waits for both)
+    node.create_subscription(CameraInfo, args.topic.rsplit('/', 1)[0] + '/camera_info', lambda _m: None, qos)
     ex = make_executor()
     ex.add_node(node)
     deadline = time.monotonic() + args.n / 30.0 + 60
