@@ -70,6 +70,8 @@ PARAMETERS = ParameterTable('hand_detector', [
     Param('palm_template', [0.0], 'the operator\'s palm shape: 18 numbers, wrist, thumb CMC and the four MCPs '
           '(x, y, z in the wrist frame, m) for the palm fit of the rotation; [0.0] = not known'),
     Param('estimate_hand_size', True, 'estimate what is not known (palm length, palm shape) from the RGB-D frames'),
+    Param('palm_gate_deg', 25.0, 'RGB-D: the palm fit\'s rotation is used only within this of the all-keypoint '
+          'fit (deg; 180 = always the palm fit)', minimum=0.0, maximum=180.0),
     Param('hand_calibration_file', '', 'the operator\'s hand calibration (YAML, next to the fusion\'s '
           '`calibration_file`; "" = none): read at start for what `palm_length_m` / `palm_template` leave unset, '
           'and written when this detector\'s RGB-D estimate is new (docs/detection.md)'),
@@ -123,7 +125,8 @@ class HandDetectorNode(AnyteleopNode):
             depth_outlier_m=float(p['depth_outlier_m']), pnp_refine=bool(p['pnp_refine']), tracker=tracker,
             palm_length_m=float(p['palm_length_m']),
             palm_template=() if list(p['palm_template']) == [0.0] else tuple(float(v) for v in p['palm_template']),
-            estimate_hand_size=bool(p['estimate_hand_size']), filter_pose=bool(p['filter_pose']))
+            estimate_hand_size=bool(p['estimate_hand_size']), palm_gate_deg=float(p['palm_gate_deg']),
+            filter_pose=bool(p['filter_pose']))
         self.hand_file = Path(p['hand_calibration_file']).expanduser() if p['hand_calibration_file'] else None
         self.hand_saver = HandCalibrationSaver() if self.hand_file is not None and p['save_hand_calibration'] else None
         if self.hand_file is not None and p['load_hand_calibration'] and self.hand_file.exists():

@@ -211,11 +211,14 @@ def test_bad_inputs_are_rejected_counted_and_the_node_survives():
     assert any(m.state != HandDetection.STATE_LOST for m in msgs)
 
 
-def test_invalid_parameter_exits_with_a_clear_error():
-    with NodeProcess('anyteleop_detection', 'hand_detector', name='detector',
-                     ros_args=['-p', 'model:=huge']) as det:
+@pytest.mark.parametrize('arg, message', [
+    ('model:=huge', "parameter model: expected one of full, lite, got 'huge'"),
+    ('palm_gate_deg:=200.0', 'parameter palm_gate_deg: must be <= 180.0, got 200.0'),
+])
+def test_invalid_parameter_exits_with_a_clear_error(arg, message):
+    with NodeProcess('anyteleop_detection', 'hand_detector', name='detector', ros_args=['-p', arg]) as det:
         code = det.wait(60)
-    assert code == 2 and "parameter model: expected one of full, lite, got 'huge'" in det.output()
+    assert code == 2 and message in det.output()
 
 
 def test_camera_driver_missing_devices_exit_with_a_named_error(tmp_path):

@@ -22,6 +22,7 @@
     palm_length_m: 0.0            # the operator's palm length (m); 0 = not known (estimated with depth)
     palm_template: [0.0]          # the operator's palm shape (18 numbers); [0.0] = not known
     estimate_hand_size: true
+    palm_gate_deg: 25.0           # RGB-D: palm fit rotation used within this of the all-keypoint fit (deg)
     hand_calibration_file: ""     # e.g. calibration/operator0_hand.yaml, next to the fusion's calibration_file
     load_hand_calibration: true
     save_hand_calibration: true
