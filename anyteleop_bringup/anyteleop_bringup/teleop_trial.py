@@ -106,6 +106,7 @@ class TrialResult:
     wall_s: float
     last_phase: str
     detail: str
+    reaches_again: int = 0             # reaches continued to an object seen off the palm (RelocatePlan)
 
     def as_dict(self) -> dict:
         return dict(self.__dict__)
@@ -285,7 +286,7 @@ class Trial:
         return TrialResult(cfg.scene, cfg.seed, time_to_success is not None, time_to_success, path,
                            self.operator.path_m, getattr(self.plan, 'regrasps', 0), frames, detected, rejected,
                            time.perf_counter() - t0_wall, cmd.goal.phase if cmd is not None and cmd.goal else '',
-                           st.detail)
+                           st.detail, getattr(self.plan, 'reaches_again', 0))
 
 
 def run_trial(cfg: TrialConfig, renderer: Renderer | None = None, detector: HandDetector | None = None) -> TrialResult:

@@ -412,3 +412,33 @@ def test_reach_ends_only_with_the_palm_at_the_grasp(short_m, moves_on):
         phases.add(plan.update(Observation(t, T, objects)).phase)
         t += DT
     assert ('thumb_in' in phases) == moves_on
+
+
+@pytest.mark.parametrize('knocked_m, again', [(0.02, True), (0.005, False)])
+def test_a_can_knocked_off_the_palm_is_reached_again_before_closing(knocked_m, again):
+    """At the end of ``reach`` the can seen 2 cm beyond the palm's grasp (knocked as the palm came in): the reach
+    goes on to the can where it is now, then the fingers close there; 5 mm: the fingers close at once."""
+    plan = RelocatePlan('can', 0.03)
+    objects = KinematicWorld().observe(0.0).objects
+    t = 0.0
+    while (plan.update(Observation(t, g_pose(plan) if plan._steps else robot_home(), objects)).phase != 'reach'
+           and t < 30.0):
+        t += DT
+    T_reach = g_pose(plan)
+    objects['can'] = make_transform(np.eye(3), objects['can'][:3, 3] + knocked_m * plan.approach)
+    phases, poses = [], [T_reach]
+    t_reach = t
+    while t < t_reach + 3.0:
+        hand = poses[-1]                                         # the robot hand goes where it is asked
+        g = plan.update(Observation(t, hand, objects))
+        phases.append(g.phase)
+        if g.phase == 'reach':
+            poses.append(g.pose)
+        t += DT
+    assert 'thumb_in' in phases and 'close' in phases
+    moved = np.linalg.norm(poses[-1][:3, 3] - T_reach[:3, 3])
+    assert (plan.reaches_again == 1) == again
+    assert moved == pytest.approx(knocked_m if again else 0.0, abs=1e-6)
+    # the fingers close where the palm reached the can, and the lift starts from there
+    k = [name for name, _, _ in plan._steps].index('close')
+    assert np.allclose(plan._steps[k][1][:3, 3], poses[-1][:3, 3])

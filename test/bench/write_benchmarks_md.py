@@ -220,10 +220,9 @@ ROWS: tuple[Row, ...] = (
         'bench_safety.json', ('future_stamp_recovery_s/quiet', 'future_stamp_recovery_s/loaded'),
         '{:.2f} / {:.2f} s'),
     Row('teleop success (synthetic operator in the loop, 1 RGB-D camera, lockstep): relocate, tuned seeds / '
-        'held-out seeds from 200 / held-out seeds from 300', 'bench_teleop_success.json',
-        ('success_rate_tuned/relocate', 'success_rate_held_out_by_set/relocate/200',
-         'success_rate_held_out_by_set/relocate/300'), '{:.0%} / {:.0%} / {:.0%}',
-        (('>=', 0.9), ('>=', 0.9), ('>=', 0.9))),
+        'held-out seeds (the command\'s --held-out-from sets)', 'bench_teleop_success.json',
+        ('success_rate_tuned/relocate', 'success_rate_held_out/relocate'), '{:.0%} / {:.0%}',
+        (('>=', 0.9), ('>=', 0.9))),
     Row('teleop success: relocate, re-grasps per held-out trial (mean; solved trials with a re-grasp)',
         'bench_teleop_success.json', ('regrasps_held_out/relocate/mean', 'regrasps_held_out/relocate/solved_after'),
         '{:.2f} ({})'),

@@ -75,6 +75,11 @@ class Tolerance:
     #: ``fingers_s``: they have closed on the object (without finger observations it ends after ``posture_s``)
     fingers_rad: float = 0.02
     fingers_s: float = 0.3
+    #: at the end of ``reach`` the object as seen is farther than this (across the table) from where the palm's
+    #: grasp holds it (knocked as the palm came in, or the palm stopped short): the reach goes on to the object
+    #: where it is now instead of closing the fingers on a gap (at most ``reach_again`` times per pick)
+    object_gap_m: float = 0.008
+    reach_again: int = 2
 
 
 class RelocatePlan:
@@ -117,6 +122,8 @@ class RelocatePlan:
         self._posture = 'open'
         self._posture_t = 0.0
         self._fingers: deque[tuple[float, np.ndarray]] = deque()    # (t, measured robot finger angles)
+        self.reaches_again = 0                   # reaches continued to an object seen away from the palm (all picks)
+        self._reached_again = 0                  # ... in the current pick
 
     # ---------------------------------------------------------------- plan
     def _pick(self, obs: Observation) -> None:
@@ -132,6 +139,7 @@ class RelocatePlan:
         self._steps = [('high', high, 'open')] + steps + [('carry', steps[-1][1], posture)]
         self._k = 0
         self._t_phase = obs.t
+        self._reached_again = 0
 
     def _pressed(self, w) -> np.ndarray:
         """A waypoint's pose; from ``reach`` on, ``press_m`` further along the approach (palm against the object)."""
@@ -149,6 +157,28 @@ class RelocatePlan:
             name, T, posture = self._steps[i]
             if name in PRE_CLOSE:
                 self._steps[i] = (name, fresh[name], posture)
+
+    def _gap(self, obs: Observation) -> float:
+        """How far the object, as seen, is from where the palm's grasp (measured hand) holds it, across the
+        table (m; the height is the table margin's, not the operator's to correct)."""
+        held = obs.hand[:3, :3] @ grasp_offset(self.radius) + obs.hand[:3, 3]
+        return float(np.linalg.norm((self._grasp_point(obs) - held)[:2]))
+
+    def _reach_again(self, obs: Observation) -> None:
+        """The pick from ``reach`` on aims at the object where it is seen now (the phase stays ``reach``)."""
+        c = self._grasp_point(obs)
+        self._aim = c
+        fresh = {w.name: (self._pressed(w), w) for w in lateral_pick(c, self.radius, self.R, self.approach,
+                                                                       lift=self.lift)}
+        for i in range(self._k, len(self._steps)):
+            name, T, posture = self._steps[i]
+            if name in fresh:
+                self._steps[i] = (name, fresh[name][0], posture)
+            elif name == 'carry':
+                self._steps[i] = (name, fresh['lift'][0], posture)
+        self._reached_again += 1
+        self.reaches_again += 1
+        self._t_phase = obs.t
 
     def _grasp_point(self, obs: Observation) -> np.ndarray:
         T = obs.objects[self.obj]
@@ -206,6 +236,12 @@ class RelocatePlan:
             settled = self._fingers_still(obs) and settled
         timed_out = obs.t - self._t_phase >= self.tol.phase_timeout_s
         if (settled and (name in STEADY or self._reached(obs, T, name))) or timed_out:
+            if (name == 'reach' and self._reached_again < self.tol.reach_again
+                    and self._gap(obs) > self.tol.object_gap_m):
+                # a person sees the palm is not at the object (knocked as the palm came in, or stopped short)
+                # and brings it there before closing the fingers
+                self._reach_again(obs)
+                return Goal(self._steps[self._k][1].copy(), posture, name, careful=True)
             self._k += 1
             self._t_phase = obs.t
             self._fingers.clear()
