@@ -53,6 +53,13 @@ def test_demos_through_the_chain_train_a_robomimic_policy_that_runs_in_the_sim(t
     for r in res['rows']:
         assert r['frames'] == 30 and r['rejected'] == 0 and not r['success']
     assert 'relocate | arm-hand (ur5_allegro) | 2 | 2 |' in evaluate.table([res])
+    # the training demonstrations: their recorded actions replayed open loop on their own seeds, the policy on
+    # their recorded observations
+    rep = evaluate.replay_demos(tmp_path / 'model', timeout_s=1.0)
+    assert [r['seed'] for r in rep['rows']] == [0, 1] and rep['replayed'] == 2
+    assert all(r['frames'] == 30 and r['rejected'] == 0 for r in rep['rows'])
+    err = evaluate.offline_error(tmp_path / 'model')
+    assert sorted(err) == ['demo_0', 'demo_1'] and all(0 < v['mean_abs'] <= v['max_abs'] <= 2 for v in err.values())
 
 
 def test_a_checkpoint_robomimic_cannot_load_is_a_clear_error(tmp_path, monkeypatch):

@@ -113,7 +113,9 @@ class EvalTrial:
 
 
 def run_policy_trial(policy: Policy, scene: str, seed: int, timeout_s: float = 25.0,
-                     success_hold_s: float = 0.5) -> EvalTrial:
+                     success_hold_s: float = 0.5, hold_s: float = 0.0) -> EvalTrial:
+    """One trial (see the module doc); ``hold_s``: the robot holds still this long (sim time) before the
+    policy's first frame."""
     meta = policy.meta
     t0 = time.perf_counter()
     sim = Simulation(load_scene(scene), seed=seed)
@@ -139,6 +141,11 @@ def run_policy_trial(policy: Policy, scene: str, seed: int, timeout_s: float = 2
         episode.start(t_start)
         policy.client.reset()
         frames = rejected = 0
+        while sim.time - t_start < hold_s - 1e-9:
+            gen.set_measured(np.asarray(sr.state()[0], float), sim.time)
+            c = gen.step(sim.time)
+            sim.command(robot, gen.joint_names, [TrajectoryPoint(dt_motion, c.state.q.tolist(), c.state.v.tolist())])
+            sim.step(steps)
         while frames < int(round(timeout_s * meta['rate'])) and episode.state == EPISODE_RUNNING:
             obs = observe(sim, robot, meta) | held | {'time': np.array([frames * dt])}
             a = policy.client.act({k: normalise(obs[k], stats[k]) for k in meta['obs_keys']})
@@ -168,6 +175,83 @@ def run_policy_trial(policy: Policy, scene: str, seed: int, timeout_s: float = 2
         return EvalTrial(seed, ok, tts, frames, rejected, time.perf_counter() - t0, status.detail)
     finally:
         sim.close()
+
+
+class ReplayClient:
+    """The recorded actions of one demonstration of a training file, one per frame whatever the observation
+    (the last one held after its end): a stand-in for the policy server that checks the evaluation loop,
+    the frames, units and normalisation independently of learning."""
+
+    def __init__(self, actions: np.ndarray) -> None:
+        self.actions = np.asarray(actions, float)
+        self.i = 0
+
+    def reset(self) -> None:
+        self.i = 0
+
+    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        a = self.actions[min(self.i, len(self.actions) - 1)]
+        self.i += 1
+        return a
+
+    def close(self) -> None:
+        pass
+
+
+def demo_seed(attrs) -> int:
+    """The scene seed of an exported demonstration (its bag is ``.../seed_NNNNN`` of ``anyteleop collect``)."""
+    name = Path(str(attrs['bag'])).name
+    if not name.startswith('seed_'):
+        raise LearningError(f'no seed in the bag name {name!r} (anyteleop collect names its bags seed_NNNNN)')
+    return int(name.split('_')[1])
+
+
+def training_demos(model_dir: Path):
+    """(key, scene seed, observations, actions, start time) of every demonstration of ``model_dir/train.h5``
+    (normalised as the policy sees them; start time: the first frame's stamp, s on the sim clock)."""
+    import h5py
+    with h5py.File(Path(model_dir) / 'train.h5', 'r') as f:
+        data = f['data']
+        for k in sorted(data, key=lambda k: int(k.split('_')[1])):
+            d = data[k]
+            yield (k, demo_seed(d.attrs), {o: d[f'obs/{o}'][()] for o in d['obs']}, d['actions'][()],
+                   float(d.attrs['start_stamp']))
+
+
+def replay_demos(model_dir: Path, timeout_s: float = 25.0, limit: int = 0, progress=None) -> dict:
+    """Every demonstration's recorded actions played open loop in the evaluation loop on the demonstration's
+    own scene seed, from its first frame's time on (the robot holds still before): does it solve the task
+    again?"""
+    meta = json.loads((Path(model_dir) / 'policy.json').read_text())
+    scene = meta['env_args']['env_kwargs']['scene']
+    rows = []
+    for n, (key, seed, _, actions, start) in enumerate(training_demos(model_dir)):
+        if limit and n >= limit:
+            break
+        r = run_policy_trial(Policy(meta, ReplayClient(actions)), scene, seed, timeout_s, hold_s=start)
+        rows.append({'demo': key, **r.__dict__})
+        if progress:
+            progress(key, r, rows)
+    n_ok = sum(r['success'] for r in rows)
+    return {'model': str(model_dir), 'scene': scene, 'replayed': len(rows), 'successes': n_ok,
+            'success_rate': n_ok / max(len(rows), 1), 'rows': rows}
+
+
+def offline_error(model_dir: Path, policy: Policy | None = None) -> dict:
+    """The policy on the recorded observations of its training demonstrations: per demonstration the mean
+    absolute difference from the recorded actions (normalised units, [-1, 1]), and the largest."""
+    policy = policy or Policy.load(model_dir)
+    out = {}
+    try:
+        for key, _, obs, actions, _ in training_demos(model_dir):
+            policy.client.reset()
+            pred = np.array([policy.client.act({k: obs[k][i] for k in policy.meta['obs_keys']})
+                             for i in range(len(actions))])
+            err = np.abs(pred - actions)
+            out[key] = {'mean_abs': float(err.mean()), 'max_abs': float(err.max())}
+    finally:
+        policy.client.close()
+    return out
 
 
 def evaluate_model(model_dir: Path, trials: int, first_seed: int = FIRST_SEED, timeout_s: float = 25.0,
@@ -218,7 +302,28 @@ def main(argv=None) -> int:
     ap.add_argument('--first-seed', type=int, default=FIRST_SEED, help='scene seeds first_seed .. + trials - 1')
     ap.add_argument('--timeout', type=float, default=25.0, help='s of simulated time per trial')
     ap.add_argument('--json', type=Path, default=None, help='write every trial and the summary here')
+    ap.add_argument('--replay', action='store_true',
+                    help="instead: play each model's training demonstrations' recorded actions open loop on "
+                         'their own scene seeds (checks the evaluation loop, not the policy)')
+    ap.add_argument('--offline', action='store_true',
+                    help="instead: each policy on its training demonstrations' recorded observations: mean "
+                         'and largest absolute difference from the recorded actions')
     a = ap.parse_args(argv)
+    if a.replay or a.offline:
+        report = {}
+        for m in a.models:
+            if a.replay:
+                report[str(m)] = res = replay_demos(m, a.timeout, progress=lambda k, r, rows: print(
+                    f'{k} (seed {r.seed}): {"success" if r.success else "fail"} ({r.detail})', flush=True))
+                print(f'{m}: {res["successes"]} of {res["replayed"]} demonstrations solved again open loop')
+            else:
+                report[str(m)] = res = offline_error(m)
+                errs = [v['mean_abs'] for v in res.values()]
+                print(f'{m}: action error on the training observations {np.mean(errs):.4f} mean, '
+                      f'{max(v["max_abs"] for v in res.values()):.3f} largest (normalised units)')
+        if a.json:
+            a.json.write_text(json.dumps(report, indent=1))
+        return 0
     results = []
 
     def progress(model, r, rows):
