@@ -32,6 +32,9 @@ def test_demos_through_the_chain_train_a_robomimic_policy_that_runs_in_the_sim(t
     assert meta['demos'] == 2 and meta['algo'] == 'bc' and meta['robomimic'] == '0.3.0'
     assert meta['joint_names'][:1] == ['shoulder_pan_joint'] and len(meta['action_scale']) == 7 + 16
     assert meta['obs_keys'] == list(train.OBS_KEYS) and meta['action_keys'] == ['wrist_target', 'hand_target']
+    # the hand targets' columns: the hand's joints in the joint order (retargeting lists the thumb after joint_3.0)
+    assert meta['hand_target_names'] == [n for n in meta['joint_names'] if n.startswith('joint_')]
+    assert meta['rate'] == TrialConfig().fps                 # the camera rate: a new target every frame
     with h5py.File(tmp_path / 'model' / 'train.h5', 'r') as f:
         assert sorted(f['data']) == ['demo_0', 'demo_1']
         a = np.concatenate([f['data'][k]['actions'][()] for k in f['data']])
@@ -51,13 +54,13 @@ def test_demos_through_the_chain_train_a_robomimic_policy_that_runs_in_the_sim(t
     assert policy.client.proc.returncode == 0               # closed at the end
     assert res['trials'] == 2 and [r['seed'] for r in res['rows']] == [evaluate.FIRST_SEED, evaluate.FIRST_SEED + 1]
     for r in res['rows']:
-        assert r['frames'] == 30 and r['rejected'] == 0 and not r['success']
+        assert r['frames'] == round(1.0 * meta['rate']) and r['rejected'] == 0 and not r['success']
     assert 'relocate | arm-hand (ur5_allegro) | 2 | 2 |' in evaluate.table([res])
     # the training demonstrations: their recorded actions replayed open loop on their own seeds, the policy on
     # their recorded observations
     rep = evaluate.replay_demos(tmp_path / 'model', timeout_s=1.0)
     assert [r['seed'] for r in rep['rows']] == [0, 1] and rep['replayed'] == 2
-    assert all(r['frames'] == 30 and r['rejected'] == 0 for r in rep['rows'])
+    assert all(r['frames'] == round(1.0 * meta['rate']) and r['rejected'] == 0 for r in rep['rows'])
     err = evaluate.offline_error(tmp_path / 'model')
     assert sorted(err) == ['demo_0', 'demo_1'] and all(0 < v['mean_abs'] <= v['max_abs'] <= 2 for v in err.values())
 

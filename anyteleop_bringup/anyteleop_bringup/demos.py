@@ -41,6 +41,10 @@ from anyteleop_core.transforms import matrix_to_quat, matrix_to_rpy, quat_to_mat
 #: how each stream is put on the frame clock: interpolated ('linear'; 'pose': position linear,
 #: quaternion normalised-linear) or held ('hold': the last sample at or before the frame)
 LINEAR, POSE, HOLD = 'linear', 'pose', 'hold'
+#: a held sample stamped this little after a frame counts as at the frame: frame times (``start + i / rate``)
+#: and stamps (a sum of physics steps, rounded to ns) of the same instant differ by float rounding, and a
+#: frame just before its own sample would hold the one of the previous frame
+HOLD_TOLERANCE_S = 1e-6
 POSE_FIELDS = ('x', 'y', 'z', 'qx', 'qy', 'qz', 'qw')
 #: robomimic's env_args "type": not one of robomimic's EnvType values (1 robosuite, 2 gym, 3 iGibson);
 #: the environment is this project's pybullet scene, replayed by anyteleop, not by robomimic's EnvUtils
@@ -119,8 +123,10 @@ def _joint_stream(samples, field_name: str, kind: str = LINEAR) -> Stream | None
 def load_demo(bag: str | Path, robot_ns: str = '/robot0', operator_ns: str = '/operator0') -> Demo:
     """Read the streams of one robot and one operator from a teleop bag (on the header-stamp clock).
 
-    ``joint_command`` is put in the joint order of ``joint_states`` (by name), so state and
-    action columns are the same joints.
+    ``joint_command`` and ``hand_target`` are put in the joint order of ``joint_states`` (by name), so
+    state, command and target columns are the same joints in the same order (retargeting lists the
+    hand's joints in its own order: the Allegro thumb, ``joint_12.0``-``joint_15.0``, after
+    ``joint_3.0``).
     """
     msgs = read_bag(bag)
     streams: dict[str, Stream] = {}
@@ -141,7 +147,10 @@ def load_demo(bag: str | Path, robot_ns: str = '/robot0', operator_ns: str = '/o
                               lambda m: m.points[0].positions if len(m.points) else [])
         streams['joint_command'] = _sorted_stream(t, rows, names, HOLD)
     if s := _joint_stream(get(f'{robot_ns}/hand_target'), 'position', HOLD):
-        streams['hand_target'] = s
+        state_names = streams['joint_positions'].names if 'joint_positions' in streams else []
+        names = [n for n in state_names if n in s.names] + [n for n in s.names if n not in state_names]
+        order = [s.names.index(n) for n in names]
+        streams['hand_target'] = Stream(s.t, s.values[:, order], names, HOLD)
     wt = get(f'{robot_ns}/wrist_target')
     if wt:
         streams['wrist_target'] = _sorted_stream([stamp_time(m, ts) for ts, m in wt], [_pose7(m.pose) for _, m in wt],
@@ -194,14 +203,14 @@ def split_episodes(task_states, end: float) -> list[tuple[float, float, bool, in
 def resample(stream: Stream, t: np.ndarray) -> np.ndarray:
     """The stream at times ``t`` (which must lie within its first and last sample).
 
-    'hold': the last sample at or before each t; 'linear': linear interpolation between the
-    samples around t; 'pose' (last axis x y z qx qy qz qw): position linear, the quaternion
+    'hold': the last sample at or before each t (up to :data:`HOLD_TOLERANCE_S`); 'linear': linear
+    interpolation between the samples around t; 'pose' (last axis x y z qx qy qz qw): position linear, the quaternion
     interpolated linearly on the shorter arc and normalised.
     """
     t = np.asarray(t, dtype=float)
     n = len(stream)
     if stream.kind == HOLD or n == 1:
-        return stream.values[np.clip(np.searchsorted(stream.t, t, side='right') - 1, 0, n - 1)]
+        return stream.values[np.clip(np.searchsorted(stream.t, t + HOLD_TOLERANCE_S, side='right') - 1, 0, n - 1)]
     hi = np.clip(np.searchsorted(stream.t, t, side='right'), 1, n - 1)
     lo = hi - 1
     dt = stream.t[hi] - stream.t[lo]
@@ -279,6 +288,7 @@ class Export:
     seed: int | None
     robot_ns: str
     warnings: list[str]
+    hand_target_names: list[str] = field(default_factory=list)   # the hand_target columns (joint_names order)
 
     def env_args(self) -> dict:
         task = next((e.task for e in self.episodes if e.task), '')
@@ -313,6 +323,7 @@ def prepare_export(bags: list[Path], robot_ns: str = '/robot0', operator_ns: str
     warnings: list[str] = []
     joint_names: list[str] | None = None
     object_names: list[str] = []
+    hand_target_names: list[str] | None = None
     task = ''
     for bag in _progress(bags, len(bags), 'load', progress):
         demo = load_demo(bag, robot_ns, operator_ns)
@@ -326,6 +337,13 @@ def prepare_export(bags: list[Path], robot_ns: str = '/robot0', operator_ns: str
         if 'joint_command' in demo.streams and demo.streams['joint_command'].names != names:
             raise ExportError(f'{bag}: {robot_ns}/joint_command joints {demo.streams["joint_command"].names} '
                               f'are not the joint_states joints {names}')
+        if 'hand_target' in demo.streams:
+            ht = demo.streams['hand_target'].names
+            if hand_target_names is None:
+                hand_target_names = ht
+            elif ht != hand_target_names:
+                raise ExportError(f'{bag}: {robot_ns}/hand_target joints {ht} differ from the first bag\'s '
+                                  f'{hand_target_names}')
         if 'object_poses' in demo.streams:
             object_names = object_names or demo.streams['object_poses'].names
         spans = demo.episodes
@@ -349,7 +367,7 @@ def prepare_export(bags: list[Path], robot_ns: str = '/robot0', operator_ns: str
         raise ExportError('no episode to export')
     scene = _infer_scene(scene, task)
     return Export(episodes, rate, joint_names or [], object_names, _infer_robot(robot, scene, robot_ns), scene, seed,
-                  robot_ns, warnings)
+                  robot_ns, warnings, hand_target_names or [])
 
 
 def _progress(items: Iterable, total: int, desc: str, show: bool):
@@ -389,7 +407,7 @@ def feature_names(ex: Export, key: str) -> list[str]:
     if key == 'operator_state':
         return ['state']
     if key == 'hand_target':
-        return [f'target.{i}' for i in range(_flat(ep[key]).shape[1])]
+        return list(ex.hand_target_names) or [f'target.{i}' for i in range(_flat(ep[key]).shape[1])]
     raise KeyError(key)
 
 

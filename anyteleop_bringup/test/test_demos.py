@@ -31,16 +31,18 @@ def positions(t):
     return np.array([t, 2 * t, -t])
 
 
-def make_bag(path, episodes=True, delay=None, command_from=0.0):
+def make_bag(path, episodes=True, delay=None, command_from=0.0, hand_target=False):
     """10 s of joint states at 100 Hz (stamped t, received t + delay(t)); joint commands at 50 Hz from
-    ``command_from`` (positions(t) + 10, joints in COMMAND_ORDER); episode 1 (1-4 s) succeeds, episode 2
+    ``command_from`` (positions(t) + 10, joints in COMMAND_ORDER); with ``hand_target`` hand targets at 50 Hz
+    for j2 and j1 (listed in that order; positions(t) + 20); episode 1 (1-4 s) succeeds, episode 2
     (5-9 s) does not (no task state at all without ``episodes``)."""
     delay = delay or (lambda t: 0.0)
     w = BagWriter(path, 'mcap')
     ts = w.typestore
-    for topic, typ in (('/robot0/joint_states', 'sensor_msgs/msg/JointState'),
-                       ('/robot0/joint_command', 'trajectory_msgs/msg/JointTrajectory'),
-                       ('/scene/task_state', 'anyteleop_msgs/msg/TaskState')):
+    topics = [('/robot0/joint_states', 'sensor_msgs/msg/JointState'),
+              ('/robot0/joint_command', 'trajectory_msgs/msg/JointTrajectory'),
+              ('/scene/task_state', 'anyteleop_msgs/msg/TaskState')]
+    for topic, typ in topics + ([('/robot0/hand_target', 'sensor_msgs/msg/JointState')] if hand_target else []):
         w.add_topic(topic, typ)
     JS = ts.types['sensor_msgs/msg/JointState']
     JT = ts.types['trajectory_msgs/msg/JointTrajectory']
@@ -59,6 +61,10 @@ def make_bag(path, episodes=True, delay=None, command_from=0.0):
                      accelerations=np.zeros(0), effort=np.zeros(0), time_from_start=Duration(sec=0, nanosec=0))
             c = JT(header=stamp(ts, t), joint_names=COMMAND_ORDER, points=[pt])
             out.append((t + delay(t), '/robot0/joint_command', ts.serialize_cdr(c, JT.__msgtype__)))
+        if i % 2 == 0 and hand_target:
+            h = JS(header=stamp(ts, t), name=['j2', 'j1'], position=positions(t)[[2, 1]] + 20,
+                   velocity=np.zeros(0), effort=np.zeros(0))
+            out.append((t + delay(t), '/robot0/hand_target', ts.serialize_cdr(h, JS.__msgtype__)))
     events = [(0.5, 0, 0, False), (1.0, 1, 1, False), (3.5, 1, 1, True), (4.0, 1, 2, True),
               (5.0, 2, 1, False), (9.0, 2, 3, False)]
     for t, ep, state, success in events if episodes else []:
@@ -84,6 +90,22 @@ def test_episodes_and_resampling(tmp_path):
     assert np.all(lag >= -1e-9) and np.all(lag < 0.02 + 1e-9)
 
 
+def test_a_frame_holds_the_sample_stamped_at_its_own_instant():
+    """Targets set every 1/15 s on a clock summed from 1/240 s physics steps, stamps rounded to ns, resampled
+    at 15 Hz from the first: every frame holds its own target, not the previous one (float rounding puts
+    half the frame times a hair before their stamps)."""
+    clock, stamps = 0.25, []
+    for _ in range(200):
+        stamps.append(round(clock * 1e9) / 1e9)
+        for _ in range(16):
+            clock += 1.0 / 240
+    s = demos.Stream(np.array(stamps), np.arange(200.0)[:, None], kind=demos.HOLD)
+    t = stamps[0] + np.arange(200) / 15.0
+    np.testing.assert_array_equal(demos.resample(s, t)[:, 0], np.arange(200.0))
+    # between two samples the earlier one is held
+    np.testing.assert_array_equal(demos.resample(s, t[:-1] + 0.5 / 15)[:, 0], np.arange(199.0))
+
+
 def test_the_clock_is_the_header_stamps_not_the_receive_time(tmp_path):
     """Messages received up to 0.3 s late (as on a loaded machine): the export follows their stamps."""
     rng = np.random.default_rng(3)
@@ -104,6 +126,19 @@ def test_state_and_action_share_one_joint_order_by_name(tmp_path):
     # action column k is joint JOINTS[k] (the command listed them as j2, j0, j1): command = state + 10
     np.testing.assert_allclose(arr['joint_command'] - arr['joint_positions'], 10.0, atol=0.021 * 2)
     assert np.all(np.sign(arr['joint_command'][:, 2] - 10) <= 0)          # j2 = -t: the third column
+
+
+def test_hand_targets_are_in_the_joint_order_by_name(tmp_path):
+    """Retargeting lists the hand's joints in its own order (the Allegro thumb after joint_3.0): the export
+    puts the hand_target columns in the joint_states order and names them."""
+    make_bag(tmp_path / 'bag', hand_target=True)
+    ex = demos.prepare_export([tmp_path / 'bag'])
+    assert ex.hand_target_names == ['j1', 'j2'] and demos.feature_names(ex, 'hand_target') == ['j1', 'j2']
+    arr = ex.episodes[0].frames.arrays
+    np.testing.assert_allclose(arr['hand_target'] - 20, arr['joint_positions'][:, 1:], atol=2 * 0.021)
+    demos.export_robomimic(ex, tmp_path / 'demos.h5')
+    with h5py.File(tmp_path / 'demos.h5') as f:
+        assert json.loads(f['data'].attrs['feature_names'])['hand_target'] == ['j1', 'j2']
 
 
 def test_no_back_fill_the_episode_starts_where_every_stream_has_data(tmp_path):

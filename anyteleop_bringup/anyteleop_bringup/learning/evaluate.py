@@ -8,9 +8,10 @@ The policy runs in the learning venv (robomimic's own checkpoint loader,
 ``robomimic_side.py serve``) and answers over a pipe; the scene runs here:
 :class:`~anyteleop_sim_bridge.simulation.Simulation` of the training data's scene, randomised by the
 trial's seed (``first_seed + i``: seeds no demonstration was collected on). Once per frame (the
-training rate, 30 Hz) the policy sees the measured joint positions, the object poses, the targets in
-force (at the start the demonstrations' mean first targets) and the time since the start
-(standardised as in the training file); its action, ``centre + scale * action``, becomes the wrist
+training data's rate: the collection's camera rate, 15 Hz) the policy sees its observation keys: the
+measured joint positions, the object poses, the time since the start and, if it was trained with them,
+the targets in force (at the start the demonstrations' mean first targets), standardised as in the
+training file; its action, ``centre + scale * action``, becomes the wrist
 target and the hand joint targets of a :class:`~anyteleop_motion.generator.MotionGenerator` of the
 scene's robot, which runs its 120 Hz cycles over the frame (velocity, acceleration and collision
 limits, as the motion node does for teleoperation); each cycle's command goes through the sim's
@@ -113,9 +114,10 @@ class EvalTrial:
 
 
 def run_policy_trial(policy: Policy, scene: str, seed: int, timeout_s: float = 25.0,
-                     success_hold_s: float = 0.5, hold_s: float = 0.0) -> EvalTrial:
-    """One trial (see the module doc); ``hold_s``: the robot holds still this long (sim time) before the
-    policy's first frame."""
+                     success_hold_s: float = 0.5, start_at: float = 0.0) -> EvalTrial:
+    """One trial (see the module doc); ``start_at``: the policy's first frame at this time of the sim's clock
+    (which starts after the scene's settling; the robot holds still before), the episode's start at the
+    sim's first time."""
     meta = policy.meta
     t0 = time.perf_counter()
     sim = Simulation(load_scene(scene), seed=seed)
@@ -125,7 +127,7 @@ def run_policy_trial(policy: Policy, scene: str, seed: int, timeout_s: float = 2
         names = list(sr.joint_names)
         if names != meta['joint_names']:
             raise LearningError(f'the scene\'s joints {names} are not the policy\'s {meta["joint_names"]}')
-        hand_names = [n for n, g in zip(names, sr.groups) if g == 'hand']
+        hand_names = meta['hand_target_names']          # the action's hand columns, by joint name
         gen = MotionGenerator(sr.cfg, scene=sim.spec, scene_robot=robot)
         dt = 1.0 / meta['rate']
         cycles = max(int(round(gen.motion.rate_hz * dt)), 1)
@@ -141,7 +143,7 @@ def run_policy_trial(policy: Policy, scene: str, seed: int, timeout_s: float = 2
         episode.start(t_start)
         policy.client.reset()
         frames = rejected = 0
-        while sim.time - t_start < hold_s - 1e-9:
+        while sim.time < start_at - 1e-9:
             gen.set_measured(np.asarray(sr.state()[0], float), sim.time)
             c = gen.step(sim.time)
             sim.command(robot, gen.joint_names, [TrajectoryPoint(dt_motion, c.state.q.tolist(), c.state.v.tolist())])
@@ -220,15 +222,15 @@ def training_demos(model_dir: Path):
 
 def replay_demos(model_dir: Path, timeout_s: float = 25.0, limit: int = 0, progress=None) -> dict:
     """Every demonstration's recorded actions played open loop in the evaluation loop on the demonstration's
-    own scene seed, from its first frame's time on (the robot holds still before): does it solve the task
-    again?"""
+    own scene seed, from its first frame's time on the sim's clock (the robot holds still before): does it
+    solve the task again?"""
     meta = json.loads((Path(model_dir) / 'policy.json').read_text())
     scene = meta['env_args']['env_kwargs']['scene']
     rows = []
     for n, (key, seed, _, actions, start) in enumerate(training_demos(model_dir)):
         if limit and n >= limit:
             break
-        r = run_policy_trial(Policy(meta, ReplayClient(actions)), scene, seed, timeout_s, hold_s=start)
+        r = run_policy_trial(Policy(meta, ReplayClient(actions)), scene, seed, timeout_s, start_at=start)
         rows.append({'demo': key, **r.__dict__})
         if progress:
             progress(key, r, rows)

@@ -3,17 +3,19 @@
     anyteleop train DEMOS_DIR_OR_BAGS ... --out runs/relocate_bc --seed 1 [--epochs 50 --steps 100]
 
 1. the bags (a collection directory of :mod:`.collect` gives its successful bags) are exported with
-   ``anyteleop export``'s own code as robomimic HDF5 (``OUT/demos.h5``: 30 Hz frames on the message
-   stamps, state and action in one joint order);
-2. ``OUT/train.h5``: the observations :data:`OBS_KEYS` (the measured joints, the object poses, the
-   targets in force: the retargeted wrist pose and hand joints the motion generator follows, and
-   ``time``, seconds since the episode's start), standardised per column (minus the mean over the
-   demonstrations, divided by the standard deviation, at least :data:`MIN_STD`); the action is the next
-   frame's targets, :data:`ACTION_KEYS` (wrist x y z qx qy qz qw in the robot's base frame, then the 16
-   hand joints), per column ``(target - centre) / scale`` with the demonstrations' range: centre its
+   ``anyteleop export``'s own code as robomimic HDF5 (``OUT/demos.h5``: frames at :data:`RATE`, the
+   collection's camera rate, on the message stamps, state and action in one joint order);
+2. ``OUT/train.h5``: the observations :data:`OBS_KEYS` (the measured joints, the object poses and
+   ``time``, seconds since the episode's start; ``--obs`` can add others of the export, and
+   ``wrist_target`` / ``hand_target`` are then the targets in force, the previous frame's),
+   standardised per column (minus the mean over the demonstrations, divided by the standard deviation,
+   at least :data:`MIN_STD`); the action is the frame's targets, :data:`ACTION_KEYS` (wrist x y z qx qy
+   qz qw in the robot's base frame, then the 16 hand joints: what retargeting set after the frame's
+   observation), per column ``(target - centre) / scale`` with the demonstrations' range: centre its
    middle, scale its half width x :data:`SCALE_MARGIN` (robomimic's BC policy ends in a tanh). The
    centre, scale and statistics are stored in the file's ``data`` attributes and in
-   ``OUT/policy.json`` with the joint order, the observation and action keys and the frame rate;
+   ``OUT/policy.json`` with the joint order (and the hand targets' joints), the observation and action
+   keys and the frame rate;
 3. robomimic's BC trains on it in the learning venv (:mod:`.robomimic_side`), CPU only; its
    checkpoint is ``OUT/model.pth``.
 
@@ -34,11 +36,15 @@ import numpy as np
 
 from anyteleop_bringup import demos
 from anyteleop_bringup.learning.collect import successful_bags
+from anyteleop_bringup.teleop_trial import TrialConfig
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[2]
 SIDE = HERE / 'robomimic_side.py'
-OBS_KEYS = ('joint_positions', 'object_poses', 'wrist_target', 'hand_target', 'time')
+OBS_KEYS = ('joint_positions', 'object_poses', 'time')
+#: the frame rate of the training data (Hz): the collection's camera rate, at which retargeting sets new targets
+#: (a faster rate repeats each target, and the motion generator's target-velocity estimate sees it stand still)
+RATE = TrialConfig.fps
 #: the action's parts, in order: the wrist target (x y z qx qy qz qw, robot base frame) and the hand's joint targets
 ACTION_KEYS = ('wrist_target', 'hand_target')
 SCALE_MARGIN = 1.25
@@ -68,10 +74,9 @@ def expand_bags(paths: list[Path]) -> list[Path]:
 
 
 def training_targets(demo) -> np.ndarray:
-    """Per frame of an exported demonstration: the next frame's retargeted targets (:data:`ACTION_KEYS`),
-    what the policy hands the motion generator now."""
-    x = np.concatenate([demo[f'obs/{k}'][()] for k in ACTION_KEYS], axis=1)
-    return np.concatenate([x[1:], x[-1:]])
+    """Per frame of an exported demonstration: the retargeted targets (:data:`ACTION_KEYS`) set at the
+    frame, after its observation: what the policy hands the motion generator then."""
+    return np.concatenate([demo[f'obs/{k}'][()] for k in ACTION_KEYS], axis=1)
 
 
 def action_range(targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -82,10 +87,13 @@ def action_range(targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def observations(demo, key: str, rate: float) -> np.ndarray:
-    """An observation of an exported demonstration; ``time``: seconds since the episode's start."""
+    """An observation of an exported demonstration; ``time``: seconds since the episode's start; a target
+    (:data:`ACTION_KEYS`): the one in force when the frame is observed, the previous frame's (the first
+    frame's own at the first)."""
     if key == 'time':
         return (np.arange(int(demo.attrs['num_samples'])) / rate)[:, None]
-    return demo[f'obs/{key}'][()]
+    x = demo[f'obs/{key}'][()]
+    return np.concatenate([x[:1], x[:-1]]) if key in ACTION_KEYS else x
 
 
 def normalise(x: np.ndarray, stats: dict) -> np.ndarray:
@@ -120,9 +128,10 @@ def make_training_file(export_h5: Path, out: Path, obs_keys=OBS_KEYS) -> dict:
             g.attrs['action_centre'] = json.dumps(centre.tolist())
             g.attrs['action_scale'] = json.dumps(scale.tolist())
             g.attrs['obs_stats'] = json.dumps(stats)
-            g.attrs['action'] = '([wrist_target, hand_target][t+1] - action_centre) / action_scale'
+            g.attrs['action'] = '([wrist_target, hand_target][t] - action_centre) / action_scale'
             meta = {'joint_names': json.loads(data.attrs['joint_names']),
                     'object_names': json.loads(data.attrs['object_names']), 'rate': float(data.attrs['rate']),
+                    'hand_target_names': json.loads(data.attrs['feature_names'])['hand_target'],
                     'obs_keys': list(obs_keys), 'action_keys': list(ACTION_KEYS), 'obs_stats': stats,
                     'start_targets': {key: np.mean([data[k][f'obs/{key}'][0] for k in demo_keys], 0).tolist()
                                       for key in ACTION_KEYS},
@@ -134,12 +143,13 @@ def make_training_file(export_h5: Path, out: Path, obs_keys=OBS_KEYS) -> dict:
 
 
 def train(bags: list[Path], out: Path, seed: int = 1, epochs: int = 50, steps: int = 100, batch: int = 100,
-          hidden: tuple = (256, 256), lr: float = 1e-4, scene: str | None = None, obs_keys=OBS_KEYS) -> dict:
+          hidden: tuple = (256, 256), lr: float = 1e-4, scene: str | None = None, obs_keys=OBS_KEYS,
+          rate: float = RATE) -> dict:
     """Export, build the training file and train (see the module doc); returns the summary (also in
     ``OUT/policy.json``)."""
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
-    ex = demos.prepare_export(bags, scene=scene)
+    ex = demos.prepare_export(bags, rate=rate, scene=scene)
     demos.export_robomimic(ex, out / 'demos.h5')
     meta = make_training_file(out / 'demos.h5', out / 'train.h5', obs_keys)
     export_s = time.time() - t0
@@ -174,6 +184,7 @@ def main(argv=None) -> int:
     ap.add_argument('--max-demos', type=int, default=0, help='use the first N demonstrations (0: all)')
     ap.add_argument('--scene', default=None)
     ap.add_argument('--obs', nargs='+', default=list(OBS_KEYS), help='observation keys of the export')
+    ap.add_argument('--rate', type=float, default=RATE, help='frames per second of the training data')
     a = ap.parse_args(argv)
     bags = expand_bags(a.demos)
     if a.max_demos:
@@ -182,7 +193,8 @@ def main(argv=None) -> int:
         print('anyteleop train: no demonstrations', file=sys.stderr)
         return 2
     try:
-        s = train(bags, a.out, a.seed, a.epochs, a.steps, a.batch, tuple(a.hidden), a.lr, a.scene, tuple(a.obs))
+        s = train(bags, a.out, a.seed, a.epochs, a.steps, a.batch, tuple(a.hidden), a.lr, a.scene, tuple(a.obs),
+                  a.rate)
     except (LearningError, demos.ExportError) as e:
         print(f'anyteleop train: {e}', file=sys.stderr)
         return 1
