@@ -1,4 +1,4 @@
-"""A small dense box-constrained QP solver (primal active set, pure numpy).
+"""A small dense box-constrained QP solver (primal active set; numpy and LAPACK's Cholesky solve).
 
     min_x 0.5 x^T H x + g^T x   s.t.  lo <= x <= hi
 
@@ -10,9 +10,21 @@ sparse structure) and exact (every output lies inside the box).
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import lapack
+
+
+def positive_definite(M: np.ndarray) -> bool:
+    """``M`` (symmetric) has a Cholesky factor: LAPACK's dpotrf, without numpy.linalg's per-call overhead (a
+    third of the time at the retargeting's 16 x 16)."""
+    return M.shape[0] == 0 or lapack.dpotrf(M, lower=1, clean=0)[1] == 0
 
 
 def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    # A is symmetric (the model Hessian, or its free block with the identity elsewhere) and in the common case
+    # positive definite: LAPACK's Cholesky solve first (dposv reads one triangle), then LU, then least squares
+    _, x, info = lapack.dposv(A, b)
+    if info == 0:
+        return x
     try:
         return np.linalg.solve(A, b)
     except np.linalg.LinAlgError:            # singular (e.g. no smoothness term): minimum-norm solution

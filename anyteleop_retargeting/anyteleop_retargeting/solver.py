@@ -34,7 +34,7 @@ from typing import Callable
 
 import numpy as np
 
-from anyteleop_retargeting.box_qp import solve_box_qp
+from anyteleop_retargeting.box_qp import positive_definite, solve_box_qp
 from anyteleop_retargeting.losses import Loss
 
 #: residual function: x -> (r (k, d), J (k, d, n), second_order or None) where
@@ -143,7 +143,7 @@ class RobustGaussNewton:
         H = (Jf.T * np.repeat(weights * ev.b, d)) @ Jf + (Ju.T * (weights * (a - ev.b))) @ Ju + eye2b
         if ev.so is not None and self.options.curvature == 'newton':
             Hn = H + ev.so(ev.wd[:, None] * ev.u)
-            if _positive_definite(Hn):
+            if positive_definite(Hn):
                 return Hn, g
             if lo is not None:
                 # Often indefinite only along joints held at a bound by the gradient (they stay there):
@@ -155,7 +155,7 @@ class RobustGaussNewton:
                     Hm[held, :] = 0.0
                     Hm[:, held] = 0.0
                     Hm[held, held] = np.diag(H)[held]
-                    if _positive_definite(Hm[np.ix_(free, free)]):
+                    if positive_definite(Hm[np.ix_(free, free)]):
                         return Hm, g
         return H, g
 
@@ -165,14 +165,6 @@ def projected_gradient_max(g: np.ndarray, x: np.ndarray, lo: np.ndarray, hi: np.
     at a bound against it (zero exactly at a KKT point of the box-constrained problem)."""
     pg = np.where(((x <= lo) & (g > 0)) | ((x >= hi) & (g < 0)), 0.0, g)
     return float(np.max(np.abs(pg))) if pg.size else 0.0
-
-
-def _positive_definite(M: np.ndarray) -> bool:
-    try:
-        np.linalg.cholesky(M)
-        return True
-    except np.linalg.LinAlgError:
-        return False
 
 
 class _Evaluation:
