@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from anyteleop_bringup.learning.palm import DERIVED_OBS, PalmKinematics
 from anyteleop_bringup.learning.train import SIDE, LearningError, learning_python, normalise
 from anyteleop_core.interfaces import EPISODE_RUNNING
 from anyteleop_core.robots import load_robot_config
@@ -93,13 +94,17 @@ class Policy:
         return cls(meta, PolicyClient(Path(model_dir) / 'model.pth', Path(model_dir) / 'serve.log'))
 
 
-def observe(sim: Simulation, robot: str, meta: dict) -> dict[str, np.ndarray]:
-    """The training observations from the sim (joint_states order, object poses as ObjectPoses gives them)."""
+def observe(sim: Simulation, robot: str, meta: dict, kin: PalmKinematics | None = None) -> dict[str, np.ndarray]:
+    """The training observations from the sim (joint_states order, object poses as ObjectPoses gives them;
+    with ``kin`` the :data:`~.palm.DERIVED_OBS` the policy takes)."""
     q, dq, _ = sim.robots[robot].state()
     poses = sim.object_poses()
     rows = [np.r_[poses[n][0], canonical_quat(poses[n][1])] for n in meta['object_names']]
-    return {'joint_positions': np.asarray(q, float), 'joint_velocities': np.asarray(dq, float),
-            'object_poses': np.concatenate(rows)}
+    out = {'joint_positions': np.asarray(q, float), 'joint_velocities': np.asarray(dq, float),
+           'object_poses': np.concatenate(rows)}
+    for key in set(meta['obs_keys']) & set(DERIVED_OBS) if kin is not None else ():
+        out[key] = kin.observation(key, out['joint_positions'], out['object_poses'])
+    return out
 
 
 @dataclass
@@ -129,6 +134,7 @@ def run_policy_trial(policy: Policy, scene: str, seed: int, timeout_s: float = 2
             raise LearningError(f'the scene\'s joints {names} are not the policy\'s {meta["joint_names"]}')
         hand_names = meta['hand_target_names']          # the action's hand columns, by joint name
         gen = MotionGenerator(sr.cfg, scene=sim.spec, scene_robot=robot)
+        kin = PalmKinematics(scene, names, robot) if set(meta['obs_keys']) & set(DERIVED_OBS) else None
         dt = 1.0 / meta['rate']
         cycles = max(int(round(gen.motion.rate_hz * dt)), 1)
         dt_motion = dt / cycles
@@ -149,7 +155,7 @@ def run_policy_trial(policy: Policy, scene: str, seed: int, timeout_s: float = 2
             sim.command(robot, gen.joint_names, [TrajectoryPoint(dt_motion, c.state.q.tolist(), c.state.v.tolist())])
             sim.step(steps)
         while frames < int(round(timeout_s * meta['rate'])) and episode.state == EPISODE_RUNNING:
-            obs = observe(sim, robot, meta) | held | {'time': np.array([frames * dt])}
+            obs = observe(sim, robot, meta, kin) | held | {'time': np.array([frames * dt])}
             a = policy.client.act({k: normalise(obs[k], stats[k]) for k in meta['obs_keys']})
             target = centre + scale * np.clip(a, -1.0, 1.0)
             now = sim.time

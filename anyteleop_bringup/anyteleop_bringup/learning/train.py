@@ -36,6 +36,7 @@ import numpy as np
 
 from anyteleop_bringup import demos
 from anyteleop_bringup.learning.collect import successful_bags
+from anyteleop_bringup.learning.palm import DERIVED_OBS, PalmKinematics
 from anyteleop_bringup.teleop_trial import TrialConfig
 
 HERE = Path(__file__).resolve().parent
@@ -86,12 +87,15 @@ def action_range(targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return (lo + hi) / 2, np.maximum((hi - lo) / 2 * SCALE_MARGIN, MIN_SCALE)
 
 
-def observations(demo, key: str, rate: float) -> np.ndarray:
+def observations(demo, key: str, rate: float, kin: PalmKinematics | None = None) -> np.ndarray:
     """An observation of an exported demonstration; ``time``: seconds since the episode's start; a target
     (:data:`ACTION_KEYS`): the one in force when the frame is observed, the previous frame's (the first
-    frame's own at the first)."""
+    frame's own at the first); a :data:`~.palm.DERIVED_OBS` key: from the joint positions and object poses
+    by ``kin``."""
     if key == 'time':
         return (np.arange(int(demo.attrs['num_samples'])) / rate)[:, None]
+    if key in DERIVED_OBS:
+        return kin.observations(key, demo['obs/joint_positions'][()], demo['obs/object_poses'][()])
     x = demo[f'obs/{key}'][()]
     return np.concatenate([x[:1], x[:-1]]) if key in ACTION_KEYS else x
 
@@ -106,18 +110,24 @@ def make_training_file(export_h5: Path, out: Path, obs_keys=OBS_KEYS) -> dict:
     with h5py.File(export_h5, 'r') as src:
         data = src['data']
         demo_keys = sorted(data, key=lambda k: int(k.split('_')[1]))
+        env = json.loads(data.attrs['env_args'])['env_kwargs']
+        kin = None
+        if set(obs_keys) & set(DERIVED_OBS):
+            kin = PalmKinematics(env['scene'], json.loads(data.attrs['joint_names']), env['robot_namespace'])
         targets = {k: training_targets(data[k]) for k in demo_keys}
         centre, scale = action_range(np.concatenate(list(targets.values())))
+        rate = float(data.attrs['rate'])
+        obs = {(k, key): observations(data[k], key, rate, kin) for k in demo_keys for key in obs_keys}
         stats = {}
         for key in obs_keys:
-            x = np.concatenate([observations(data[k], key, float(data.attrs['rate'])) for k in demo_keys])
+            x = np.concatenate([obs[k, key] for k in demo_keys])
             stats[key] = {'mean': x.mean(0).tolist(), 'std': np.maximum(x.std(0), MIN_STD).tolist()}
         with h5py.File(out, 'w') as f:
             g = f.create_group('data')
             for k in demo_keys:
                 d = g.create_group(k)
                 for key in obs_keys:
-                    x = normalise(observations(data[k], key, float(data.attrs['rate'])), stats[key])
+                    x = normalise(obs[k, key], stats[key])
                     d.create_dataset(f'obs/{key}', data=x)
                     d.create_dataset(f'next_obs/{key}', data=np.concatenate([x[1:], x[-1:]]))
                 d.create_dataset('actions', data=np.clip((targets[k] - centre) / scale, -1.0, 1.0))
