@@ -89,6 +89,10 @@ class TrialConfig:
     #: the grasp point above the can's centre: the motion generator keeps the hand's links 13 mm
     #: (hand_obstacle_margin + qp_buffer) above the table, the ring finger is 7 mm above it at the scripted grasp
     grasp_height_m: float = 0.008
+    #: the reach stops this far before the grasp (``RelocatePlan.near_m``) until the robot hand has caught up:
+    #: held back at the table margin on the way in, it lagged the operator's hand by up to 10 cm, then caught up
+    #: at 0.5 m/s and pushed the can 3 cm (relocate seed 1)
+    near_m: float = 0.04
 
 
 @dataclass
@@ -127,7 +131,7 @@ def make_plan(sim: Simulation, cfg: TrialConfig):
     if task.name == 'relocate':
         return RelocatePlan(task.object, float(sim.objects[task.object].spec.params.get('radius', 0.03)),
                             tol=Tolerance(position_m=cfg.reach_tolerance_m), grasp_posture=cfg.grasp_posture,
-                            press_m=cfg.press_m, height=cfg.grasp_height_m)
+                            press_m=cfg.press_m, height=cfg.grasp_height_m, near_m=cfg.near_m)
     raise KeyError(f'no operator task plan for task {task.name!r} (have: relocate)')
 
 

@@ -442,3 +442,35 @@ def test_a_can_knocked_off_the_palm_is_reached_again_before_closing(knocked_m, a
     # the fingers close where the palm reached the can, and the lift starts from there
     k = [name for name, _, _ in plan._steps].index('close')
     assert np.allclose(plan._steps[k][1][:3, 3], poses[-1][:3, 3])
+
+
+@pytest.mark.parametrize('short_m, moves_on', [(0.012, False), (0.005, True)])
+def test_the_reach_stops_near_the_can_until_the_robot_hand_caught_up(short_m, moves_on):
+    """With ``near_m`` the plan goes ``pregrasp`` -> ``near`` (``near_m`` before the grasp along the approach,
+    open, careful, following the can as seen) -> ``reach``; ``near`` ends only with the robot hand within
+    ``grasp_position_m`` (8 mm) of it: 12 mm short it stays (until the timeout), 5 mm short it moves on."""
+    plan = RelocatePlan('can', 0.03, near_m=0.04)
+    objects = KinematicWorld().observe(0.0).objects
+    t, seen = 0.0, []
+    while t < 30.0:
+        g = plan.update(Observation(t, g_pose(plan) if plan._steps else robot_home(), objects))
+        seen += [g.phase] if not seen or seen[-1] != g.phase else []
+        if g.phase == 'near':
+            break
+        t += DT
+    assert seen == ['high', 'above', 'pregrasp', 'near'] and g.posture == 'open' and g.careful
+    names = [name for name, _, _ in plan._steps]
+    T_near, T_reach = plan._steps[names.index('near')][1], plan._steps[names.index('reach')][1]
+    assert np.allclose(T_reach[:3, 3] - T_near[:3, 3], 0.04 * plan.approach)
+    assert np.allclose(T_near[:3, :3], T_reach[:3, :3])
+    # the can seen 1 cm further along x: the near stop (the hand not at the can yet) follows it
+    objects['can'] = make_transform(np.eye(3), objects['can'][:3, 3] + [0.01, 0.0, 0.0])
+    plan.update(Observation(t, T_near, objects))
+    assert np.allclose(g_pose(plan)[:3, 3], T_near[:3, 3] + [0.01, 0.0, 0.0])
+    T = g_pose(plan)
+    T[:3, 3] -= short_m * plan.approach                      # the robot hand still short of the stop
+    t_near, phases = t, set()
+    while t < t_near + 3.0:
+        phases.add(plan.update(Observation(t, T, objects)).phase)
+        t += DT
+    assert ('reach' in phases) == moves_on

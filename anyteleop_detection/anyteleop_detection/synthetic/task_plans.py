@@ -32,12 +32,12 @@ STEADY = ('thumb_in', 'close', 'settle')
 #: the phases at the object and holding it: the operator moves slowly and carefully there (``Goal.careful``;
 #: the robot hand's power grasp of the can holds it by the palm, one or two fingers and the thumb on its rim,
 #: a grasp a fast lift or carry shakes loose)
-CAREFUL = ('reach', 'thumb_in', 'close', 'settle', 'lift', 'carry')
+CAREFUL = ('near', 'reach', 'thumb_in', 'close', 'settle', 'lift', 'carry')
 #: the phases holding the object (``Goal.holding``)
 HOLDING = ('lift', 'carry')
 #: the phases of a pick whose pose follows the object as it is seen (not once the hand is at the object:
 #: re-aiming at an object the hand pushes would chase it)
-PRE_CLOSE = ('high', 'above', 'pregrasp')
+PRE_CLOSE = ('high', 'above', 'pregrasp', 'near')
 
 
 @dataclass
@@ -66,7 +66,8 @@ class Goal:
 class Tolerance:
     position_m: float = 0.015
     #: ``reach`` (the palm at the grasp, the fingers close from there) ends within this distance: at 15 mm the
-    #: palm stopped 11 mm short of the can and the closing fingers only touched it
+    #: palm stopped 11 mm short of the can and the closing fingers only touched it; so does ``near`` (the robot
+    #: hand has caught up with the operator's before the last stretch)
     grasp_position_m: float = 0.008
     rotation_deg: float = 12.0
     posture_s: float = 0.6            # a posture change gets this long before the phase may end
@@ -86,7 +87,11 @@ class RelocatePlan:
     """Relocate: lateral power grasp of the cylinder ``obj`` from +y, lift, carry its centre to ``target``.
 
     Phases: ``high`` (``clearance`` above the approach point), then the sim's scripted pick
-    (``above``, ``pregrasp``, ``reach``, ``thumb_in``, ``close``, ``settle``, ``lift``), then ``carry``.
+    (``above``, ``pregrasp``, ``reach``, ``thumb_in``, ``close``, ``settle``, ``lift``), then ``carry``;
+    with ``near_m`` > 0 a ``near`` stop that far before the grasp along the approach comes between
+    ``pregrasp`` and ``reach`` (careful, ending within ``grasp_position_m``): a robot hand that lagged behind
+    the operator's on the way in (held back at the table margin) catches up there, clear of the object, and
+    does not run into it at the catch-up's speed.
     ``grasp_posture``: the operator's posture for the robot's power grasp (``power_grasp``; a person
     who sees the robot's fingers close too little squeezes harder: ``fist``). ``height``: the grasp point
     this far above the object's centre along its axis (a grasp the motion generator's table margin lets
@@ -104,8 +109,9 @@ class RelocatePlan:
     def __init__(self, obj: str, radius: float, tol: Tolerance | None = None, lift: float = 0.12,
                  lost_m: float = 0.05, approach=(0.0, 1.0, 0.0), clearance: float = 0.10,
                  grasp_posture: str = 'power_grasp', press_m: float = 0.0, height: float = 0.0,
-                 pushed_m: float = 0.04, back_off_m: float = 0.06) -> None:
+                 pushed_m: float = 0.04, back_off_m: float = 0.06, near_m: float = 0.0) -> None:
         self.pushed_m, self.back_off_m = float(pushed_m), float(back_off_m)
+        self.near_m = float(near_m)
         self._aim: np.ndarray | None = None      # the grasp point the current pick aims at (base frame)
         self.press_m = float(press_m)
         self.height = float(height)
@@ -136,6 +142,9 @@ class RelocatePlan:
             steps.append((w.name, self._pressed(w), posture))
         # a person first brings the hand over the approach point from above, clear of the object
         high = make_transform(steps[0][1][:3, :3], steps[0][1][:3, 3] + [0.0, 0.0, self.clearance])
+        if self.near_m > 0:
+            k = [name for name, _, _ in steps].index('reach')
+            steps.insert(k, ('near', self._near(steps[k][1]), 'open'))
         self._steps = [('high', high, 'open')] + steps + [('carry', steps[-1][1], posture)]
         self._k = 0
         self._t_phase = obs.t
@@ -146,6 +155,10 @@ class RelocatePlan:
         p = w.position + (self.press_m * self.approach if w.name not in ('above', 'pregrasp') else 0.0)
         return make_transform(w.rotation, p)
 
+    def _near(self, T_reach: np.ndarray) -> np.ndarray:
+        """The ``near`` stop: the reach pose ``near_m`` back along the approach."""
+        return make_transform(T_reach[:3, :3], T_reach[:3, 3] - self.near_m * self.approach)
+
     def _reaim(self, obs: Observation) -> None:
         """Until the hand goes in (``PRE_CLOSE``), the grasp follows the object where it is seen now."""
         c = self._grasp_point(obs)
@@ -153,6 +166,7 @@ class RelocatePlan:
         fresh = {w.name: self._pressed(w) for w in lateral_pick(c, self.radius, self.R, self.approach, lift=self.lift)}
         fresh['high'] = fresh['above'].copy()
         fresh['high'][2, 3] += self.clearance
+        fresh['near'] = self._near(fresh['reach'])
         for i in range(self._k, len(self._steps)):
             name, T, posture = self._steps[i]
             if name in PRE_CLOSE:
@@ -209,7 +223,7 @@ class RelocatePlan:
         return obs.t - t0 >= self.tol.fingers_s - 1e-9 and float(np.abs(f - f0).max()) < self.tol.fingers_rad
 
     def _reached(self, obs: Observation, T: np.ndarray, name: str = '') -> bool:
-        tol = self.tol.grasp_position_m if name == 'reach' else self.tol.position_m
+        tol = self.tol.grasp_position_m if name in ('near', 'reach') else self.tol.position_m
         return (np.linalg.norm(obs.hand[:3, 3] - T[:3, 3]) <= tol
                 and rotation_angle_deg(obs.hand[:3, :3], T[:3, :3]) <= self.tol.rotation_deg)
 
