@@ -394,16 +394,23 @@ def test_the_pre_shape_turns_the_robot_thumb_in():
     assert thumb_rotation('pregrasp') < 0.6 and thumb_rotation('open') < 0.6
 
 
-@pytest.mark.parametrize('short_m, moves_on', [(0.012, False), (0.005, True)])
-def test_reach_ends_only_with_the_palm_at_the_grasp(short_m, moves_on):
-    """``reach`` ends within ``grasp_position_m`` (8 mm) of the grasp, not the 15 mm of the other phases:
-    a palm 12 mm short of the can stays in ``reach`` (until the phase's timeout), 5 mm short moves on."""
+def _plan_at_reach():
+    """A relocate plan whose robot hand went wherever it was asked, up to the first frame of ``reach``:
+    (plan, the objects it sees, the time)."""
     plan = RelocatePlan('can', 0.03)
     objects = KinematicWorld().observe(0.0).objects
     t = 0.0
     while (plan.update(Observation(t, g_pose(plan) if plan._steps else robot_home(), objects)).phase != 'reach'
            and t < 30.0):
         t += DT
+    return plan, objects, t
+
+
+@pytest.mark.parametrize('short_m, moves_on', [(0.012, False), (0.005, True)])
+def test_reach_ends_only_with_the_palm_at_the_grasp(short_m, moves_on):
+    """``reach`` ends within ``grasp_position_m`` (8 mm) of the grasp, not the 15 mm of the other phases:
+    a palm 12 mm short of the can stays in ``reach`` (until the phase's timeout), 5 mm short moves on."""
+    plan, objects, t = _plan_at_reach()
     T = g_pose(plan)
     T[:3, 3] -= short_m * plan.approach                       # stopped short of the can, along the approach
     t_reach = t
@@ -418,12 +425,7 @@ def test_reach_ends_only_with_the_palm_at_the_grasp(short_m, moves_on):
 def test_a_can_knocked_off_the_palm_is_reached_again_before_closing(knocked_m, again):
     """At the end of ``reach`` the can seen 2 cm beyond the palm's grasp (knocked as the palm came in): the reach
     goes on to the can where it is now, then the fingers close there; 5 mm: the fingers close at once."""
-    plan = RelocatePlan('can', 0.03)
-    objects = KinematicWorld().observe(0.0).objects
-    t = 0.0
-    while (plan.update(Observation(t, g_pose(plan) if plan._steps else robot_home(), objects)).phase != 'reach'
-           and t < 30.0):
-        t += DT
+    plan, objects, t = _plan_at_reach()
     T_reach = g_pose(plan)
     objects['can'] = make_transform(np.eye(3), objects['can'][:3, 3] + knocked_m * plan.approach)
     phases, poses = [], [T_reach]
