@@ -53,13 +53,14 @@ def main(argv=None) -> int:
     ap.add_argument('--timeout', type=float, default=25.0, help='s of simulated time per evaluation trial')
     ap.add_argument('--epochs', type=int, default=50)
     ap.add_argument('--steps', type=int, default=100)
+    ap.add_argument('--obs', nargs='+', default=list(train.OBS_KEYS), help='observation keys (anyteleop train --obs)')
     ap.add_argument('--models', type=Path, default=Path('/tmp/bench_imitation'), help='where the models go')
     ap.add_argument('--json', type=Path, default=None)
     a = ap.parse_args(argv)
     out = {'machine': benchlib.host(), 'settings': {'training_seeds': a.seeds, 'trials': a.trials,
                                                     'first_seed': a.first_seed, 'timeout_s': a.timeout,
                                                     'epochs': a.epochs, 'steps_per_epoch': a.steps,
-                                                    'obs': list(train.OBS_KEYS)},
+                                                    'obs': a.obs, 'rate': train.RATE},
            'demos': {}, 'success_rate': {}, 'train_s': {}, 'evaluation': [], 'table': ''}
     results = []
 
@@ -80,7 +81,7 @@ def main(argv=None) -> int:
         rates, times = [], []
         for s in a.seeds:
             model = a.models / f'{scene}_seed{s}'
-            meta = train.train(bags, model, seed=s, epochs=a.epochs, steps=a.steps)
+            meta = train.train(bags, model, seed=s, epochs=a.epochs, steps=a.steps, obs_keys=tuple(a.obs))
             times.append(meta['train_s'])
             t0 = time.time()
             res = evaluate.evaluate_model(model, a.trials, a.first_seed, a.timeout)
