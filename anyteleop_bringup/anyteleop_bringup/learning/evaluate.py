@@ -149,11 +149,19 @@ def run_policy_trial(policy: Policy, scene: str, seed: int, timeout_s: float = 2
         episode.start(t_start)
         policy.client.reset()
         frames = rejected = 0
-        while sim.time < start_at - 1e-9:
-            gen.set_measured(np.asarray(sr.state()[0], float), sim.time)
-            c = gen.step(sim.time)
-            sim.command(robot, gen.joint_names, [TrajectoryPoint(dt_motion, c.state.q.tolist(), c.state.v.tolist())])
+
+        def motion_cycle() -> bool:
+            """One 120 Hz cycle: measured state in, the generator's command to the sim, physics; rejected?"""
+            now = sim.time
+            gen.set_measured(np.asarray(sr.state()[0], float), now)
+            c = gen.step(now)
+            out = sim.command(robot, gen.joint_names, [TrajectoryPoint(dt_motion, c.state.q.tolist(),
+                                                                       c.state.v.tolist())])
             sim.step(steps)
+            return isinstance(out, Rejection)
+
+        while sim.time < start_at - 1e-9:
+            motion_cycle()
         while frames < int(round(timeout_s * meta['rate'])) and episode.state == EPISODE_RUNNING:
             obs = observe(sim, robot, meta, kin) | held | {'time': np.array([frames * dt])}
             a = policy.client.act({k: normalise(obs[k], stats[k]) for k in meta['obs_keys']})
@@ -167,14 +175,7 @@ def run_policy_trial(policy: Policy, scene: str, seed: int, timeout_s: float = 2
             except TargetRejected:
                 rejected += 1
             for _ in range(cycles):
-                now = sim.time
-                gen.set_measured(np.asarray(sr.state()[0], float), now)
-                c = gen.step(now)
-                if isinstance(sim.command(robot, gen.joint_names,
-                                          [TrajectoryPoint(dt_motion, c.state.q.tolist(), c.state.v.tolist())]),
-                              Rejection):
-                    rejected += 1
-                sim.step(steps)
+                rejected += motion_cycle()
             frames += 1
             episode.update(sim.time, bool(sim.evaluate().success))
         status = sim.evaluate()

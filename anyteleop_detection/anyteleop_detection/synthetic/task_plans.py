@@ -159,14 +159,19 @@ class RelocatePlan:
         """The ``near`` stop: the reach pose ``near_m`` back along the approach."""
         return make_transform(T_reach[:3, :3], T_reach[:3, 3] - self.near_m * self.approach)
 
+    def _poses_at(self, c: np.ndarray) -> dict[str, np.ndarray]:
+        """Every waypoint's pose of a pick aimed at the grasp point ``c`` (``high`` and ``near`` included)."""
+        poses = {w.name: self._pressed(w) for w in lateral_pick(c, self.radius, self.R, self.approach, lift=self.lift)}
+        poses['high'] = poses['above'].copy()
+        poses['high'][2, 3] += self.clearance
+        poses['near'] = self._near(poses['reach'])
+        return poses
+
     def _reaim(self, obs: Observation) -> None:
         """Until the hand goes in (``PRE_CLOSE``), the grasp follows the object where it is seen now."""
         c = self._grasp_point(obs)
         self._aim = c
-        fresh = {w.name: self._pressed(w) for w in lateral_pick(c, self.radius, self.R, self.approach, lift=self.lift)}
-        fresh['high'] = fresh['above'].copy()
-        fresh['high'][2, 3] += self.clearance
-        fresh['near'] = self._near(fresh['reach'])
+        fresh = self._poses_at(c)
         for i in range(self._k, len(self._steps)):
             name, T, posture = self._steps[i]
             if name in PRE_CLOSE:
@@ -182,14 +187,10 @@ class RelocatePlan:
         """The pick from ``reach`` on aims at the object where it is seen now (the phase stays ``reach``)."""
         c = self._grasp_point(obs)
         self._aim = c
-        fresh = {w.name: (self._pressed(w), w) for w in lateral_pick(c, self.radius, self.R, self.approach,
-                                                                       lift=self.lift)}
+        fresh = self._poses_at(c)
         for i in range(self._k, len(self._steps)):
-            name, T, posture = self._steps[i]
-            if name in fresh:
-                self._steps[i] = (name, fresh[name][0], posture)
-            elif name == 'carry':
-                self._steps[i] = (name, fresh['lift'][0], posture)
+            name, _, posture = self._steps[i]
+            self._steps[i] = (name, fresh['lift' if name == 'carry' else name], posture)
         self._reached_again += 1
         self.reaches_again += 1
         self._t_phase = obs.t
